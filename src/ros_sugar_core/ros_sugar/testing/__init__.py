@@ -1,0 +1,9 @@
+"""Test helpers shared by every Sugar package: ROS isolation, deadline waits, child processes.
+
+Use from a package's ``test/conftest.py`` with ``from ros_sugar.testing.fixtures import *``.
+"""
+
+from .processes import ChildProcesses, resolve_executable
+from .waiting import wait_for
+
+__all__ = ["ChildProcesses", "resolve_executable", "wait_for"]

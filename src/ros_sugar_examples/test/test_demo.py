@@ -1,0 +1,13 @@
+"""The flagship demo runs end to end as `make demo` runs it, and exits 0 by itself."""
+
+from __future__ import annotations
+
+from ros_sugar.testing import ChildProcesses
+
+
+def test_demo_exits_zero(processes: ChildProcesses) -> None:
+    """The demo executable finishes on its own with exit code 0 and reports the monitor's exit."""
+    proc = processes.run_ros("ros_sugar_examples", "demo")
+    out, _ = proc.communicate(timeout=120)
+    assert proc.returncode == 0, out
+    assert "monitor exited with 0" in out, out

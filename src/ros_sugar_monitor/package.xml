@@ -1,0 +1,19 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>ros_sugar_monitor</name>
+  <version>0.1.0</version>
+  <description>Sugar Monitor node and Launcher: executables monitor and component.</description>
+  <maintainer email="sugar-dev@example.com">Sugar developers</maintainer>
+  <license>MIT</license>
+  <depend>ros_sugar_core</depend>
+  <depend>ros_sugar_msgs</depend>
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>lifecycle_msgs</exec_depend>
+  <exec_depend>ament_index_python</exec_depend>
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

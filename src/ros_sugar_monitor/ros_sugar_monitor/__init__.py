@@ -1,0 +1,1 @@
+"""Sugar's ROS edge: the Monitor node, the Launcher and their executables."""

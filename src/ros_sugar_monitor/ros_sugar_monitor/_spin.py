@@ -1,0 +1,41 @@
+"""Run one node in its own context until SIGINT/SIGTERM, then shut down cleanly."""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Callable, Sequence
+
+import rclpy
+from rclpy.context import Context
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
+
+
+def spin_node(make_node: Callable[[Context], Node], args: Sequence[str] | None = None) -> int:
+    """Init a context from `args` (``--ros-args`` included), spin `make_node`'s node, return 0.
+
+    rclpy's signal handlers turn SIGINT and SIGTERM into a context shutdown; the spin then
+    ends, and the node and context are torn down without rcl's "context is not valid" noise.
+    """
+    context = Context()
+    rclpy.init(args=list(sys.argv if args is None else args), context=context,
+               signal_handler_options=SignalHandlerOptions.ALL)
+    executor = SingleThreadedExecutor(context=context)
+    node: Node | None = None
+    try:
+        node = make_node(context)
+        executor.add_node(node)
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except Exception:
+        if context.ok():
+            raise
+        # a signal shut the context down while the node was being built: a clean stop
+    finally:
+        executor.shutdown()
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown(context=context)
+    return 0
