@@ -19,6 +19,10 @@ class InvalidEventOption(SugarError, ValueError):
     """An event option (delay, hold time, name) outside its domain."""
 
 
+class InvalidReference(SugarError, TypeError):
+    """A reference value of the wrong type for the field it is compared with."""
+
+
 class SerializationError(SugarError, ValueError):
     """JSON that does not describe a Sugar object; the message names the offending field."""
 

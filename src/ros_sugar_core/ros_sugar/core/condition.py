@@ -1,0 +1,233 @@
+"""`Condition`: a three-valued predicate over the latest messages of one or more topics.
+
+A leaf reads one field of one topic's latest message and applies an operator of the fixed
+table (`ros_sugar.core.operators`). Leaves compose with ``&`` ``|`` ``~`` into AND/OR/NOT
+nodes. Evaluation is Kleene logic: a leaf whose topic has no message, or only one older than
+the topic's ``data_timeout``, is UNKNOWN (None); ``~UNKNOWN`` is UNKNOWN; ``evaluate`` is True
+only for TRUE. Evaluation needs no node and no rclpy.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterator, Mapping
+from typing import Any
+
+import attrs
+
+from ..errors import InvalidCondition
+from ..io.fields import MISSING, FieldType, Kind, PathStep, child, render_path, safe_reader
+from ..io.topic import Topic
+from . import _json_fields
+from ._compiler import compile_condition
+from ._references import normalize_ref
+from .operators import OPERATORS, SEQUENCE_EQ, ConditionLogicOp, Operator, RefShape
+from .topic_cache import TopicCache
+
+Evaluator = Callable[[Mapping[str, Any], Mapping[str, float] | None, float], bool | None]
+
+
+def resolve_path(topic: Topic, path: tuple[PathStep, ...]) -> FieldType:
+    """The field type at `path` of `topic`'s message, validating every step."""
+    field = topic.field_type
+    for i, step in enumerate(path):
+        field = child(field, step, f"'{topic.name}.{render_path(path[: i + 1])}' ({topic.type_name})")
+    return field
+
+
+@attrs.frozen(repr=False)
+class Condition:
+    """A leaf (topic, path, operator, ref) or a composite (logic, conditions). Immutable.
+
+    Build leaves with ``topic.msg.field < value`` and composites with ``& | ~``; the
+    classmethods `leaf` and `compose` are what those call, and what JSON loading calls.
+    """
+
+    topic: Topic | None = None
+    path: tuple[PathStep, ...] = ()
+    operator: str | None = None
+    ref: Any = None
+    logic: ConditionLogicOp | None = None
+    conditions: tuple[Condition, ...] = ()
+    _evaluator: Evaluator | None = attrs.field(init=False, eq=False, default=None)
+    _field: FieldType | None = attrs.field(init=False, eq=False, default=None)
+
+    # --- construction ---------------------------------------------------------------------
+    @classmethod
+    def leaf(cls, topic: Topic, path: tuple[PathStep, ...], operator: str, ref: Any = None) -> Condition:
+        op = OPERATORS.get(operator) if isinstance(operator, str) else None
+        if op is None:
+            raise InvalidCondition(f"unknown operator {operator!r}; operators are: {', '.join(OPERATORS)}")
+        field = resolve_path(topic, tuple(path))
+        where = f"'{topic.name}.{render_path(tuple(path))}'" if path else f"'{topic.name}'"
+        if op.name == "any" and path:
+            raise InvalidCondition(f"{where}: operator 'any' reads the whole message, not a field")
+        normal = normalize_ref(op, field, ref, where)
+        cond = cls(topic=topic, path=tuple(path), operator=op.name, ref=normal)
+        object.__setattr__(cond, "_field", field)
+        return cond
+
+    @classmethod
+    def compose(cls, logic: ConditionLogicOp, conditions: tuple[Condition, ...]) -> Condition:
+        for c in conditions:
+            if not isinstance(c, Condition):
+                raise TypeError(f"cannot combine a Condition with {c!r} ({type(c).__name__}) using {logic.name}")
+        if logic is ConditionLogicOp.NOT and len(conditions) != 1:
+            raise InvalidCondition(f"NOT takes exactly one condition, got {len(conditions)}")
+        if logic is not ConditionLogicOp.NOT and len(conditions) < 2:
+            raise InvalidCondition(f"{logic.name} takes at least two conditions, got {len(conditions)}")
+        return cls(logic=logic, conditions=tuple(conditions))
+
+    def _combine(self, logic: ConditionLogicOp, other: Any) -> Condition:
+        if not isinstance(other, Condition):
+            return NotImplemented  # type: ignore[no-any-return]
+        parts: list[Condition] = []
+        for c in (self, other):  # (a & b) & c is one AND of three: the tree stays shallow
+            parts.extend(c.conditions if c.logic is logic else (c,))
+        return Condition.compose(logic, tuple(parts))
+
+    def __and__(self, other: Any) -> Condition:
+        return self._combine(ConditionLogicOp.AND, other)
+
+    def __or__(self, other: Any) -> Condition:
+        return self._combine(ConditionLogicOp.OR, other)
+
+    def __invert__(self) -> Condition:
+        return Condition.compose(ConditionLogicOp.NOT, (self,))
+
+    def __bool__(self) -> bool:
+        raise TypeError(
+            f"condition {self} has no truth value of its own: combine conditions with & | ~ (not and/or/not), "
+            "write 0 < x < 5 as (x > 0) & (x < 5), and evaluate with condition.evaluate(cache)"
+        )
+
+    # --- structure ------------------------------------------------------------------------
+    @property
+    def is_leaf(self) -> bool:
+        return self.logic is None
+
+    @property
+    def op(self) -> Operator:
+        assert self.operator is not None
+        return OPERATORS[self.operator]
+
+    @property
+    def field(self) -> FieldType:
+        if self._field is None:
+            assert self.topic is not None
+            object.__setattr__(self, "_field", resolve_path(self.topic, self.path))
+        assert self._field is not None
+        return self._field
+
+    def leaves(self) -> Iterator[Condition]:
+        if self.is_leaf:
+            yield self
+        else:
+            for c in self.conditions:
+                yield from c.leaves()
+
+    def topics(self) -> dict[str, Topic]:
+        """The topics this condition reads, by name."""
+        return {leaf.topic.name: leaf.topic for leaf in self.leaves() if leaf.topic is not None}
+
+    def depth(self) -> int:
+        return 1 if self.is_leaf else 1 + max(c.depth() for c in self.conditions)
+
+    def __str__(self) -> str:
+        if self.is_leaf:
+            assert self.topic is not None
+            target = f"{self.topic.name}.{render_path(self.path)}" if self.path else self.topic.name
+            op = self.op
+            if op.ref is RefShape.NONE:
+                return f"{target}.{op.symbol}()"
+            if op.symbol.isidentifier():
+                return f"{target}.{op.symbol}({list(self.ref) if isinstance(self.ref, tuple) else self.ref!r})"
+            return f"{target} {op.symbol} {self.ref!r}"
+        if self.logic is ConditionLogicOp.NOT:
+            return f"~({self.conditions[0]})"
+        joiner = " & " if self.logic is ConditionLogicOp.AND else " | "
+        return joiner.join(f"({c})" for c in self.conditions)
+
+    def __repr__(self) -> str:
+        return f"Condition({self})"
+
+    # --- evaluation -----------------------------------------------------------------------
+    def truth(self, cache: Mapping[str, Any], now: float | None = None) -> bool | None:
+        """TRUE (True), FALSE (False) or UNKNOWN (None) on `cache`.
+
+        A `TopicCache` knows when each message arrived, so stale data is UNKNOWN (`now`
+        defaults to the cache's clock); any other mapping counts every entry as fresh.
+        """
+        evaluator = self._evaluator
+        if evaluator is None:
+            evaluator = compile_condition(self)
+            object.__setattr__(self, "_evaluator", evaluator)
+        if type(cache) is TopicCache:
+            return evaluator(cache.messages, cache.received, cache.clock() if now is None else now)
+        return evaluator(cache, None, 0.0)
+
+    def evaluate(self, cache: Mapping[str, Any], now: float | None = None) -> bool:
+        """True only when the condition is TRUE on `cache` (UNKNOWN and FALSE are both False)."""
+        return self.truth(cache, now) is True
+
+    def interpret(self, messages: Mapping[str, Any], received: Mapping[str, float] | None, now: float) -> bool | None:
+        """The reference evaluator (tree walk), which the compiled one must agree with."""
+        if not self.is_leaf:
+            values = [c.interpret(messages, received, now) for c in self.conditions]
+            if self.logic is ConditionLogicOp.NOT:
+                return None if values[0] is None else not values[0]
+            dominant = self.logic is ConditionLogicOp.OR  # True dominates OR, False dominates AND
+            if dominant in values:
+                return dominant
+            return None if None in values else not dominant
+        assert self.topic is not None
+        msg = messages.get(self.topic.name)
+        if msg is None or is_stale(self.topic, received, now):
+            return None
+        op = self.op
+        if op.name == "any":
+            return True
+        value = safe_reader(self.path)(msg)
+        if value is MISSING:
+            return None
+        func = op.func
+        if self.field.kind is Kind.SEQUENCE:
+            func = SEQUENCE_EQ.get(op.name, func)
+        return bool(func(value, op.prepare(self.ref)))
+
+    def values_read(self, cache: Mapping[str, Any]) -> dict[str, Any]:
+        """``{"/topic.path": value}`` for every leaf that can be read now (for traces and logs)."""
+        out: dict[str, Any] = {}
+        for leaf in self.leaves():
+            assert leaf.topic is not None
+            msg = cache.get(leaf.topic.name)
+            if msg is not None and leaf.path:
+                value = safe_reader(leaf.path)(msg)
+                if value is not MISSING:
+                    out[f"{leaf.topic.name}.{render_path(leaf.path)}"] = value
+        return out
+
+    # --- JSON -----------------------------------------------------------------------------
+    def to_dict(self) -> dict[str, Any]:
+        """The versioned JSON object of this condition (schema ``ros_sugar/condition``)."""
+        from . import _condition_json
+
+        return _condition_json.to_dict(self)
+
+    def to_json(self) -> str:
+        return _json_fields.dumps(self.to_dict(), f"condition {self}")
+
+    @classmethod
+    def from_dict(cls, data: Any) -> Condition:
+        from . import _condition_json
+
+        return _condition_json.from_dict(data)
+
+    @classmethod
+    def from_json(cls, text: str | bytes) -> Condition:
+        return cls.from_dict(_json_fields.loads(text, "condition"))
+
+
+def is_stale(topic: Topic, received: Mapping[str, float] | None, now: float) -> bool:
+    if received is None or topic.data_timeout is None:
+        return False
+    return now - received[topic.name] > topic.data_timeout

@@ -1,0 +1,76 @@
+"""`Topic`: a named, typed ROS topic whose messages conditions are written on."""
+
+from __future__ import annotations
+
+import math
+import re
+from typing import TYPE_CHECKING, Any
+
+import attrs
+
+from .fields import FieldType, message_field_type
+from .msg_types import resolve_msg_type, type_name
+from .qos import QoSConfig
+
+if TYPE_CHECKING:
+    from ..core.condition_builder import MsgConditionBuilder
+
+_TOPIC_NAME = re.compile(r"^~?/?[A-Za-z_{][A-Za-z0-9_{}~]*(/[A-Za-z_{][A-Za-z0-9_{}]*)*$")
+
+
+def _check_name(_inst: Any, _attribute: Any, value: Any) -> None:
+    if not isinstance(value, str) or not _TOPIC_NAME.match(value):
+        raise ValueError(f"topic name {value!r} is not a valid ROS topic name")
+
+
+def _to_qos(value: Any) -> QoSConfig:
+    if value is None:
+        return QoSConfig()
+    if isinstance(value, QoSConfig):
+        return value
+    return QoSConfig.from_profile(value)
+
+
+def _check_timeout(inst: Any, _attribute: Any, value: Any) -> None:
+    if value is None:
+        return
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not value > 0 or math.isnan(value):
+        raise ValueError(f"topic {inst.name!r}: data_timeout must be a number > 0 (or None: never stale), "
+                         f"got {value!r}")
+
+
+@attrs.frozen
+class Topic:
+    """A topic: `name`, message type, QoS, and `data_timeout`, the age after which its data is stale.
+
+    ``msg_type`` takes a ROS message class, a `ros_sugar.io.supported_types` wrapper or a
+    ``pkg/msg/Type`` string; it is stored as the class. ``topic.msg.<field>...`` starts a condition.
+    """
+
+    name: str = attrs.field(validator=_check_name)
+    msg_type: type = attrs.field(converter=resolve_msg_type)
+    qos_profile: QoSConfig = attrs.field(default=None, converter=_to_qos)
+    data_timeout: float | None = attrs.field(default=1.0, validator=_check_timeout)
+
+    @property
+    def msg(self) -> MsgConditionBuilder:
+        """The root of this topic's message: ``topic.msg.data < 10`` builds a Condition."""
+        from ..core.condition_builder import MsgConditionBuilder  # core builds on io: imported late
+
+        return MsgConditionBuilder(self, (), self.field_type)
+
+    @property
+    def field_type(self) -> FieldType:
+        return message_field_type(self.msg_type)
+
+    @property
+    def type_name(self) -> str:
+        """``pkg/msg/Type``."""
+        return type_name(self.msg_type)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"name": self.name, "msg_type": self.type_name, "qos": self.qos_profile.to_dict(),
+                "data_timeout": self.data_timeout}
+
+    def __str__(self) -> str:
+        return self.name

@@ -1,0 +1,74 @@
+"""Topic: message types in every accepted form, names, QoS and data_timeout validation."""
+
+from __future__ import annotations
+
+import pytest
+from rclpy.qos import QoSDurabilityPolicy, QoSProfile, QoSReliabilityPolicy
+from std_msgs.msg import Float32 as RosFloat32
+
+from ros_sugar.errors import SugarError, UnknownMessageType
+from ros_sugar.io import QoSConfig, Topic
+from ros_sugar.io.supported_types import ComponentStatus, Float32, LaserScan, Odometry
+
+
+@pytest.mark.parametrize("msg_type", [RosFloat32, Float32, "std_msgs/msg/Float32"])
+def test_msg_type_accepts_class_wrapper_and_name(msg_type: object) -> None:
+    """A ROS class, a wrapper and a pkg/msg/Type string all resolve to the same class."""
+    assert Topic(name="/battery_level", msg_type=msg_type).msg_type is RosFloat32
+
+
+def test_wrappers_resolve_to_their_ros_types() -> None:
+    """Wrappers name real ROS types, Sugar's own ComponentStatus included."""
+    assert Topic(name="/odom", msg_type=Odometry).type_name == "nav_msgs/msg/Odometry"
+    assert Topic(name="/scan", msg_type=LaserScan).type_name == "sensor_msgs/msg/LaserScan"
+    assert Topic(name="/a/status", msg_type=ComponentStatus).type_name == "ros_sugar_msgs/msg/ComponentStatus"
+
+
+@pytest.mark.parametrize(("msg_type", "fragment"), [
+    ("std_msgs/msg/Float33", "has no message 'Float33'"),
+    ("os/msg/system", "not of the form"),
+    ("os/msg/System", "no message package 'os'"),
+    ("std_msgs.msg.Float32", "not of the form"),
+    ("std_msgs/srv/Float32", "not of the form"),
+    ("collections/msg/OrderedDict", "no message package"),
+    (42, "unknown message type 42"),
+    (dict, "unknown message type"),
+])
+def test_unknown_message_types_are_named(msg_type: object, fragment: str) -> None:
+    """An unresolvable type is an UnknownMessageType naming it."""
+    with pytest.raises(UnknownMessageType, match=fragment) as err:
+        Topic(name="/x", msg_type=msg_type)
+    assert isinstance(err.value, (SugarError, ValueError))
+
+
+@pytest.mark.parametrize("name", ["", "battery level", "/1abc", "//x", None])
+def test_invalid_topic_names_are_refused(name: object) -> None:
+    """A name that is not a ROS topic name fails at construction."""
+    with pytest.raises(ValueError, match="not a valid ROS topic name"):
+        Topic(name=name, msg_type=Float32)  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize("timeout", [0, -1.0, float("nan"), "1", True])
+def test_invalid_data_timeout_is_refused(timeout: object) -> None:
+    """data_timeout must be a positive number of seconds (or None)."""
+    with pytest.raises(ValueError, match="data_timeout"):
+        Topic(name="/b", msg_type=Float32, data_timeout=timeout)  # type: ignore[arg-type]
+
+
+def test_qos_from_rclpy_profile_round_trips() -> None:
+    """An rclpy QoSProfile is stored as QoSConfig and converts back to an equal profile."""
+    profile = QoSProfile(depth=5, reliability=QoSReliabilityPolicy.BEST_EFFORT,
+                         durability=QoSDurabilityPolicy.TRANSIENT_LOCAL)
+    topic = Topic(name="/scan", msg_type=LaserScan, qos_profile=profile)
+    assert topic.qos_profile == QoSConfig(depth=5, reliability="best_effort", durability="transient_local")
+    assert topic.qos_profile.to_profile() == profile
+
+
+def test_bad_qos_is_named() -> None:
+    """A QoS value outside its domain names the policy."""
+    with pytest.raises(ValueError, match="reliability 'sometimes'"):
+        QoSConfig(reliability="sometimes")
+    with pytest.raises(ValueError, match="depth"):
+        QoSConfig(depth=0)
+    with pytest.raises(TypeError, match="neither a QoSConfig"):
+        Topic(name="/x", msg_type=Float32, qos_profile="reliable")
