@@ -3,14 +3,13 @@
 from __future__ import annotations
 
 import pytest
+from _truth import truth
 from nav_msgs.msg import Odometry as RosOdometry
 from sensor_msgs.msg import LaserScan as RosLaserScan
 
 from ros_sugar.core import Condition
 from ros_sugar.io import Topic
 from ros_sugar.io.supported_types import Float32, LaserScan, Odometry
-
-from _truth import truth
 
 odom = Topic(name="/odom", msg_type=Odometry)
 scan = Topic(name="/scan", msg_type=LaserScan)

@@ -6,13 +6,12 @@ import itertools
 from typing import Any
 
 import pytest
+from _truth import truth
 from std_msgs.msg import Float32 as RosFloat32
 
 from ros_sugar.core import Condition, ConditionLogicOp, TopicCache
 from ros_sugar.io import Topic
 from ros_sugar.io.supported_types import Float32
-
-from _truth import truth
 
 a_topic = Topic(name="/a", msg_type=Float32, data_timeout=1.0)
 b_topic = Topic(name="/b", msg_type=Float32, data_timeout=None)

@@ -6,6 +6,7 @@ import array
 from typing import Any
 
 import pytest
+from _truth import truth
 from nav_msgs.msg import Odometry as RosOdometry
 from sensor_msgs.msg import LaserScan as RosLaserScan
 from std_msgs.msg import Bool as RosBool
@@ -18,8 +19,6 @@ from ros_sugar.core.operators import OPERATORS
 from ros_sugar.errors import InvalidCondition, InvalidReference
 from ros_sugar.io import Topic
 from ros_sugar.io.supported_types import Bool, Float32, Int32, LaserScan, Odometry, String
-
-from _truth import truth
 
 f32 = Topic(name="/f", msg_type=Float32)
 i32 = Topic(name="/i", msg_type=Int32)
@@ -98,6 +97,8 @@ RANGES = [float(i) for i in range(720)]
 ARRAY_CASES = [
     (scan.msg.ranges.contains(3.0), RANGES, True),
     (scan.msg.ranges.contains(3.5), RANGES, False),
+    (scan.msg.ranges.contains(3.0), [], False),
+    (scan.msg.ranges.not_contains_all([3.0]), [], True),
     (scan.msg.ranges.not_contains(3.5), RANGES, True),
     (scan.msg.ranges.contains_any([1000.0, 5.0]), RANGES, True),
     (scan.msg.ranges.contains_any([1000.0, 2000.0, 3000.0]), RANGES, False),

@@ -13,8 +13,8 @@ import itertools
 from collections.abc import Mapping
 from typing import TYPE_CHECKING, Any
 
-from ..io.fields import MISSING, Kind, safe_reader
-from .operators import SEQUENCE_EQ, ConditionLogicOp
+from ..io.fields import MISSING, safe_reader
+from .operators import ConditionLogicOp, implementation
 
 if TYPE_CHECKING:
     from .condition import Condition, Evaluator
@@ -56,15 +56,15 @@ class _Emitter:
             read = f"({value} := {g}({m})) is MISSING"
         else:
             value = m + "".join(f".{step}" for step in cond.path)
-        r = self.bind("r", op.prepare(cond.ref))
-        if field.kind is Kind.SEQUENCE and op.name in SEQUENCE_EQ:
-            test = f"{self.bind('f', SEQUENCE_EQ[op.name])}({value}, {r})"
-        elif op.expr is not None:
+        func, ref = implementation(op, field, cond.ref)
+        r = self.bind("r", ref)
+        if func is None:
+            assert op.expr is not None
             test = op.expr.format(v=value, r=r)
             if field.numpy:
                 test = f"bool({test})"
         else:
-            test = f"{self.bind('f', op.func)}({value}, {r})"
+            test = f"{self.bind('f', func)}({value}, {r})"
         if indexed:
             test = f"(None if {read} else {test})"
         return f"(None if {absent} else {test})"

@@ -7,7 +7,7 @@ import struct
 from typing import Any
 
 from ..errors import InvalidCondition, InvalidReference
-from ..io.fields import FieldType, Kind
+from ..io.fields import FieldType, Kind, field_names
 from .operators import Operator, RefShape
 
 _COLLECTIONS = (list, tuple, set, frozenset)
@@ -69,7 +69,7 @@ def _collection(field: FieldType, value: Any, where: str, item: Any) -> tuple[An
 def normalize_ref(op: Operator, field: FieldType, ref: Any, where: str) -> Any:
     """Validate `ref` for `op` on `field`; returns the JSON-friendly normal form (tuples for lists)."""
     if field.kind is Kind.MESSAGE and op.name != "any":
-        fields = ", ".join(field.msg_class.get_fields_and_field_types()) if field.msg_class else ""
+        fields = ", ".join(field_names(field.msg_class)) if field.msg_class else ""
         raise InvalidCondition(f"{where}: cannot compare a whole message ({field.ros_name}); "
                                f"compare one of its fields ({fields})")
     if not op.applies_to(field.kind):

@@ -15,12 +15,12 @@ from typing import Any
 import attrs
 
 from ..errors import InvalidCondition
-from ..io.fields import MISSING, FieldType, Kind, PathStep, child, render_path, safe_reader
+from ..io.fields import MISSING, FieldType, PathStep, child, render_path, safe_reader
 from ..io.topic import Topic
 from . import _json_fields
 from ._compiler import compile_condition
 from ._references import normalize_ref
-from .operators import OPERATORS, SEQUENCE_EQ, ConditionLogicOp, Operator, RefShape
+from .operators import OPERATORS, ConditionLogicOp, Operator, RefShape, implementation
 from .topic_cache import TopicCache
 
 Evaluator = Callable[[Mapping[str, Any], Mapping[str, float] | None, float], bool | None]
@@ -189,10 +189,8 @@ class Condition:
         value = safe_reader(self.path)(msg)
         if value is MISSING:
             return None
-        func = op.func
-        if self.field.kind is Kind.SEQUENCE:
-            func = SEQUENCE_EQ.get(op.name, func)
-        return bool(func(value, op.prepare(self.ref)))
+        func, ref = implementation(op, self.field, self.ref)
+        return bool((func or op.func)(value, ref))
 
     def values_read(self, cache: Mapping[str, Any]) -> dict[str, Any]:
         """``{"/topic.path": value}`` for every leaf that can be read now (for traces and logs)."""

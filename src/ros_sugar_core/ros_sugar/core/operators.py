@@ -7,14 +7,16 @@ condition compiler emits (`expr`, with ``{v}`` the field value and ``{r}`` the r
 
 from __future__ import annotations
 
+import array
 import enum
 import operator
 from collections.abc import Callable, Sequence
 from typing import Any
 
 import attrs
+import numpy
 
-from ..io.fields import Kind
+from ..io.fields import FieldType, Kind
 
 
 class ConditionLogicOp(enum.Enum):
@@ -102,4 +104,50 @@ def _table() -> dict[str, Operator]:
 
 
 OPERATORS: dict[str, Operator] = _table()
-SEQUENCE_EQ: dict[str, Callable[[Any, Any], bool]] = {"eq": _seq_equal, "ne": lambda v, r: not _seq_equal(v, r)}
+
+
+# --- specialisations for sequence fields -------------------------------------------------------
+def _as_numpy(value: Any) -> Any:
+    """A zero-copy numpy view of a ROS numeric sequence (array.array or numpy array)."""
+    if isinstance(value, array.array):
+        return numpy.frombuffer(value, dtype=value.typecode)
+    return numpy.asarray(value)
+
+
+def _has_all(value: Any, ref: tuple[Any, ...]) -> bool:
+    view = _as_numpy(value)
+    return all(bool((view == r).any()) for r in ref)
+
+
+def _has_any(value: Any, ref: tuple[Any, ...]) -> bool:
+    view = _as_numpy(value)
+    return any(bool((view == r).any()) for r in ref)
+
+
+_SEQUENCE_EQ: dict[str, Callable[[Any, Any], bool]] = {
+    "eq": _seq_equal,
+    "ne": lambda v, r: not _seq_equal(v, r),
+}
+# numeric sequences are scanned in numpy over a view: no boxing of each element
+_NUMERIC_CONTAINS: dict[str, Callable[[Any, Any], bool]] = {
+    "contains": _has_all,
+    "not_contains": lambda v, r: not _has_all(v, r),
+    "contains_all": _has_all,
+    "contains_any": _has_any,
+    "not_contains_all": lambda v, r: not _has_all(v, r),
+    "not_contains_any": lambda v, r: not _has_any(v, r),
+}
+
+
+def implementation(op: Operator, field: FieldType, ref: Any) -> tuple[Callable[[Any, Any], bool] | None, Any]:
+    """How `op` evaluates on `field`: (function, run-time reference).
+
+    The function is None where the operator's inline `expr` applies as it is.
+    """
+    if field.kind is Kind.SEQUENCE:
+        assert field.element is not None
+        if op.name in _SEQUENCE_EQ:
+            return _SEQUENCE_EQ[op.name], ref
+        if op.name in _NUMERIC_CONTAINS and field.element.kind in (Kind.INT, Kind.FLOAT):
+            return _NUMERIC_CONTAINS[op.name], (ref,) if op.ref is RefShape.ELEMENT else ref
+    return (None if op.expr is not None else op.func), op.prepare(ref)
