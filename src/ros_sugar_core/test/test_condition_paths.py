@@ -47,7 +47,16 @@ def test_index_on_scalar_and_non_int_index_are_refused() -> None:
     with pytest.raises(TypeError, match="not a sequence"):
         _ = battery.msg.data[0]
     with pytest.raises(TypeError, match="int index"):
-        _ = scan.msg.ranges["0"]  # type: ignore[index]
+        _ = scan.msg.ranges[1.0]  # type: ignore[index]
+    with pytest.raises(AttributeError, match="no field '0'"):
+        _ = scan.msg.ranges["0"]
+
+
+def test_string_index_reaches_a_field_shadowed_by_a_builder_method() -> None:
+    """msg["name"] is the field `name`, and dunder names are never message fields."""
+    assert (odom.msg["pose"]["pose"].position.x > 1).path == ("pose", "pose", "position", "x")
+    with pytest.raises(AttributeError, match="no field '__class__'"):
+        _ = odom.msg["__class__"]
 
 
 def test_fixed_array_index_is_checked_against_its_size() -> None:

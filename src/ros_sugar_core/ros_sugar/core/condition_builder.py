@@ -34,10 +34,11 @@ class MsgConditionBuilder:
             raise AttributeError(name)
         return self._step(name)
 
-    def __getitem__(self, index: int) -> MsgConditionBuilder:
-        if isinstance(index, bool) or not isinstance(index, int):
-            raise TypeError(f"{self!r}: an index must be an int index, got {index!r}")
-        return self._step(index)
+    def __getitem__(self, step: int | str) -> MsgConditionBuilder:
+        """``[0]`` indexes a sequence; ``["name"]`` reads a field whose name a method of this class shadows."""
+        if isinstance(step, bool) or not isinstance(step, (int, str)):
+            raise TypeError(f"{self!r}: an index must be an int index (or a field name), got {step!r}")
+        return self._step(step)
 
     @property
     def topic(self) -> Topic:

@@ -1,0 +1,87 @@
+"""Component configuration as validated attrs value objects (JSON-friendly for multi-process)."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import attrs
+
+from ..errors import InvalidConfig
+
+
+def _positive(_inst: Any, attribute: attrs.Attribute[float], value: Any) -> None:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or math.isnan(value) or value <= 0:
+        raise InvalidConfig(f"{attribute.name} must be a number > 0, got {value!r}")
+
+
+def _at_least_one(_inst: Any, attribute: attrs.Attribute[float], value: Any) -> None:
+    _positive(_inst, attribute, value)
+    if value < 1:
+        raise InvalidConfig(f"{attribute.name} must be >= 1, got {value!r}")
+
+
+@attrs.frozen
+class Backoff:
+    """Delay before retry k (k = 1, 2, ...) of a failing fallback: min(initial * factor**(k-1), max_delay)."""
+
+    initial: float = attrs.field(default=0.1, validator=_positive)
+    factor: float = attrs.field(default=2.0, validator=_at_least_one)
+    max_delay: float = attrs.field(default=5.0, validator=_positive)
+
+    def delay(self, failures: int) -> float:
+        """Seconds to wait after `failures` consecutive failed attempts (0 failures: no wait)."""
+        if failures <= 0:
+            return 0.0
+        return min(self.initial * self.factor ** min(failures - 1, 64), self.max_delay)
+
+
+def _to_backoff(value: Any) -> Backoff:
+    if isinstance(value, Backoff):
+        return value
+    if isinstance(value, dict):
+        try:
+            return Backoff(**value)
+        except TypeError as exc:
+            raise InvalidConfig(f"fallback_backoff: {exc}") from None
+    raise InvalidConfig(f"fallback_backoff must be a Backoff, got {value!r}")
+
+
+@attrs.frozen
+class BaseComponentConfig:
+    """Rates in Hz, times in seconds.
+
+    - ``loop_rate``: how often `_execution_step` runs while ACTIVE.
+    - ``status_rate``: the steady rate of ``<name>/status`` (the heartbeat).
+    - ``heartbeat_timeout``: silence after which a watcher may call the component hung;
+      must leave room for at least two heartbeats.
+    - ``fallback_backoff``: spacing of fallback retries.
+    - ``action_timeout``: how long a built-in action waits for a ROS service.
+    """
+
+    loop_rate: float = attrs.field(default=10.0, validator=_positive)
+    status_rate: float = attrs.field(default=5.0, validator=_positive)
+    heartbeat_timeout: float = attrs.field(default=1.0, validator=_positive)
+    fallback_backoff: Backoff = attrs.field(factory=Backoff, converter=_to_backoff)
+    action_timeout: float = attrs.field(default=5.0, validator=_positive)
+
+    def __attrs_post_init__(self) -> None:
+        if self.heartbeat_timeout < 2.0 / self.status_rate:
+            raise InvalidConfig(
+                f"heartbeat_timeout {self.heartbeat_timeout}s is shorter than two heartbeats at "
+                f"status_rate {self.status_rate} Hz ({2.0 / self.status_rate:.3f}s)"
+            )
+
+    def to_dict(self) -> dict[str, Any]:
+        return attrs.asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: Any) -> BaseComponentConfig:
+        if not isinstance(data, dict):
+            raise InvalidConfig(f"component config must be an object, got {data!r}")
+        known = {a.name for a in attrs.fields(cls)}
+        unknown = set(data) - known
+        if unknown:
+            raise InvalidConfig(f"unknown config field(s) {', '.join(sorted(unknown))}; "
+                                f"known: {', '.join(sorted(known))}")
+        return cls(**data)

@@ -1,0 +1,220 @@
+"""Action: calling functions and coroutines, topic-filled arguments, conversions, JSON references."""
+
+from __future__ import annotations
+
+import asyncio
+import json
+from typing import Any
+
+import pytest
+from nav_msgs.msg import Odometry as RosOdometry
+from std_msgs.msg import Float32 as RosFloat32
+from std_msgs.msg import String as RosString
+
+from ros_sugar import actions
+from ros_sugar.core import Action, ActionContext, ComponentFallbacks, Fallback
+from ros_sugar.core.action import MissingActionArgument
+from ros_sugar.errors import InvalidAction, SerializationError
+from ros_sugar.io import Topic
+from ros_sugar.io.supported_types import Float32, Odometry, String
+
+battery = Topic(name="/battery_level", msg_type=Float32)
+odom = Topic(name="/odom", msg_type=Odometry)
+mode = Topic(name="/mode", msg_type=String)
+calls: list[Any] = []
+
+
+def notify(level: float, *, tag: str = "") -> bool:
+    calls.append((level, tag))
+    return True
+
+
+def with_topics(topics: Any = None) -> bool:
+    calls.append(sorted(topics))
+    return True
+
+
+async def slow_notify(level: float) -> str:
+    await asyncio.sleep(0.01)
+    return f"awaited {level}"
+
+
+def takes_float(level: float) -> float:
+    return level
+
+
+def takes_odom(msg: RosOdometry) -> float:
+    return float(msg.pose.pose.position.x)
+
+
+def takes_two(a: float, b: float) -> None:
+    pass
+
+
+def takes_untyped(x):  # type: ignore[no-untyped-def]
+    return x
+
+
+@pytest.fixture(autouse=True)
+def _clear_calls() -> None:
+    calls.clear()
+
+
+def test_plain_function_runs_with_args_and_kwargs() -> None:
+    """Action(f, args, kwargs).execute() calls f and returns its result."""
+    assert Action(notify, args=(3.0,), kwargs={"tag": "x"}).execute() is True
+    assert calls == [(3.0, "x")]
+
+
+def test_topic_builder_arguments_are_filled_from_the_triggering_data() -> None:
+    """An argument given as topic.msg.field is read from the cache at call time."""
+    action = Action(notify, args=(battery.msg.data,), kwargs={"tag": mode.msg.data})
+    ctx = ActionContext(topics={"/battery_level": RosFloat32(data=7.5), "/mode": RosString(data="auto")})
+    action.execute(ctx)
+    assert calls == [(7.5, "auto")]
+
+
+def test_missing_topic_argument_is_an_error_naming_the_action() -> None:
+    """No data on the argument's topic: MissingActionArgument naming action and topic, the function not called."""
+    with pytest.raises(MissingActionArgument, match=r"action 'test_action:notify'.*'/battery_level'"):
+        Action(notify, args=(battery.msg.data,)).execute(ActionContext(topics={}))
+    assert calls == []
+
+
+def test_topics_keyword_receives_the_cache() -> None:
+    """A callable with a `topics` parameter gets the whole topic cache."""
+    Action(with_topics).execute(ActionContext(topics={"/a": 1, "/b": 2}))
+    assert calls == [["/a", "/b"]]
+
+
+def test_coroutine_is_really_awaited() -> None:
+    """An async def action runs to completion on its own event loop and returns its value."""
+    assert Action(slow_notify, args=(2.0,)).execute() == "awaited 2.0"
+
+
+def test_conversion_feeds_the_only_float_field() -> None:
+    """Float32 -> a float parameter: the message's only float field is passed."""
+    action = Action(takes_float).converted_for(battery)
+    assert action.execute(ActionContext(topics={"/battery_level": RosFloat32(data=4.0)})) == 4.0
+
+
+def test_conversion_feeds_the_whole_message_for_its_type() -> None:
+    """A parameter annotated with the topic's message type gets the message."""
+    msg = RosOdometry()
+    msg.pose.pose.position.x = 2.5
+    action = Action(takes_odom).converted_for(odom)
+    assert action.execute(ActionContext(topics={"/odom": msg})) == 2.5
+
+
+@pytest.mark.parametrize(("fn", "topic", "fragment"), [
+    (takes_float, odom, "no float field"),
+    (takes_two, battery, "needs a, b: only one parameter"),
+    (takes_untyped, battery, "has no type annotation"),
+    (takes_odom, battery, "expects Odometry: no conversion from std_msgs/msg/Float32"),
+])
+def test_ambiguous_or_impossible_conversions_are_refused(fn: Any, topic: Topic, fragment: str) -> None:
+    """A conversion that is not unambiguous is refused, naming the choices."""
+    with pytest.raises(InvalidAction, match=fragment):
+        Action(fn).converted_for(topic)
+
+
+def test_ambiguous_conversion_names_the_candidate_fields() -> None:
+    """Several fields of the wanted kind: refused, listing them."""
+    topic = Topic(name="/twist", msg_type="geometry_msgs/msg/Vector3")
+    with pytest.raises(InvalidAction, match=r"several float fields \(x, y, z\)"):
+        Action(takes_float).converted_for(topic)
+
+
+def test_no_conversion_needed_leaves_the_action_alone() -> None:
+    """An action whose parameters are all given is returned as it is."""
+    action = Action(takes_float, args=(1.0,))
+    assert action.converted_for(battery) is action
+
+
+def test_function_action_round_trips_through_the_allowlist() -> None:
+    """A module-level function travels as module:function and loads only when allowlisted."""
+    action = Action(notify, args=(battery.msg.data,), kwargs={"tag": "low"})
+    text = action.to_json()
+    assert json.loads(text)["function"] == "test_action:notify"
+    with pytest.raises(SerializationError, match="not in the allowlist"):
+        Action.from_json(text)
+    restored = Action.from_json(text, allowed_functions={"test_action:notify"})
+    restored.execute(ActionContext(topics={"/battery_level": RosFloat32(data=1.0)}))
+    assert calls == [(1.0, "low")]
+
+
+def test_lambda_and_closure_cannot_cross_a_process_boundary() -> None:
+    """Serializing a lambda or a closure is a clear InvalidAction."""
+    with pytest.raises(InvalidAction, match="cannot cross a process boundary: it is a lambda"):
+        Action(lambda: True).to_dict()
+
+    def local() -> bool:
+        return True
+
+    with pytest.raises(InvalidAction, match="closure or a function defined inside a function"):
+        Action(local).to_dict()
+
+
+def test_non_json_argument_is_named() -> None:
+    """An argument that cannot be JSON is refused, naming the argument."""
+    with pytest.raises(InvalidAction, match=r"kwargs\['tag'\]: .*object"):
+        Action(notify, args=(1.0,), kwargs={"tag": object()}).to_dict()
+
+
+def test_builtin_actions_round_trip_by_name() -> None:
+    """Built-ins serialize by name with JSON arguments, messages and topics included."""
+    for action in (actions.log(msg="battery low"),
+                   actions.publish_message(topic=battery, msg=RosFloat32(data=3.0)),
+                   actions.stop(component="navigator"),
+                   actions.update_parameter(component="navigator", param_name="speed", new_value=0.5),
+                   actions.send_srv_request(srv_name="/reset", srv_type="std_srvs/srv/Trigger")):
+        restored = Action.from_json(action.to_json())
+        assert restored.kind == "builtin" and restored.name == action.name
+        assert restored.to_dict() == action.to_dict()
+    restored = Action.from_json(actions.publish_message(topic=battery, msg=RosFloat32(data=3.0)).to_json())
+    assert restored.kwargs["msg"] == RosFloat32(data=3.0) and restored.kwargs["topic"] == battery
+
+
+def test_component_method_reference_needs_binding() -> None:
+    """A component-method reference from JSON is unbound: executing it says to bind or dispatch it."""
+    ref = Action.component_method("navigator", "stop")
+    restored = Action.from_json(ref.to_json())
+    assert (restored.kind, restored.component, restored.name) == ("component", "navigator", "stop")
+    with pytest.raises(InvalidAction, match="bind it to the component"):
+        restored.execute()
+
+
+def test_fallbacks_round_trip() -> None:
+    """ComponentFallbacks serialize every level with its actions and max_retries."""
+    fbs = ComponentFallbacks(on_algorithm_fail=Fallback([Action.component_method("lidar", "reset"),
+                                                          actions.restart(component="lidar")], max_retries=3),
+                             on_giveup=actions.log(msg="gave up"))
+    data = json.loads(json.dumps(fbs.to_dict()))
+    restored = ComponentFallbacks.from_dict(data)
+    assert restored.to_dict() == fbs.to_dict()
+    assert restored.on_algorithm_fail is not None and restored.on_algorithm_fail.max_retries == 3
+
+
+@pytest.mark.parametrize(("mutate", "fragment"), [
+    (lambda d: d.update(kind="eval"), "unknown kind 'eval'"),
+    (lambda d: d.update(kind="builtin", name="os.system"), "unknown built-in action 'os.system'"),
+    (lambda d: d.update(kind="function", function="os:system"), "'os:system' is not in the allowlist"),
+    (lambda d: d.update(args="x"), "args: expected list"),
+    (lambda d: d.update(version=9), "reads version 1"),
+    (lambda d: d.update(args=[{"$msg": "os/msg/system"}]), "not of the form"),
+    (lambda d: d.update(args=[{"$field": {"topic": {"name": "/b", "msg_type": "std_msgs/msg/Float32"},
+                                          "path": ["__class__"]}}]), "no field '__class__'"),
+])
+def test_hostile_action_json_is_refused(mutate: Any, fragment: str) -> None:
+    """Hostile action JSON is a SerializationError naming the field; nothing is imported or run."""
+    data = Action.component_method("navigator", "stop").to_dict()
+    mutate(data)
+    with pytest.raises(SerializationError) as err:
+        Action.from_dict(data)
+    assert fragment in str(err.value)
+
+
+def test_action_refuses_non_callables() -> None:
+    """Action('stop') is an InvalidAction."""
+    with pytest.raises(InvalidAction, match="takes a callable"):
+        Action("stop")  # type: ignore[arg-type]

@@ -1,0 +1,69 @@
+"""HealthStatus (levels, sources, listeners) and BaseComponentConfig validation."""
+
+from __future__ import annotations
+
+import pytest
+
+from ros_sugar.core import BaseComponentConfig, HealthStatus, StatusLevel
+from ros_sugar.core.config import Backoff
+from ros_sugar.errors import InvalidConfig
+
+
+def test_levels_and_sources_and_clearing() -> None:
+    """Each setter sets its level and sources; set_healthy clears every source list."""
+    status = HealthStatus("lidar")
+    seen = []
+    status.subscribe(seen.append)
+    status.set_fail_algorithm(algorithm_names=["slam"])
+    assert status.level is StatusLevel.FAILURE_ALGORITHM_LEVEL and status.snapshot.algorithms == ("slam",)
+    status.set_fail_component()
+    assert status.snapshot.components == ("lidar",)  # defaults to the component itself
+    status.set_fail_system(topic_names=["/scan"], component_names=["driver"])
+    assert (status.snapshot.topics, status.snapshot.components) == (("/scan",), ("driver",))
+    status.set_failure(msg="??")
+    assert status.level is StatusLevel.GENERAL_FAILURE
+    status.set_healthy()
+    snap = status.snapshot
+    assert status.is_healthy and snap.topics == snap.components == snap.algorithms == () and snap.msg == ""
+    assert [s.level for s in seen] == [1, 2, 3, 4, 0]
+
+
+def test_listeners_hear_changes_only() -> None:
+    """Setting the same state twice notifies once."""
+    status = HealthStatus("x")
+    seen = []
+    status.subscribe(seen.append)
+    status.set_fail_algorithm(algorithm_names=["a"])
+    status.set_fail_algorithm(algorithm_names=["a"])
+    status.set_healthy()
+    status.set_healthy()
+    assert len(seen) == 2
+
+
+def test_source_names_must_be_strings() -> None:
+    """A non-string source is a TypeError."""
+    with pytest.raises(TypeError, match="algorithm_names must be strings"):
+        HealthStatus("x").set_fail_algorithm(algorithm_names=[1])  # type: ignore[list-item]
+
+
+@pytest.mark.parametrize(("kwargs", "fragment"), [
+    ({"loop_rate": 0}, "loop_rate must be a number > 0"),
+    ({"status_rate": -1}, "status_rate"),
+    ({"loop_rate": "fast"}, "loop_rate"),
+    ({"status_rate": 1.0, "heartbeat_timeout": 1.0}, "shorter than two heartbeats"),
+    ({"fallback_backoff": 3}, "fallback_backoff must be a Backoff"),
+    ({"fallback_backoff": {"initial": 1, "speed": 2}}, "fallback_backoff"),
+])
+def test_bad_config_is_named(kwargs: dict[str, object], fragment: str) -> None:
+    """Configuration outside its domain is an InvalidConfig naming the field."""
+    with pytest.raises(InvalidConfig, match=fragment):
+        BaseComponentConfig(**kwargs)  # type: ignore[arg-type]
+
+
+def test_config_round_trips_through_dict() -> None:
+    """to_dict/from_dict keep every field; unknown fields are refused."""
+    config = BaseComponentConfig(loop_rate=20, status_rate=10, heartbeat_timeout=0.5,
+                                 fallback_backoff=Backoff(initial=0.2, factor=3, max_delay=2))
+    assert BaseComponentConfig.from_dict(config.to_dict()) == config
+    with pytest.raises(InvalidConfig, match="unknown config field"):
+        BaseComponentConfig.from_dict({"loop_hz": 3})
