@@ -7,13 +7,16 @@ from collections.abc import Callable, Sequence
 
 import rclpy
 from rclpy.context import Context
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
 
-def spin_node(make_node: Callable[[Context], Node], args: Sequence[str] | None = None) -> int:
+def spin_node(make_node: Callable[[Context], Node], args: Sequence[str] | None = None, *,
+              multithreaded: bool = False) -> int:
     """Init a context from `args` (``--ros-args`` included), spin `make_node`'s node, return 0.
+
+    `multithreaded` spins on a MultiThreadedExecutor (components: a service call may wait).
 
     rclpy's signal handlers turn SIGINT and SIGTERM into a context shutdown; the spin then
     ends, and the node and context are torn down without rcl's "context is not valid" noise.
@@ -21,7 +24,7 @@ def spin_node(make_node: Callable[[Context], Node], args: Sequence[str] | None =
     context = Context()
     rclpy.init(args=list(sys.argv if args is None else args), context=context,
                signal_handler_options=SignalHandlerOptions.ALL)
-    executor = SingleThreadedExecutor(context=context)
+    executor = MultiThreadedExecutor(context=context) if multithreaded else SingleThreadedExecutor(context=context)
     node: Node | None = None
     try:
         node = make_node(context)

@@ -104,6 +104,9 @@ class BaseComponent(LifecycleNode):
             raise RuntimeError(f"component '{self.component_name}' already has a node")
         LifecycleNode.__init__(self, self.component_name, context=context, **node_kwargs)
         self._node_started = True
+        if self.get_name() != self.component_name:  # renamed by a `-r __node:=...` remap
+            self.component_name = self.health_status.component_name = self.get_name()
+        self._guard_change_state_service()
         self._fallbacks = bind_fallbacks(self._fallbacks, self)
         self._reentrant = ReentrantCallbackGroup()
         self._status_pub = self.create_publisher(ComponentStatus, f"{self.component_name}/status", 10)
@@ -232,6 +235,24 @@ class BaseComponent(LifecycleNode):
         if self._loop_timer is not None:
             self._loop_timer.cancel()
         return TransitionCallbackReturn.SUCCESS
+
+    def _guard_change_state_service(self) -> None:
+        """rclpy's ChangeState handler raises on a transition invalid in the current state, which
+        leaves the caller without an answer and stops the executor; answer success=False instead."""
+        service = self._service_change_state
+        handler = service.callback
+
+        def guarded(request: Any, response: Any) -> Any:
+            try:
+                return handler(request, response)
+            except Exception as exc:
+                self.get_logger().error(f"component '{self.component_name}': transition "
+                                        f"{request.transition.label or request.transition.id} refused in state "
+                                        f"{self.lifecycle_state}: {exc}")
+                response.success = False
+                return response
+
+        service.callback = guarded
 
     def _transition(self, name: str) -> bool:
         try:

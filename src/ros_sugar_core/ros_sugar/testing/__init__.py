@@ -4,6 +4,7 @@ Use from a package's ``test/conftest.py`` with ``from ros_sugar.testing.fixtures
 """
 
 from .processes import ChildProcesses, resolve_executable
+from .spinning import Recorder, Spinning
 from .waiting import wait_for
 
-__all__ = ["ChildProcesses", "resolve_executable", "wait_for"]
+__all__ = ["ChildProcesses", "Recorder", "Spinning", "resolve_executable", "wait_for"]

@@ -1,0 +1,232 @@
+"""A real BaseComponent in a real executor: loop, health on the status topic, fallbacks, execute_method."""
+
+from __future__ import annotations
+
+import json
+from typing import Any
+
+import pytest
+from rclpy.context import Context
+from rclpy.node import Node
+
+from ros_sugar.core import Action, Backoff, BaseComponentConfig, ComponentFallbacks, Fallback, StatusLevel
+from ros_sugar.core.base_component import BaseComponent
+from ros_sugar.errors import InvalidConfig
+from ros_sugar.testing import Recorder, Spinning, wait_for
+from ros_sugar.utils import component_action
+from ros_sugar_msgs.msg import ComponentStatus
+from ros_sugar_msgs.srv import ExecuteMethod
+
+FAST = BaseComponentConfig(loop_rate=50, status_rate=20, heartbeat_timeout=0.5,
+                           fallback_backoff=Backoff(initial=0.01, factor=2.0, max_delay=0.05))
+
+
+class Planner(BaseComponent):
+    """Fails its algorithm on the first step; reset never helps, reload does."""
+
+    def __init__(self, name: str, **kwargs: Any) -> None:
+        super().__init__(name, **kwargs)
+        self.steps = 0
+        self.calls: list[str] = []
+
+    def _execution_step(self) -> None:
+        self.steps += 1
+        if self.steps == 1:
+            self.health_status.set_fail_algorithm(algorithm_names=["planner"])
+
+    @component_action
+    def reset_algorithm(self) -> bool:
+        self.calls.append("reset")
+        return False
+
+    @component_action
+    def explode(self) -> bool:
+        """Always raises."""
+        self.calls.append("explode")
+        raise RuntimeError("boom")
+
+    @component_action
+    def reload(self) -> bool:
+        """Reload the planner."""
+        self.calls.append("reload")
+        return True
+
+    @component_action(active=True)
+    def drive(self, *, speed: float) -> bool:
+        self.calls.append(f"drive {speed}")
+        return True
+
+    @component_action
+    def weird_result(self) -> bool:
+        return object()  # type: ignore[return-value]
+
+    def not_an_action(self) -> bool:
+        return True
+
+
+class Crashy(BaseComponent):
+    def __init__(self, name: str, **kwargs: Any) -> None:
+        super().__init__(name, **kwargs)
+        self.steps = 0
+
+    def _execution_step(self) -> None:
+        self.steps += 1
+        raise ValueError("sensor value out of range")
+
+
+def _levels(recorder: Recorder) -> list[int]:
+    return [m.status for m in recorder.snapshot()]
+
+
+def test_failure_runs_fallbacks_in_order_then_status_is_healthy(ros_context: Context) -> None:
+    """Algorithm failure -> reset x2 (fail), explode (raises, counted as a failure), reload (True) -> HEALTHY."""
+    planner = Planner("planner", config=FAST)
+    planner.fallbacks = ComponentFallbacks(on_algorithm_fail=Fallback(
+        [Action(planner.reset_algorithm), Action(planner.explode), Action(planner.reload)], max_retries=2))
+    planner.init_node(context=ros_context)
+    probe = Node("probe", context=ros_context)
+    status = Recorder(probe, ComponentStatus, "/planner/status")
+    with Spinning(ros_context, planner, probe):
+        wait_for(lambda: status.snapshot(), 10.0, what="first heartbeat")
+        assert planner.start()
+        wait_for(lambda: "reload" in planner.calls, 10.0, what="reload to run")
+        wait_for(lambda: _levels(status)[-1] == ComponentStatus.STATUS_HEALTHY and
+                 ComponentStatus.STATUS_FAILURE_ALGORITHM_LEVEL in _levels(status), 10.0,
+                 what="HEALTHY after the algorithm failure on /planner/status")
+    planner.destroy_node()
+    probe.destroy_node()
+    assert planner.calls == ["reset", "reset", "explode", "explode", "reload"]
+    failure = next(m for m in status.snapshot() if m.status == ComponentStatus.STATUS_FAILURE_ALGORITHM_LEVEL)
+    assert list(failure.src_algorithms) == ["planner"]
+    assert planner.health_status.level is StatusLevel.HEALTHY
+
+
+def test_fallbacks_from_json_bind_to_the_component(ros_context: Context) -> None:
+    """Fallbacks read back from JSON (as in another process) reference and run the component's methods."""
+    planner = Planner("planner_json", config=FAST)
+    described = ComponentFallbacks(on_algorithm_fail=Fallback(Action.component_method("planner_json", "reload")))
+    planner.fallbacks = ComponentFallbacks.from_dict(json.loads(json.dumps(described.to_dict())))
+    planner.init_node(context=ros_context)
+    with Spinning(ros_context, planner):
+        assert planner.start()
+        wait_for(lambda: planner.calls == ["reload"] and planner.health_status.is_healthy, 10.0,
+                 what="the JSON fallback to run")
+    planner.destroy_node()
+
+
+def test_execution_step_exception_is_a_component_failure_and_the_loop_goes_on(ros_context: Context) -> None:
+    """A raising _execution_step is reported as FAILURE_COMPONENT_LEVEL naming the error; steps continue."""
+    crashy = Crashy("crashy", config=FAST)
+    crashy.init_node(context=ros_context)
+    probe = Node("probe", context=ros_context)
+    status = Recorder(probe, ComponentStatus, "/crashy/status")
+    with Spinning(ros_context, crashy, probe):
+        assert crashy.start()
+        wait_for(lambda: any(m.status == ComponentStatus.STATUS_FAILURE_COMPONENT_LEVEL
+                             for m in status.snapshot()), 10.0, what="component-level failure")
+        steps = crashy.steps
+        wait_for(lambda: crashy.steps >= steps + 3, 10.0, what="the loop to keep running")
+        assert crashy.lifecycle_state == "active"
+    crashy.destroy_node()
+    probe.destroy_node()
+    failure = next(m for m in status.snapshot() if m.status == ComponentStatus.STATUS_FAILURE_COMPONENT_LEVEL)
+    assert "sensor value out of range" in failure.msg and list(failure.src_components) == ["crashy"]
+    # the default fallback (broadcast_status forever) reports, it does not pretend to recover
+    assert crashy.health_status.level is StatusLevel.FAILURE_COMPONENT_LEVEL
+
+
+def test_heartbeat_is_published_while_inactive(ros_context: Context) -> None:
+    """The status heartbeat runs in every lifecycle state, not only ACTIVE."""
+    planner = Planner("idle", config=FAST)
+    planner.init_node(context=ros_context)
+    probe = Node("probe", context=ros_context)
+    status = Recorder(probe, ComponentStatus, "/idle/status")
+    with Spinning(ros_context, planner, probe):
+        assert planner._transition("configure") and planner.lifecycle_state == "inactive"
+        wait_for(lambda: len(status.snapshot()) >= 5, 10.0, what="five heartbeats while inactive")
+        assert planner.steps == 0
+    planner.destroy_node()
+    probe.destroy_node()
+    assert set(_levels(status)) == {ComponentStatus.STATUS_HEALTHY}
+
+
+class _Caller:
+    def __init__(self, node: Node, component: str) -> None:
+        self.client = node.create_client(ExecuteMethod, f"/{component}/execute_method")
+
+    def __call__(self, name: str, kwargs_json: str = "") -> Any:
+        assert self.client.wait_for_service(timeout_sec=10.0)
+        future = self.client.call_async(ExecuteMethod.Request(name=name, kwargs_json=kwargs_json))
+        return wait_for(lambda: future.result() if future.done() else None, 10.0, what=f"answer to {name}")
+
+
+@pytest.fixture
+def planner_service(ros_context: Context) -> Any:
+    planner = Planner("svc", config=FAST)
+    planner.init_node(context=ros_context)
+    probe = Node("caller", context=ros_context)
+    with Spinning(ros_context, planner, probe):
+        yield planner, _Caller(probe, "svc")
+    planner.destroy_node()
+    probe.destroy_node()
+
+
+def test_execute_method_calls_a_component_action(planner_service: Any) -> None:
+    """An allowed @component_action runs with kwargs from JSON; its result comes back as JSON."""
+    planner, call = planner_service
+    response = call("reload")
+    assert (response.success, response.error_msg, json.loads(response.response_json)) == (True, "", True)
+    assert planner.calls == ["reload"]
+
+
+@pytest.mark.parametrize(("name", "kwargs_json", "fragment"), [
+    ("not_an_action", "", "'not_an_action' is not a @component_action of component 'svc'"),
+    ("_execution_step", "", "is not a @component_action"),
+    ("destroy_node", "", "is not a @component_action"),
+    ("explode", "", "'explode' raised RuntimeError: boom"),
+    ("weird_result", "", "not JSON-serializable"),
+    ("reset_algorithm", "", "'reset_algorithm' returned False"),
+    ("reload", "{not json", "kwargs_json is not valid JSON"),
+    ("reload", "[1]", "must be a JSON object"),
+    ("reload", '{"x": 1}', "raised TypeError"),
+    ("drive", '{"speed": 1.0}', "needs component 'svc' active; it is unconfigured"),
+])
+def test_execute_method_refusals_and_errors(planner_service: Any, name: str, kwargs_json: str,
+                                            fragment: str) -> None:
+    """Anything but a well-called @component_action gets success=False and a clear error."""
+    _planner, call = planner_service
+    response = call(name, kwargs_json)
+    assert response.success is False
+    assert fragment in response.error_msg, response.error_msg
+
+
+def test_active_only_action_runs_once_active(planner_service: Any) -> None:
+    """@component_action(active=True) runs when the component is ACTIVE."""
+    planner, call = planner_service
+    assert planner.start()
+    assert call("drive", '{"speed": 0.5}').success
+    assert "drive 0.5" in planner.calls
+
+
+def test_actions_description_lists_every_component_action() -> None:
+    """The component lists its actions (built-ins included) with descriptions, as JSON."""
+    described = {d["function"]["name"]: d for d in json.loads(Planner.actions_description())}
+    assert {"reload", "explode", "drive", "start", "stop", "restart", "broadcast_status", "set_param"} <= set(described)
+    assert "not_an_action" not in described
+    assert described["reload"]["function"]["description"] == "Reload the planner."
+    assert described["drive"]["function"]["parameters"]["required"] == ["speed"]
+
+
+def test_fallbacks_are_read_only_once_the_node_started(ros_context: Context) -> None:
+    """Assigning fallbacks after init_node is refused; bad constructor input is named."""
+    planner = Planner("ro", config=FAST)
+    planner.init_node(context=ros_context)
+    try:
+        with pytest.raises(InvalidConfig, match="read-only once the node started"):
+            planner.fallbacks = ComponentFallbacks()
+    finally:
+        planner.destroy_node()
+    with pytest.raises(InvalidConfig, match="not a valid ROS node name"):
+        Planner("bad name")
+    with pytest.raises(InvalidConfig, match="config must be a BaseComponentConfig"):
+        Planner("x", config={"loop_rate": 3})
