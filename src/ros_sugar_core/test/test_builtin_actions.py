@@ -58,7 +58,7 @@ def test_log_writes_the_message(rig: Any, capfd: pytest.CaptureFixture[str]) -> 
 
 def test_publish_message_publishes_through_a_prepared_publisher(rig: Any, ros_context: Context) -> None:
     """publish_message: prepared once (publisher made), then each run publishes the message."""
-    _driver, monitor, ctx = rig
+    _driver, _monitor, ctx = rig
     topic = Topic(name="/sugar_test/cmd", msg_type=Float32, qos_profile=QoSConfig(durability="transient_local"))
     listener = Node("listener", context=ros_context)
     received = Recorder(listener, RosFloat32, "/sugar_test/cmd")
@@ -136,7 +136,7 @@ def test_send_srv_request_calls_the_service(rig: Any, ros_context: Context) -> N
 @pytest.mark.parametrize("by_name", [False, True], ids=["local", "execute_method_service"])
 def test_broadcast_status_publishes_the_status_now(rig: Any, ros_context: Context, by_name: bool) -> None:
     """broadcast_status makes the component publish its status at once (no heartbeat runs here)."""
-    driver, monitor, ctx = rig
+    driver, _monitor, ctx = rig
     listener = Node("status_listener", context=ros_context)
     status = Recorder(listener, ComponentStatus, "/driver/status")
     with Spinning(ros_context, listener):
