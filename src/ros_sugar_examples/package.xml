@@ -10,6 +10,7 @@
   <depend>ros_sugar_monitor</depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>std_msgs</exec_depend>
+  <exec_depend>ros_sugar_msgs</exec_depend>
   <test_depend>python3-pytest</test_depend>
 
   <export>

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import threading
 from typing import Any
 
 import pytest
@@ -230,3 +231,41 @@ def test_fallbacks_are_read_only_once_the_node_started(ros_context: Context) -> 
         Planner("bad name")
     with pytest.raises(InvalidConfig, match="config must be a BaseComponentConfig"):
         Planner("x", config={"loop_rate": 3})
+
+
+def test_active_only_action_called_directly_outside_active_returns_false(ros_context: Context) -> None:
+    """Calling an active=True action on an inactive component refuses it: False, and the body does not run."""
+    planner = Planner("direct", config=FAST)
+    planner.init_node(context=ros_context)
+    try:
+        assert planner.drive(speed=1.0) is False
+        assert planner.calls == []
+    finally:
+        planner.destroy_node()
+
+
+def test_hanging_fallback_action_times_out_and_the_chain_moves_on(ros_context: Context) -> None:
+    """A fallback action that never returns is counted failed after action_timeout; the next one recovers."""
+    release = threading.Event()
+
+    class Hanging(Planner):
+        @component_action
+        def hang(self) -> bool:
+            self.calls.append("hang")
+            release.wait(30.0)
+            return True  # too late: the attempt already timed out
+
+    config = BaseComponentConfig(loop_rate=50, status_rate=20, heartbeat_timeout=0.5, action_timeout=0.3,
+                                 fallback_backoff=Backoff(initial=0.01, max_delay=0.05))
+    comp = Hanging("hanging", config=config)
+    comp.fallbacks = ComponentFallbacks(on_algorithm_fail=Fallback([Action(comp.hang), Action(comp.reload)],
+                                                                   max_retries=1))
+    comp.init_node(context=ros_context)
+    try:
+        with Spinning(ros_context, comp):
+            assert comp.start()
+            wait_for(lambda: comp.calls == ["hang", "reload"] and comp.health_status.is_healthy, 10.0,
+                     what="reload after the hanging action timed out")
+    finally:
+        release.set()
+        comp.destroy_node()

@@ -11,3 +11,5 @@ def test_demo_exits_zero(processes: ChildProcesses) -> None:
     out, _ = proc.communicate(timeout=120)
     assert proc.returncode == 0, out
     assert "monitor exited with 0" in out, out
+    assert "HEALTHY -> ALGORITHM FAILURE -> HEALTHY (after 3 resets and a restart)" in out, out
+    assert "event 'low_battery' fired" in out and "navigator is inactive" in out, out
