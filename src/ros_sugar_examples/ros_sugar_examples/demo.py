@@ -27,8 +27,17 @@ from rclpy.node import Node
 from std_msgs.msg import Float32 as RosFloat32
 
 from ros_sugar import actions
-from ros_sugar.core import (Action, ActionContext, Backoff, BaseComponentConfig, ComponentFallbacks, Event,
-                            EventIndex, Fallback, TopicCache)
+from ros_sugar.core import (
+    Action,
+    ActionContext,
+    Backoff,
+    BaseComponentConfig,
+    ComponentFallbacks,
+    Event,
+    EventIndex,
+    Fallback,
+    TopicCache,
+)
 from ros_sugar.io import Topic
 from ros_sugar.io.supported_types import Float32
 from ros_sugar.testing import ChildProcesses, Recorder, Spinning, wait_for
