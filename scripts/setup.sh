@@ -60,7 +60,9 @@ fi
 
 # --- colcon build, skipped when no source file changed since the last good build --------------
 BUILT=$ROOT/install/.sugar-built
-sources=$(find src colcon.meta -type f -newer "$BUILT" 2>/dev/null | head -1 || true)
+# (caches that running the tests writes into src/ do not count as changes)
+sources=$(find src colcon.meta \( -name __pycache__ -o -name .hypothesis -o -name .pytest_cache \
+          -o -name '*.egg-info' \) -prune -o -type f -newer "$BUILT" -print 2>/dev/null | head -1 || true)
 if [ ! -f "$BUILT" ] || [ -n "$sources" ]; then
   step "colcon build"
   export AMENT_PREFIX_PATH=$VENV CMAKE_PREFIX_PATH=$VENV PATH=$VENV/bin:$PATH
