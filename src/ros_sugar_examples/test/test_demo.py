@@ -8,7 +8,8 @@ from ros_sugar.testing import ChildProcesses
 def test_demo_exits_zero(processes: ChildProcesses) -> None:
     """The demo executable finishes on its own with exit code 0 and reports the monitor's exit."""
     proc = processes.run_ros("ros_sugar_examples", "demo")
-    out, _ = proc.communicate(timeout=120)
+    proc.wait(timeout=120)
+    out = processes.output(proc)
     assert proc.returncode == 0, out
     assert "monitor exited with 0" in out, out
     assert "HEALTHY -> ALGORITHM FAILURE -> HEALTHY (after 3 resets and a restart)" in out, out

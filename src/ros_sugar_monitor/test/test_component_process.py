@@ -55,6 +55,6 @@ def test_lifecycle_driven_from_another_process(ros_context: Context, processes: 
     manager.destroy_node()
     assert {m.status for m in status.snapshot()} == {ComponentStatus.STATUS_HEALTHY}
     code = processes.stop(proc, signal.SIGTERM)
-    output = proc.stdout.read() if proc.stdout else ""
+    output = processes.output(proc)
     assert code == 0, output
     assert "Traceback" not in output, output

@@ -36,10 +36,10 @@ def test_executable_joins_graph_and_exits_zero_on_signal(
     try:
         wait_for(lambda: node_name in _node_names(probe) or proc.poll() is not None, 20.0,
                  what=f"node '{node_name}' in the graph")
-        assert proc.poll() is None, proc.stdout.read() if proc.stdout else ""
+        assert proc.poll() is None, processes.output(proc)
     finally:
         probe.destroy_node()
     code = processes.stop(proc, sig)
-    output = proc.stdout.read() if proc.stdout else ""
+    output = processes.output(proc)
     assert code == 0, output
     assert "Traceback" not in output and "context is not valid" not in output, output

@@ -104,6 +104,7 @@ class BaseComponent(LifecycleNode):
             raise RuntimeError(f"component '{self.component_name}' already has a node")
         LifecycleNode.__init__(self, self.component_name, context=context, **node_kwargs)
         self._node_started = True
+        self._alive = True  # until destroy_node: status changes after it are not published
         if self.get_name() != self.component_name:  # renamed by a `-r __node:=...` remap
             self.component_name = self.health_status.component_name = self.get_name()
         self._guard_change_state_service()
@@ -111,7 +112,7 @@ class BaseComponent(LifecycleNode):
         self._reentrant = ReentrantCallbackGroup()
         self._status_pub = self.create_publisher(ComponentStatus, f"{self.component_name}/status", 10)
         self._heartbeat = self.create_timer(1.0 / self.config.status_rate, self.broadcast_status)
-        self.health_status.subscribe(self._on_status_change)
+        self.health_status.subscribe(self._publish_status)
         self.create_service(ExecuteMethod, f"{self.component_name}/execute_method", self._on_execute_method,
                             callback_group=self._reentrant)
         self._workers = ThreadPoolExecutor(max_workers=2, thread_name_prefix=f"{self.component_name}-actions")
@@ -128,6 +129,7 @@ class BaseComponent(LifecycleNode):
 
     def destroy_node(self) -> None:
         if self._node_started:
+            self._alive = False
             self._workers.shutdown(wait=False, cancel_futures=True)
         super().destroy_node()
 
@@ -150,8 +152,8 @@ class BaseComponent(LifecycleNode):
         msg.header.stamp = self.get_clock().now().to_msg()
         return msg
 
-    def _on_status_change(self, state: StatusSnapshot) -> None:
-        if self.context.ok():
+    def _publish_status(self, state: StatusSnapshot) -> None:
+        if self._alive and self.context.ok():
             self._status_pub.publish(self._status_msg(state))
 
     # --- fallback chain --------------------------------------------------------------------------
@@ -292,8 +294,7 @@ class BaseComponent(LifecycleNode):
     @component_action
     def broadcast_status(self) -> None:
         """Publish the component's health now (it does not recover anything: returns None)."""
-        if self.context.ok():
-            self._status_pub.publish(self._status_msg(self.health_status.snapshot))
+        self._publish_status(self.health_status.snapshot)
 
     @component_action
     def set_param(self, param_name: str, new_value: Any) -> bool:

@@ -5,8 +5,10 @@ from __future__ import annotations
 import os
 import signal
 import subprocess
+import tempfile
 from collections.abc import Sequence
 from pathlib import Path
+from typing import IO, Any
 
 
 def resolve_executable(package: str, executable: str) -> Path:
@@ -20,31 +22,36 @@ def resolve_executable(package: str, executable: str) -> Path:
 
 
 class ChildProcesses:
-    """Owns the processes a test starts; `reap()` stops every one still running.
+    """Owns the processes a test (or the demo) starts; `reap()` stops every one still running.
 
-    Each child gets its own process group, so a child's own children are stopped with it.
+    Each child gets its own process group, so that its own children stop with it, and writes
+    stdout and stderr to a temporary file (a pipe nobody reads would block a chatty child);
+    `output(proc)` reads it.
     """
 
     def __init__(self) -> None:
-        self._procs: list[subprocess.Popen[str]] = []
+        self._procs: list[tuple[subprocess.Popen[bytes], IO[bytes]]] = []
 
-    def start(self, argv: Sequence[str | os.PathLike[str]], **popen: object) -> subprocess.Popen[str]:
-        proc: subprocess.Popen[str] = subprocess.Popen(  # type: ignore[call-overload]
-            [os.fspath(a) for a in argv],
-            stdout=subprocess.PIPE,
-            stderr=subprocess.STDOUT,
-            text=True,
-            start_new_session=True,
-            **popen,
-        )
-        self._procs.append(proc)
+    def start(self, argv: Sequence[str | os.PathLike[str]], **popen: Any) -> subprocess.Popen[bytes]:
+        log = tempfile.TemporaryFile()
+        proc = subprocess.Popen([os.fspath(a) for a in argv], stdout=log, stderr=subprocess.STDOUT,
+                                stdin=subprocess.DEVNULL, start_new_session=True, **popen)
+        self._procs.append((proc, log))
         return proc
 
-    def run_ros(self, package: str, executable: str, *args: str, **popen: object) -> subprocess.Popen[str]:
+    def run_ros(self, package: str, executable: str, *args: str, **popen: Any) -> subprocess.Popen[bytes]:
         return self.start([resolve_executable(package, executable), *args], **popen)
 
+    def output(self, proc: subprocess.Popen[bytes]) -> str:
+        """Everything `proc` has written so far."""
+        for p, log in self._procs:
+            if p is proc:
+                log.seek(0)
+                return log.read().decode(errors="replace")
+        raise ValueError(f"process {proc.pid} was not started here")
+
     @staticmethod
-    def stop(proc: subprocess.Popen[str], sig: int = signal.SIGINT, timeout: float = 10.0) -> int:
+    def stop(proc: subprocess.Popen[bytes], sig: int = signal.SIGINT, timeout: float = 10.0) -> int:
         """Send `sig` to the child's group, wait up to `timeout`, then SIGKILL. Returns the exit code."""
         if proc.poll() is None:
             try:
@@ -59,8 +66,7 @@ class ChildProcesses:
         return proc.returncode
 
     def reap(self) -> None:
-        for proc in self._procs:
+        for proc, log in self._procs:
             self.stop(proc)
-            if proc.stdout is not None:
-                proc.stdout.close()
+            log.close()
         self._procs.clear()
