@@ -12,7 +12,7 @@ from rclpy.node import Node
 
 from ros_sugar.core import Action, Backoff, BaseComponentConfig, ComponentFallbacks, Fallback, StatusLevel
 from ros_sugar.core.base_component import BaseComponent
-from ros_sugar.errors import InvalidConfig
+from ros_sugar.errors import InvalidAction, InvalidConfig
 from ros_sugar.testing import Recorder, Spinning, wait_for
 from ros_sugar.utils import component_action
 from ros_sugar_msgs.msg import ComponentStatus
@@ -269,3 +269,15 @@ def test_hanging_fallback_action_times_out_and_the_chain_moves_on(ros_context: C
     finally:
         release.set()
         comp.destroy_node()
+
+
+def test_binding_a_reference_needs_a_component_action() -> None:
+    """A method reference from JSON binds only to a @component_action of that component."""
+    planner = Planner("binder", config=FAST)
+    bound = Action.component_method("binder", "reload").bind(planner)
+    assert bound.method == planner.reload and bound.label == "binder.reload"
+    for name in ("not_an_action", "destroy_node", "__class__", "_execution_step", "missing"):
+        with pytest.raises(InvalidAction, match=f"no @component_action '{name}'"):
+            Action.component_method("binder", name).bind(planner)
+    with pytest.raises(InvalidAction, match="cannot be bound to component 'binder'"):
+        Action.component_method("other", "reload").bind(planner)

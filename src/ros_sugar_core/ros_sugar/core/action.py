@@ -153,10 +153,10 @@ class Action:
         """This component-method reference bound to the local `component` instance."""
         if self.kind != "component" or component.component_name != self.component:
             raise InvalidAction(f"action '{self.label}' cannot be bound to component '{component.component_name}'")
-        method = getattr(component, self.name, None)
-        if method is None or not callable(method):
-            raise InvalidAction(f"component '{self.component}' has no method '{self.name}'")
-        return Action(method, self.args, self.kwargs)
+        if self.name.startswith("_") or not getattr(getattr(type(component), self.name, None),
+                                                     "_is_component_action", False):
+            raise InvalidAction(f"component '{self.component}' has no @component_action '{self.name}'")
+        return Action(getattr(component, self.name), self.args, self.kwargs)
 
     # --- execution ---------------------------------------------------------------------------
     def prepare(self, context: ActionContext) -> None:
