@@ -281,3 +281,24 @@ def test_binding_a_reference_needs_a_component_action() -> None:
             Action.component_method("binder", name).bind(planner)
     with pytest.raises(InvalidAction, match="cannot be bound to component 'binder'"):
         Action.component_method("other", "reload").bind(planner)
+
+
+def test_status_is_published_at_once_on_change(ros_context: Context) -> None:
+    """With no heartbeat due for minutes, a health change still reaches <name>/status at once."""
+    quiet = BaseComponentConfig(status_rate=0.01, heartbeat_timeout=300.0)
+    planner = Planner("quiet", config=quiet)
+    planner.init_node(context=ros_context)
+    probe = Node("probe", context=ros_context)
+    status = Recorder(probe, ComponentStatus, "/quiet/status")
+    with Spinning(ros_context, planner, probe):
+        wait_for(lambda: planner._status_pub.get_subscription_count() > 0, 10.0, what="status subscriber")
+        planner.health_status.set_fail_system(topic_names=["/scan"], component_names=["lidar"])
+        wait_for(lambda: status.snapshot(), 10.0, what="the change on /quiet/status")
+        planner.health_status.set_healthy()
+        wait_for(lambda: len(status.snapshot()) == 2, 10.0, what="the recovery on /quiet/status")
+    planner.destroy_node()
+    probe.destroy_node()
+    failure, healthy = status.snapshot()
+    assert failure.status == ComponentStatus.STATUS_FAILURE_SYSTEM_LEVEL
+    assert (list(failure.src_topics), list(failure.src_components)) == (["/scan"], ["lidar"])
+    assert healthy.status == ComponentStatus.STATUS_HEALTHY and list(healthy.src_topics) == []

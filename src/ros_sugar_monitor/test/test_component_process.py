@@ -24,7 +24,8 @@ def _call(client: Any, request: Any) -> Any:
 
 
 def test_lifecycle_driven_from_another_process(ros_context: Context, processes: ChildProcesses) -> None:
-    """configure/activate/deactivate via ChangeState, state via GetState, health on /lidar/status; exits 0."""
+    """configure/activate/deactivate/cleanup/shutdown via ChangeState, state via GetState, health on
+    /lidar/status, an invalid transition refused with an answer; SIGTERM then exits 0."""
     proc = processes.run_ros("ros_sugar_monitor", "component", "--ros-args", "-r", "__node:=lidar")
     manager = Node("manager", context=ros_context)
     change = manager.create_client(ChangeState, "/lidar/change_state")
@@ -52,6 +53,7 @@ def test_lifecycle_driven_from_another_process(ros_context: Context, processes: 
                          ExecuteMethod.Request(name="stop"))
         assert response.success and state() == "inactive"
         wait_for(lambda: len(status.snapshot()) >= 3, 10.0, what="heartbeats from the component process")
+        assert transition(Transition.TRANSITION_INACTIVE_SHUTDOWN) and state() == "finalized"
     manager.destroy_node()
     assert {m.status for m in status.snapshot()} == {ComponentStatus.STATUS_HEALTHY}
     code = processes.stop(proc, signal.SIGTERM)
