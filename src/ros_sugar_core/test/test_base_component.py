@@ -295,10 +295,12 @@ def test_status_is_published_at_once_on_change(ros_context: Context) -> None:
         planner.health_status.set_fail_system(topic_names=["/scan"], component_names=["lidar"])
         wait_for(lambda: status.snapshot(), 10.0, what="the change on /quiet/status")
         planner.health_status.set_healthy()
-        wait_for(lambda: len(status.snapshot()) == 2, 10.0, what="the recovery on /quiet/status")
+        # (the default fallback may broadcast the failure again meanwhile)
+        wait_for(lambda: status.snapshot()[-1].status == ComponentStatus.STATUS_HEALTHY, 10.0,
+                 what="the recovery on /quiet/status")
     planner.destroy_node()
     probe.destroy_node()
-    failure, healthy = status.snapshot()
+    failure, healthy = status.snapshot()[0], status.snapshot()[-1]
     assert failure.status == ComponentStatus.STATUS_FAILURE_SYSTEM_LEVEL
     assert (list(failure.src_topics), list(failure.src_components)) == (["/scan"], ["lidar"])
     assert healthy.status == ComponentStatus.STATUS_HEALTHY and list(healthy.src_topics) == []
