@@ -25,11 +25,6 @@ class TopicCache(Mapping[str, Any]):
         self.received[topic_name] = self.clock() if received_at is None else received_at
         self.messages[topic_name] = msg
 
-    def age(self, topic_name: str, now: float | None = None) -> float | None:
-        """Seconds since `topic_name`'s message arrived, None if none has."""
-        t = self.received.get(topic_name)
-        return None if t is None else (self.clock() if now is None else now) - t
-
     def __getitem__(self, topic_name: str) -> Any:
         return self.messages[topic_name]
 

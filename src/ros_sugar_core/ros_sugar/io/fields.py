@@ -40,10 +40,6 @@ class FieldType:
     float32: bool = False  # a float stored at single precision
     numpy: bool = False  # values come out of a numpy array (numpy scalars, numpy.bool_ comparisons)
 
-    @property
-    def is_scalar(self) -> bool:
-        return self.kind not in (Kind.MESSAGE, Kind.SEQUENCE)
-
 
 def message_field_type(msg_class: type) -> FieldType:
     return FieldType(Kind.MESSAGE, type_name(msg_class), msg_class=msg_class)

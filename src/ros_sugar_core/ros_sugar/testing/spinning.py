@@ -27,9 +27,6 @@ class Spinning:
         except ExternalShutdownException:
             pass
 
-    def add(self, node: Any) -> None:
-        self.executor.add_node(node)
-
     def close(self) -> None:
         self.executor.shutdown(timeout_sec=5.0)
         self._thread.join(timeout=5.0)
