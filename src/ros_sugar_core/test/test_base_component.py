@@ -9,10 +9,13 @@ from typing import Any
 import pytest
 from rclpy.context import Context
 from rclpy.node import Node
+from std_msgs.msg import Float32 as RosFloat32
 
 from ros_sugar.core import Action, Backoff, BaseComponentConfig, ComponentFallbacks, Fallback, StatusLevel
 from ros_sugar.core.base_component import BaseComponent
 from ros_sugar.errors import InvalidAction, InvalidConfig
+from ros_sugar.io import Topic
+from ros_sugar.io.supported_types import Float32
 from ros_sugar.testing import Recorder, Spinning, wait_for
 from ros_sugar.utils import component_action
 from ros_sugar_msgs.msg import ComponentStatus
@@ -304,3 +307,34 @@ def test_status_is_published_at_once_on_change(ros_context: Context) -> None:
     assert failure.status == ComponentStatus.STATUS_FAILURE_SYSTEM_LEVEL
     assert (list(failure.src_topics), list(failure.src_components)) == (["/scan"], ["lidar"])
     assert healthy.status == ComponentStatus.STATUS_HEALTHY and list(healthy.src_topics) == []
+
+
+class Echo(BaseComponent):
+    """Republishes its input's latest value, doubled, on its output while ACTIVE."""
+
+    def _execution_step(self) -> None:
+        msg = self.topics.get("/echo_in")
+        if msg is not None:
+            self.publishers_dict["/echo_out"].publish(RosFloat32(data=msg.data * 2))
+
+
+def test_inputs_are_cached_and_outputs_published_while_configured(ros_context: Context) -> None:
+    """inputs fill component.topics, outputs get publishers on configure; cleanup removes both."""
+    echo = Echo("echo", config=FAST, inputs=[Topic(name="/echo_in", msg_type=Float32)],
+                outputs=[Topic(name="/echo_out", msg_type=Float32)])
+    echo.init_node(context=ros_context)
+    probe = Node("probe", context=ros_context)
+    out = Recorder(probe, RosFloat32, "/echo_out")
+    pub = probe.create_publisher(RosFloat32, "/echo_in", 10)
+    with Spinning(ros_context, echo, probe):
+        assert echo.start()
+        wait_for(lambda: pub.get_subscription_count() > 0, 10.0, what="echo subscribed to its input")
+        pub.publish(RosFloat32(data=1.5))
+        wait_for(lambda: any(m.data == 3.0 for m in out.snapshot()), 10.0, what="the doubled value")
+        assert echo.stop() and echo._transition("cleanup")
+        assert echo.publishers_dict == {}
+        wait_for(lambda: pub.get_subscription_count() == 0, 10.0, what="the input subscription to go")
+    echo.destroy_node()
+    probe.destroy_node()
+    with pytest.raises(InvalidConfig, match="inputs must be Topics"):
+        Echo("bad", inputs=["/echo_in"])  # type: ignore[list-item]

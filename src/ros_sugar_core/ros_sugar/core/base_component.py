@@ -73,7 +73,8 @@ class BaseComponent(LifecycleNode):
         self.outputs = list(outputs or [])
         self.health_status = HealthStatus(component_name)
         self.topics = TopicCache()  # latest message of each input
-        self.publishers_dict: dict[str, Any] = {}
+        self.publishers_dict: dict[str, Any] = {}  # output topic name -> publisher, while configured
+        self._input_subscriptions: list[Any] = []
         self._node_started = False
         self._fallbacks = self._with_default(fallbacks)
 
@@ -200,8 +201,8 @@ class BaseComponent(LifecycleNode):
 
     def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
         for topic in self.inputs:
-            self.create_subscription(topic.msg_type, topic.name, self._cache_input(topic.name),
-                                     topic.qos_profile.to_profile())
+            self._input_subscriptions.append(self.create_subscription(
+                topic.msg_type, topic.name, self._cache_input(topic.name), topic.qos_profile.to_profile()))
         for topic in self.outputs:
             self.publishers_dict[topic.name] = self.create_publisher(topic.msg_type, topic.name,
                                                                      topic.qos_profile.to_profile())
@@ -226,8 +227,9 @@ class BaseComponent(LifecycleNode):
         return TransitionCallbackReturn.SUCCESS
 
     def on_cleanup(self, state: LifecycleState) -> TransitionCallbackReturn:
-        for sub in list(self.subscriptions):
+        for sub in self._input_subscriptions:
             self.destroy_subscription(sub)
+        self._input_subscriptions.clear()
         for pub in self.publishers_dict.values():
             self.destroy_publisher(pub)
         self.publishers_dict.clear()
