@@ -12,15 +12,29 @@ colcon test --event-handlers console_direct+ --return-code-on-test-failure \
 rc=$?
 colcon test-result --verbose
 result_rc=$?
-status=0
-for pkg in $(colcon list --names-only --base-paths src); do
-  [ -f "src/$pkg/setup.py" ] || continue
-  xml=build/$pkg/pytest.xml
-  if [ ! -f "$xml" ]; then
-    echo "test: $pkg produced no pytest report" >&2; status=1; continue
-  fi
-  count=$(python3 -c "import sys, xml.etree.ElementTree as E; r=E.parse(sys.argv[1]).getroot(); s=r if r.tag=='testsuite' else r.find('testsuite'); print(int(s.get('tests', 0)) - int(s.get('skipped', 0)))" "$xml")
-  echo "test: $pkg ran $count tests"
-  [ "$count" -gt 0 ] || { echo "test: $pkg ran no test" >&2; status=1; }
-done
+# per package: a report must exist and count at least one test; then one closing line for all
+python3 - "$(colcon list --names-only --base-paths src | tr '\n' ' ')" <<'PY'
+import os, sys, xml.etree.ElementTree as E
+passed = failed = skipped = 0
+missing = False
+for pkg in sys.argv[1].split():
+    if not os.path.exists(f"src/{pkg}/setup.py"):
+        continue  # not a Python package
+    path = f"build/{pkg}/pytest.xml"
+    if not os.path.exists(path):
+        print(f"test: {pkg} produced no pytest report", file=sys.stderr)
+        missing = True
+        continue
+    root = E.parse(path).getroot()
+    suite = root if root.tag == "testsuite" else root.find("testsuite")
+    n, f, e, s = (int(suite.get(k, 0)) for k in ("tests", "failures", "errors", "skipped"))
+    print(f"test: {pkg} ran {n - s} tests")
+    if n - s == 0:
+        print(f"test: {pkg} ran no test", file=sys.stderr)
+        missing = True
+    passed, failed, skipped = passed + n - f - e - s, failed + f + e, skipped + s
+print(f"{passed} passed, {failed} failed, {skipped} skipped")
+sys.exit(1 if missing else 0)
+PY
+status=$?
 [ $rc -eq 0 ] && [ $result_rc -eq 0 ] && [ $status -eq 0 ]
