@@ -12,8 +12,12 @@ step() { echo "setup: $*"; }
 
 # --- prerequisites, named with the Debian package that provides them ---------------------------
 command -v "$PY" >/dev/null || die "no '$PY' on PATH: install python3 (apt-get install python3)"
-"$PY" -c 'import sys; sys.exit(sys.version_info[:2] not in ((3, 11), (3, 12)))' \
-  || die "$("$PY" --version 2>&1) found: the ROS 2 Jazzy wheels need CPython 3.11 or 3.12"
+version=$("$PY" -c 'import sys; print("%d.%d" % sys.version_info[:2])' 2>/dev/null || true)
+case "$version" in
+  3.11|3.12) ;;
+  "") die "'$PY' does not run: install python3 (apt-get install python3), or set PYTHON=/path/to/python3.11" ;;
+  *) die "Python $version found: the ROS 2 Jazzy wheels need CPython 3.11 or 3.12 (set PYTHON=...)" ;;
+esac
 "$PY" -c 'import venv, ensurepip' 2>/dev/null \
   || die "'$PY -m venv' cannot work (no ensurepip): apt-get install python3-venv"
 command -v cmake >/dev/null || die "no 'cmake' on PATH: apt-get install cmake"

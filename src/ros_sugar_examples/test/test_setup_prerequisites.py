@@ -58,7 +58,21 @@ def test_python_without_venv_is_named(tmp_path: Path) -> None:
 def test_wrong_python_version_is_named(tmp_path: Path) -> None:
     """A Python other than 3.11/3.12 is refused, naming what the wheels need."""
     fake = tmp_path / "python3"
-    fake.write_text('#!/bin/sh\ncase "$1" in --version) echo "Python 3.9.2";; *) exit 1;; esac\n')
+    fake.write_text('#!/bin/sh\ncase "$1" in -c) echo "3.9";; *) exit 1;; esac\n')
     fake.chmod(0o755)
     result = _run_setup(_bin_dir(tmp_path, ["cmake", "cc", "c++"]), str(fake))
-    assert result.returncode == 1 and "need CPython 3.11 or 3.12" in result.stderr, result.stderr
+    assert result.returncode == 1 and "Python 3.9 found: the ROS 2 Jazzy wheels need CPython 3.11 or 3.12" \
+        in result.stderr, result.stderr
+
+
+@pytest.mark.skipif(not SETUP.exists(), reason="run from the workspace's source tree")
+def test_python_that_does_not_run_is_named(tmp_path: Path) -> None:
+    """A PYTHON that is missing, or present but broken, is named as such."""
+    bin_dir = _bin_dir(tmp_path, ["cmake", "cc", "c++"])
+    result = _run_setup(bin_dir, str(tmp_path / "no-such-python"))
+    assert result.returncode == 1 and "on PATH: install python3" in result.stderr, result.stderr
+    broken = tmp_path / "python3"
+    broken.write_text("#!/bin/sh\nexit 127\n")
+    broken.chmod(0o755)
+    result = _run_setup(bin_dir, str(broken))
+    assert result.returncode == 1 and "does not run" in result.stderr, result.stderr
