@@ -195,16 +195,19 @@ for _verb in ("start", "stop", "restart"):
 
 def start(*, component: Any) -> Action:
     """Bring `component` (an instance or a name) to ACTIVE, configuring it first if needed."""
+    _component_name(component)  # validate now, not when the event fires
     return Action.builtin_action("start", component=component)
 
 
 def stop(*, component: Any) -> Action:
     """Bring `component` to INACTIVE."""
+    _component_name(component)  # validate now, not when the event fires
     return Action.builtin_action("stop", component=component)
 
 
 def restart(*, component: Any) -> Action:
     """Deactivate, clean up, configure and activate `component` again."""
+    _component_name(component)  # validate now, not when the event fires
     return Action.builtin_action("restart", component=component)
 
 
@@ -231,6 +234,7 @@ register_builtin(Builtin("update_parameter", _update_parameter))
 
 def update_parameter(*, component: Any, param_name: str, new_value: Any) -> Action:
     """Set ROS parameter `param_name` of `component` to `new_value`."""
+    _component_name(component)
     if not isinstance(param_name, str) or not param_name:
         raise InvalidAction(f"update_parameter: param_name must be a non-empty str, got {param_name!r}")
     return Action.builtin_action("update_parameter", component=component, param_name=param_name,
@@ -290,6 +294,7 @@ register_builtin(Builtin("broadcast_status", _broadcast))
 
 def broadcast_status(*, component: Any) -> Action:
     """Make `component` publish its health now (a report, not a recovery: returns None)."""
+    _component_name(component)  # validate now, not when the event fires
     return Action.builtin_action("broadcast_status", component=component)
 
 

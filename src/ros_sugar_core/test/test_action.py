@@ -214,6 +214,19 @@ def test_hostile_action_json_is_refused(mutate: Any, fragment: str) -> None:
     assert fragment in str(err.value)
 
 
+def test_builtins_validate_their_arguments_when_built() -> None:
+    """A built-in given a non-component, or a bad parameter name, fails when the recipe is written."""
+    for build in (lambda: actions.stop(component=3), lambda: actions.start(component=None),
+                  lambda: actions.broadcast_status(component=[]),
+                  lambda: actions.update_parameter(component=object(), param_name="x", new_value=1)):
+        with pytest.raises(InvalidAction, match="expected a component"):
+            build()
+    with pytest.raises(InvalidAction, match="param_name must be a non-empty str"):
+        actions.update_parameter(component="nav", param_name="", new_value=1)
+    with pytest.raises(InvalidAction, match="log: msg must be a str"):
+        actions.log(msg=3)  # type: ignore[arg-type]
+
+
 def test_action_refuses_non_callables() -> None:
     """Action('stop') is an InvalidAction."""
     with pytest.raises(InvalidAction, match="takes a callable"):
