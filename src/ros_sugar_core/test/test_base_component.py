@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import contextlib
 import json
 import threading
+from collections.abc import Iterator
 from typing import Any
 
 import pytest
@@ -78,6 +80,20 @@ class Crashy(BaseComponent):
         raise ValueError("sensor value out of range")
 
 
+@contextlib.contextmanager
+def running(context: Context, component: BaseComponent) -> Iterator[Recorder]:
+    """Init `component`, record its status topic from a probe node, spin both; destroy both after."""
+    component.init_node(context=context)
+    probe = Node("probe", context=context)
+    status = Recorder(probe, ComponentStatus, f"/{component.component_name}/status")
+    try:
+        with Spinning(context, component, probe):
+            yield status
+    finally:
+        component.destroy_node()
+        probe.destroy_node()
+
+
 def _levels(recorder: Recorder) -> list[int]:
     return [m.status for m in recorder.snapshot()]
 
@@ -87,18 +103,13 @@ def test_failure_runs_fallbacks_in_order_then_status_is_healthy(ros_context: Con
     planner = Planner("planner", config=FAST)
     planner.fallbacks = ComponentFallbacks(on_algorithm_fail=Fallback(
         [Action(planner.reset_algorithm), Action(planner.explode), Action(planner.reload)], max_retries=2))
-    planner.init_node(context=ros_context)
-    probe = Node("probe", context=ros_context)
-    status = Recorder(probe, ComponentStatus, "/planner/status")
-    with Spinning(ros_context, planner, probe):
+    with running(ros_context, planner) as status:
         wait_for(lambda: status.snapshot(), 10.0, what="first heartbeat")
         assert planner.start()
         wait_for(lambda: "reload" in planner.calls, 10.0, what="reload to run")
         wait_for(lambda: _levels(status)[-1] == ComponentStatus.STATUS_HEALTHY and
                  ComponentStatus.STATUS_FAILURE_ALGORITHM_LEVEL in _levels(status), 10.0,
                  what="HEALTHY after the algorithm failure on /planner/status")
-    planner.destroy_node()
-    probe.destroy_node()
     assert planner.calls == ["reset", "reset", "explode", "explode", "reload"]
     failure = next(m for m in status.snapshot() if m.status == ComponentStatus.STATUS_FAILURE_ALGORITHM_LEVEL)
     assert list(failure.src_algorithms) == ["planner"]
@@ -121,18 +132,13 @@ def test_fallbacks_from_json_bind_to_the_component(ros_context: Context) -> None
 def test_execution_step_exception_is_a_component_failure_and_the_loop_goes_on(ros_context: Context) -> None:
     """A raising _execution_step is reported as FAILURE_COMPONENT_LEVEL naming the error; steps continue."""
     crashy = Crashy("crashy", config=FAST)
-    crashy.init_node(context=ros_context)
-    probe = Node("probe", context=ros_context)
-    status = Recorder(probe, ComponentStatus, "/crashy/status")
-    with Spinning(ros_context, crashy, probe):
+    with running(ros_context, crashy) as status:
         assert crashy.start()
         wait_for(lambda: any(m.status == ComponentStatus.STATUS_FAILURE_COMPONENT_LEVEL
                              for m in status.snapshot()), 10.0, what="component-level failure")
         steps = crashy.steps
         wait_for(lambda: crashy.steps >= steps + 3, 10.0, what="the loop to keep running")
         assert crashy.lifecycle_state == "active"
-    crashy.destroy_node()
-    probe.destroy_node()
     failure = next(m for m in status.snapshot() if m.status == ComponentStatus.STATUS_FAILURE_COMPONENT_LEVEL)
     assert "sensor value out of range" in failure.msg and list(failure.src_components) == ["crashy"]
     # the default fallback (broadcast_status forever) reports, it does not pretend to recover
@@ -142,15 +148,10 @@ def test_execution_step_exception_is_a_component_failure_and_the_loop_goes_on(ro
 def test_heartbeat_is_published_while_inactive(ros_context: Context) -> None:
     """The status heartbeat runs in every lifecycle state, not only ACTIVE."""
     planner = Planner("idle", config=FAST)
-    planner.init_node(context=ros_context)
-    probe = Node("probe", context=ros_context)
-    status = Recorder(probe, ComponentStatus, "/idle/status")
-    with Spinning(ros_context, planner, probe):
+    with running(ros_context, planner) as status:
         assert planner._transition("configure") and planner.lifecycle_state == "inactive"
         wait_for(lambda: len(status.snapshot()) >= 5, 10.0, what="five heartbeats while inactive")
         assert planner.steps == 0
-    planner.destroy_node()
-    probe.destroy_node()
     assert set(_levels(status)) == {ComponentStatus.STATUS_HEALTHY}
 
 
@@ -290,10 +291,7 @@ def test_status_is_published_at_once_on_change(ros_context: Context) -> None:
     """With no heartbeat due for minutes, a health change still reaches <name>/status at once."""
     quiet = BaseComponentConfig(status_rate=0.01, heartbeat_timeout=300.0)
     planner = Planner("quiet", config=quiet)
-    planner.init_node(context=ros_context)
-    probe = Node("probe", context=ros_context)
-    status = Recorder(probe, ComponentStatus, "/quiet/status")
-    with Spinning(ros_context, planner, probe):
+    with running(ros_context, planner) as status:
         wait_for(lambda: planner._status_pub.get_subscription_count() > 0, 10.0, what="status subscriber")
         planner.health_status.set_fail_system(topic_names=["/scan"], component_names=["lidar"])
         wait_for(lambda: status.snapshot(), 10.0, what="the change on /quiet/status")
@@ -301,8 +299,6 @@ def test_status_is_published_at_once_on_change(ros_context: Context) -> None:
         # (the default fallback may broadcast the failure again meanwhile)
         wait_for(lambda: status.snapshot()[-1].status == ComponentStatus.STATUS_HEALTHY, 10.0,
                  what="the recovery on /quiet/status")
-    planner.destroy_node()
-    probe.destroy_node()
     failure, healthy = status.snapshot()[0], status.snapshot()[-1]
     assert failure.status == ComponentStatus.STATUS_FAILURE_SYSTEM_LEVEL
     assert (list(failure.src_topics), list(failure.src_components)) == (["/scan"], ["lidar"])
