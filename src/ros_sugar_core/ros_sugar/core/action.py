@@ -153,8 +153,9 @@ class Action:
         """This component-method reference bound to the local `component` instance."""
         if self.kind != "component" or component.component_name != self.component:
             raise InvalidAction(f"action '{self.label}' cannot be bound to component '{component.component_name}'")
-        if self.name.startswith("_") or not getattr(getattr(type(component), self.name, None),
-                                                     "_is_component_action", False):
+        from ..utils.component_action import find_component_action
+
+        if find_component_action(type(component), self.name) is None:
             raise InvalidAction(f"component '{self.component}' has no @component_action '{self.name}'")
         return Action(getattr(component, self.name), self.args, self.kwargs)
 

@@ -33,7 +33,7 @@ from ros_sugar_msgs.srv import ExecuteMethod
 from ..errors import InvalidConfig
 from ..io.msg_json import to_json_value
 from ..io.topic import Topic
-from ..utils.component_action import component_action, describe_action, is_component_action
+from ..utils.component_action import component_action, describe_action, find_component_action
 from .action import Action, ActionContext
 from .config import BaseComponentConfig
 from .fallbacks import ComponentFallbacks, Fallback, FallbackChain, bind_fallbacks
@@ -313,8 +313,7 @@ class BaseComponent(LifecycleNode):
     # --- actions others may call -------------------------------------------------------------
     @classmethod
     def action_names(cls) -> list[str]:
-        return sorted(name for name in dir(cls) if not name.startswith("_")
-                      and is_component_action(getattr(cls, name, None)))
+        return sorted(name for name in dir(cls) if find_component_action(cls, name) is not None)
 
     @classmethod
     def actions_description(cls) -> str:
@@ -324,8 +323,8 @@ class BaseComponent(LifecycleNode):
     def _on_execute_method(self, request: Any, response: Any) -> Any:
         response.success, response.error_msg, response.response_json = False, "", ""
         name = request.name
-        method = getattr(type(self), name, None) if isinstance(name, str) and not name.startswith("_") else None
-        if not is_component_action(method):
+        method = find_component_action(type(self), name)
+        if method is None:
             response.error_msg = (f"'{name}' is not a @component_action of component '{self.component_name}'; "
                                   f"its actions are: {', '.join(self.action_names())}")
             return response
@@ -337,7 +336,7 @@ class BaseComponent(LifecycleNode):
         if not isinstance(kwargs, dict):
             response.error_msg = f"'{name}': kwargs_json must be a JSON object, got {request.kwargs_json[:60]}"
             return response
-        if method._action_active and self.lifecycle_state != "active":  # type: ignore[union-attr]
+        if method._action_active and self.lifecycle_state != "active":
             response.error_msg = (f"'{name}' needs component '{self.component_name}' active; "
                                   f"it is {self.lifecycle_state}")
             return response

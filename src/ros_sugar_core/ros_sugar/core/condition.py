@@ -15,7 +15,7 @@ from typing import Any
 import attrs
 
 from ..errors import InvalidCondition
-from ..io.fields import MISSING, FieldType, PathStep, child, render_path, safe_reader
+from ..io.fields import MISSING, FieldType, PathStep, child, field_label, safe_reader
 from ..io.topic import Topic
 from . import _json_fields
 from ._compiler import compile_condition
@@ -30,7 +30,7 @@ def resolve_path(topic: Topic, path: tuple[PathStep, ...]) -> FieldType:
     """The field type at `path` of `topic`'s message, validating every step."""
     field = topic.field_type
     for i, step in enumerate(path):
-        field = child(field, step, f"'{topic.name}.{render_path(path[: i + 1])}' ({topic.type_name})")
+        field = child(field, step, f"'{field_label(topic.name, path[: i + 1])}' ({topic.type_name})")
     return field
 
 
@@ -53,12 +53,14 @@ class Condition:
 
     # --- construction ---------------------------------------------------------------------
     @classmethod
-    def leaf(cls, topic: Topic, path: tuple[PathStep, ...], operator: str, ref: Any = None) -> Condition:
+    def leaf(cls, topic: Topic, path: tuple[PathStep, ...], operator: str, ref: Any = None, *,
+             field: FieldType | None = None) -> Condition:
+        """`field`: the type at `path`, when the caller (the builder) has already resolved it."""
         op = OPERATORS.get(operator) if isinstance(operator, str) else None
         if op is None:
             raise InvalidCondition(f"unknown operator {operator!r}; operators are: {', '.join(OPERATORS)}")
-        field = resolve_path(topic, tuple(path))
-        where = f"'{topic.name}.{render_path(tuple(path))}'" if path else f"'{topic.name}'"
+        field = field or resolve_path(topic, tuple(path))
+        where = f"'{field_label(topic.name, tuple(path))}'"
         if op.name == "any" and path:
             raise InvalidCondition(f"{where}: operator 'any' reads the whole message, not a field")
         normal = normalize_ref(op, field, ref, where)
@@ -135,7 +137,7 @@ class Condition:
     def __str__(self) -> str:
         if self.is_leaf:
             assert self.topic is not None
-            target = f"{self.topic.name}.{render_path(self.path)}" if self.path else self.topic.name
+            target = field_label(self.topic.name, self.path)
             op = self.op
             if op.ref is RefShape.NONE:
                 return f"{target}.{op.symbol}()"
@@ -201,7 +203,7 @@ class Condition:
             if msg is not None and leaf.path:
                 value = safe_reader(leaf.path)(msg)
                 if value is not MISSING:
-                    out[f"{leaf.topic.name}.{render_path(leaf.path)}"] = value
+                    out[field_label(leaf.topic.name, leaf.path)] = value
         return out
 
     # --- JSON -----------------------------------------------------------------------------

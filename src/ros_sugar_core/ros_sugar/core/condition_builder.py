@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from ..io.fields import FieldType, PathStep, child, read_path, render_path
+from ..io.fields import FieldType, PathStep, child, field_label, read_path
 from ..io.topic import Topic
 from .condition import Condition
 
@@ -26,7 +26,7 @@ class MsgConditionBuilder:
     # --- path -----------------------------------------------------------------------------
     def _step(self, step: PathStep) -> MsgConditionBuilder:
         path = (*self._path, step)
-        where = f"'{self._topic.name}.{render_path(path)}' ({self._topic.type_name})"
+        where = f"'{field_label(self._topic.name, path)}' ({self._topic.type_name})"
         return MsgConditionBuilder(self._topic, path, child(self._field, step, where))
 
     def __getattr__(self, name: str) -> MsgConditionBuilder:
@@ -57,7 +57,7 @@ class MsgConditionBuilder:
         return read_path(msg, self._path)
 
     def __repr__(self) -> str:
-        return f"<{self._topic.name}.{render_path(self._path)}: {self._field.ros_name}>"
+        return f"<{field_label(self._topic.name, self._path)}: {self._field.ros_name}>"
 
     def __bool__(self) -> bool:
         raise TypeError(f"{self!r} is a message field, not a condition: compare it (e.g. `< 10`) first")
@@ -70,7 +70,7 @@ class MsgConditionBuilder:
 
     # --- conditions -----------------------------------------------------------------------
     def _leaf(self, operator: str, ref: Any = None) -> Condition:
-        return Condition.leaf(self._topic, self._path, operator, ref)
+        return Condition.leaf(self._topic, self._path, operator, ref, field=self._field)
 
     def __eq__(self, other: Any) -> Condition:  # type: ignore[override]
         return self._leaf("eq", other)

@@ -109,6 +109,11 @@ def child(parent: FieldType, step: PathStep, where: str) -> FieldType:
     return _from_idl(parent.msg_class.SLOT_TYPES[index], fields[step])  # type: ignore[attr-defined]
 
 
+def field_label(topic_name: str, path: tuple[PathStep, ...]) -> str:
+    """``/odom.pose.pose.position.x``, or the topic name alone for the whole message."""
+    return f"{topic_name}.{render_path(path)}" if path else topic_name
+
+
 def render_path(path: tuple[PathStep, ...]) -> str:
     """``pose.pose.position.x`` / ``ranges[0]``."""
     out = ""

@@ -106,5 +106,13 @@ def is_component_action(obj: Any) -> bool:
     return bool(getattr(obj, "_is_component_action", False))
 
 
+def find_component_action(cls: type, name: Any) -> Any:
+    """The @component_action called `name` on `cls`, or None (private names never qualify)."""
+    if not isinstance(name, str) or name.startswith("_"):
+        return None
+    method = getattr(cls, name, None)
+    return method if is_component_action(method) else None
+
+
 def describe_action(obj: Any) -> dict[str, Any]:
     return dict(obj._action_description)
