@@ -1,24 +1,26 @@
 """Built-in actions: ``actions.log(msg=...)``, ``actions.stop(component=navigator)``, ...
 
-Each function returns an `Action` that serializes by name with JSON arguments. A built-in
-runs with an `ActionContext` whose node does the ROS I/O. Lifecycle actions act directly on a
-component that lives in the same process and context, and otherwise through its standard
-``lifecycle_msgs`` services; `update_parameter` likewise uses ``<name>/set_parameters``.
+Each function validates its arguments and returns an `Action` that serializes by name with
+JSON arguments; `BUILTINS`, the static table at the end, maps each name to its run function
+and to that same constructor, which JSON loading calls. A built-in runs with an
+`ActionContext` whose node does the ROS I/O. Lifecycle actions (`start`, `stop`, `restart`,
+`shutdown`) drive the lifecycle itself, whatever methods a component's class defines: a
+component in the same process and context through ``drive_lifecycle``, any other through its
+standard ``lifecycle_msgs`` services; `update_parameter` likewise uses ``<name>/set_parameters``.
 """
 
 from __future__ import annotations
 
-import importlib
-import re
 import threading
+from collections.abc import Callable, Mapping
+from types import MappingProxyType
 from typing import Any
 
-from .core.action import Action, ActionContext, Builtin, register_builtin
-from .errors import InvalidAction
+from .core.action import Action, ActionContext, Builtin
+from .errors import InvalidAction, ServiceTimeout, UnknownServiceType
 from .io.msg_json import dict_to_message, message_to_dict
+from .io.msg_types import import_srv_type, is_service_class
 from .io.topic import Topic
-
-_SRV_TYPE = re.compile(r"^([a-z][a-z0-9_]*)/srv/([A-Z][A-Za-z0-9]*)$")
 
 
 # --- helpers --------------------------------------------------------------------------------------
@@ -38,29 +40,18 @@ def _local(component: Any, context: ActionContext) -> Any:
     return component
 
 
-def import_srv_type(name: str) -> Any:
-    """The service class named ``pkg/srv/Type``; imports nothing but ``pkg.srv``."""
-    match = _SRV_TYPE.match(name) if isinstance(name, str) else None
-    if match is None:
-        raise InvalidAction(f"service type {name!r} is not of the form 'pkg/srv/Type'")
-    package, cls_name = match.groups()
+def _srv_type(srv_type: Any, where: str) -> tuple[str, Any]:
+    """(``pkg/srv/Type``, the class) of a service class or name, resolved through the ament index now."""
+    if is_service_class(srv_type):
+        name = f"{srv_type.__module__.split('.')[0]}/srv/{srv_type.__name__}"
+    elif isinstance(srv_type, str):
+        name = srv_type
+    else:
+        raise InvalidAction(f"{where}: srv_type must be a service class or 'pkg/srv/Type', got {srv_type!r}")
     try:
-        module = importlib.import_module(f"{package}.srv")
-    except ImportError:
-        raise InvalidAction(f"service type {name!r}: no service package '{package}'") from None
-    cls = getattr(module, cls_name, None)
-    if cls is None or not hasattr(cls, "Request"):
-        raise InvalidAction(f"service type {name!r}: '{package}.srv' has no service '{cls_name}'")
-    return cls
-
-
-def _srv_type_name(srv_type: Any) -> str:
-    if isinstance(srv_type, str):
-        import_srv_type(srv_type)
-        return srv_type
-    if isinstance(srv_type, type) and hasattr(srv_type, "Request"):
-        return f"{srv_type.__module__.split('.')[0]}/srv/{srv_type.__name__}"
-    raise InvalidAction(f"srv_type must be a service class or 'pkg/srv/Type', got {srv_type!r}")
+        return name, import_srv_type(name)
+    except UnknownServiceType as exc:
+        raise InvalidAction(f"{where}: {exc}") from exc
 
 
 def _client(context: ActionContext, srv_type: Any, srv_name: str) -> Any:
@@ -76,13 +67,13 @@ def call_service(context: ActionContext, srv_type: Any, srv_name: str, request: 
         raise InvalidAction(f"calling '{srv_name}' needs a node in the action context")
     client = _client(context, srv_type, srv_name)
     if not client.wait_for_service(timeout_sec=context.timeout):
-        raise TimeoutError(f"service '{srv_name}' not available after {context.timeout}s")
+        raise ServiceTimeout(f"service '{srv_name}' not available after {context.timeout}s")
     done = threading.Event()
     future = client.call_async(request)
     future.add_done_callback(lambda _f: done.set())
     if not done.wait(context.timeout):
         future.cancel()
-        raise TimeoutError(f"service '{srv_name}' did not answer within {context.timeout}s")
+        raise ServiceTimeout(f"service '{srv_name}' did not answer within {context.timeout}s")
     return future.result()
 
 
@@ -97,14 +88,13 @@ def _log(context: ActionContext, *, msg: str, logger_name: str | None = None) ->
     return True
 
 
-register_builtin(Builtin("log", _log))
-
-
 def log(*, msg: str, logger_name: str | None = None) -> Action:
     """Log `msg` at INFO (on `logger_name`, or the running node's logger)."""
     if not isinstance(msg, str):
         raise InvalidAction(f"log: msg must be a str, got {msg!r}")
-    return Action.builtin_action("log", msg=msg, logger_name=logger_name)
+    if logger_name is not None and (not isinstance(logger_name, str) or not logger_name):
+        raise InvalidAction(f"log: logger_name must be a non-empty str or None, got {logger_name!r}")
+    return Action.builtin_action(BUILTINS["log"], msg=msg, logger_name=logger_name)
 
 
 # --- publish_message ------------------------------------------------------------------------------
@@ -128,9 +118,6 @@ def _publish(context: ActionContext, *, topic: Topic, msg: Any) -> bool:
     return True
 
 
-register_builtin(Builtin("publish_message", _publish, _prepare_publish))
-
-
 def publish_message(*, topic: Topic, msg: Any) -> Action:
     """Publish `msg` on `topic` (its publisher is created when the action is prepared)."""
     if not isinstance(topic, Topic):
@@ -138,7 +125,7 @@ def publish_message(*, topic: Topic, msg: Any) -> Action:
     if not isinstance(msg, topic.msg_type):
         raise InvalidAction(f"publish_message on '{topic.name}': msg must be a {topic.type_name}, "
                             f"got {type(msg).__name__}")
-    return Action.builtin_action("publish_message", topic=topic, msg=msg)
+    return Action.builtin_action(BUILTINS["publish_message"], topic=topic, msg=msg)
 
 
 # --- lifecycle ------------------------------------------------------------------------------------
@@ -176,39 +163,49 @@ def _remote_restart(context: ActionContext, name: str) -> bool:
             and _remote_start(context, name))
 
 
-_REMOTE = {"start": _remote_start, "stop": _remote_stop, "restart": _remote_restart}
+def _remote_shutdown(context: ActionContext, name: str) -> bool:
+    """The lifecycle "shutdown" transition, from whichever primary state the node is in."""
+    if _remote_state(context, name) != "finalized" and not _remote_transition(context, name, "shutdown"):
+        return False
+    return _remote_state(context, name) == "finalized"
 
 
-def _lifecycle(verb: str) -> Builtin:
+_REMOTE = {"start": _remote_start, "stop": _remote_stop, "restart": _remote_restart, "shutdown": _remote_shutdown}
+
+
+def _lifecycle(verb: str) -> Callable[..., bool]:
     def run(context: ActionContext, *, component: Any) -> bool:
         local = _local(component, context)
-        if local is not None:
-            return bool(getattr(local, verb)())
+        if local is not None:  # the lifecycle itself: never a same-named method of the subclass
+            return bool(local.drive_lifecycle(verb))
         return _REMOTE[verb](context, _component_name(component))
 
-    return register_builtin(Builtin(verb, run))
+    return run
 
 
-for _verb in ("start", "stop", "restart"):
-    _lifecycle(_verb)
+def _lifecycle_action(verb: str, component: Any) -> Action:
+    _component_name(component)  # validate now, not when the event fires
+    return Action.builtin_action(BUILTINS[verb], component=component)
 
 
 def start(*, component: Any) -> Action:
     """Bring `component` (an instance or a name) to ACTIVE, configuring it first if needed."""
-    _component_name(component)  # validate now, not when the event fires
-    return Action.builtin_action("start", component=component)
+    return _lifecycle_action("start", component)
 
 
 def stop(*, component: Any) -> Action:
-    """Bring `component` to INACTIVE."""
-    _component_name(component)  # validate now, not when the event fires
-    return Action.builtin_action("stop", component=component)
+    """Bring `component` to INACTIVE (the lifecycle transition, not a `stop` method of its class)."""
+    return _lifecycle_action("stop", component)
 
 
 def restart(*, component: Any) -> Action:
     """Deactivate, clean up, configure and activate `component` again."""
-    _component_name(component)  # validate now, not when the event fires
-    return Action.builtin_action("restart", component=component)
+    return _lifecycle_action("restart", component)
+
+
+def shutdown(*, component: Any) -> Action:
+    """Shut `component` down (lifecycle FINALIZED) from whatever state it is in."""
+    return _lifecycle_action("shutdown", component)
 
 
 # --- update_parameter -------------------------------------------------------------------------------
@@ -229,49 +226,46 @@ def _update_parameter(context: ActionContext, *, component: Any, param_name: str
     return True
 
 
-register_builtin(Builtin("update_parameter", _update_parameter))
-
-
 def update_parameter(*, component: Any, param_name: str, new_value: Any) -> Action:
     """Set ROS parameter `param_name` of `component` to `new_value`."""
     _component_name(component)
     if not isinstance(param_name, str) or not param_name:
         raise InvalidAction(f"update_parameter: param_name must be a non-empty str, got {param_name!r}")
-    return Action.builtin_action("update_parameter", component=component, param_name=param_name,
+    return Action.builtin_action(BUILTINS["update_parameter"], component=component, param_name=param_name,
                                  new_value=new_value)
 
 
 # --- send_srv_request -------------------------------------------------------------------------------
-def _prepare_srv(context: ActionContext, *, srv_name: str, srv_type: str, request: dict[str, Any]) -> None:
+def _prepare_srv(context: ActionContext, *, srv_name: str, srv_type: str, srv_request_msg: dict[str, Any]) -> None:
     if context.node is not None:
         _client(context, import_srv_type(srv_type), srv_name)
 
 
-def _send_srv(context: ActionContext, *, srv_name: str, srv_type: str, request: dict[str, Any]) -> bool:
-    cls = import_srv_type(srv_type)
-    msg = dict_to_message(cls.Request, request, f"send_srv_request '{srv_name}' request")
+def _send_srv(context: ActionContext, *, srv_name: str, srv_type: str, srv_request_msg: dict[str, Any]) -> bool:
+    cls: Any = import_srv_type(srv_type)
+    msg = dict_to_message(cls.Request, srv_request_msg, f"send_srv_request '{srv_name}' request")
     call_service(context, cls, srv_name, msg)
     return True
 
 
-register_builtin(Builtin("send_srv_request", _send_srv, _prepare_srv))
-
-
 def send_srv_request(*, srv_name: str, srv_type: Any, srv_request_msg: Any = None) -> Action:
     """Call service `srv_name` of `srv_type` with `srv_request_msg` (a Request or a dict of its fields)."""
-    type_name = _srv_type_name(srv_type)
-    cls = import_srv_type(type_name)
+    if not isinstance(srv_name, str) or not srv_name:
+        raise InvalidAction(f"send_srv_request: srv_name must be a non-empty str, got {srv_name!r}")
+    where = f"send_srv_request '{srv_name}'"
+    type_name, cls = _srv_type(srv_type, where)
     if srv_request_msg is None:
         fields: dict[str, Any] = {}
     elif isinstance(srv_request_msg, dict):
-        dict_to_message(cls.Request, srv_request_msg, f"send_srv_request '{srv_name}' request")  # validate now
+        dict_to_message(cls.Request, srv_request_msg, f"{where} request")  # validate now
         fields = srv_request_msg
     elif isinstance(srv_request_msg, cls.Request):
         fields = message_to_dict(srv_request_msg)
     else:
-        raise InvalidAction(f"send_srv_request '{srv_name}': srv_request_msg must be a {type_name} Request "
+        raise InvalidAction(f"{where}: srv_request_msg must be a {type_name} Request "
                             f"or a dict, got {type(srv_request_msg).__name__}")
-    return Action.builtin_action("send_srv_request", srv_name=srv_name, srv_type=type_name, request=fields)
+    return Action.builtin_action(BUILTINS["send_srv_request"], srv_name=srv_name, srv_type=type_name,
+                                 srv_request_msg=fields)
 
 
 # --- broadcast_status -------------------------------------------------------------------------------
@@ -289,14 +283,24 @@ def _broadcast(context: ActionContext, *, component: Any) -> None:
         raise InvalidAction(f"broadcast_status on '{name}' failed: {response.error_msg}")
 
 
-register_builtin(Builtin("broadcast_status", _broadcast))
-
-
 def broadcast_status(*, component: Any) -> Action:
     """Make `component` publish its health now (a report, not a recovery: returns None)."""
     _component_name(component)  # validate now, not when the event fires
-    return Action.builtin_action("broadcast_status", component=component)
+    return Action.builtin_action(BUILTINS["broadcast_status"], component=component)
 
 
-__all__ = ["broadcast_status", "call_service", "log", "publish_message", "restart", "send_srv_request",
-           "start", "stop", "update_parameter"]
+# --- the static table: name -> run, its validating constructor (used by JSON loading), prepare ------------
+BUILTINS: Mapping[str, Builtin] = MappingProxyType({b.name: b for b in (
+    Builtin("log", _log, log),
+    Builtin("publish_message", _publish, publish_message, _prepare_publish),
+    Builtin("start", _lifecycle("start"), start),
+    Builtin("stop", _lifecycle("stop"), stop),
+    Builtin("restart", _lifecycle("restart"), restart),
+    Builtin("shutdown", _lifecycle("shutdown"), shutdown),
+    Builtin("update_parameter", _update_parameter, update_parameter),
+    Builtin("send_srv_request", _send_srv, send_srv_request, _prepare_srv),
+    Builtin("broadcast_status", _broadcast, broadcast_status),
+)})
+
+__all__ = ["BUILTINS", "broadcast_status", "call_service", "log", "publish_message", "restart", "send_srv_request",
+           "shutdown", "start", "stop", "update_parameter"]

@@ -7,12 +7,44 @@ class SugarError(Exception):
     """Base of every error Sugar raises on purpose."""
 
 
-class UnknownMessageType(SugarError, ValueError):
+class InvalidType(SugarError, TypeError):
+    """An argument of the wrong kind of object (not a Condition, not a collection, ...)."""
+
+
+class UnknownInterfaceType(SugarError, ValueError):
+    """A ``pkg/msg/Type`` or ``pkg/srv/Type`` name that does not resolve to a registered ROS interface."""
+
+
+class UnknownMessageType(UnknownInterfaceType):
     """A message type that cannot be resolved to a ROS message class."""
 
 
+class UnknownServiceType(UnknownInterfaceType):
+    """A service type that cannot be resolved to a ROS service class."""
+
+
+class UnknownField(SugarError, AttributeError):
+    """A path step naming a field the message does not have."""
+
+
+class InvalidIndex(SugarError, IndexError):
+    """An index into a sequence that can never be valid (beyond a fixed size, or beyond int64)."""
+
+
+class InvalidPathStep(SugarError, TypeError):
+    """A path step that is neither a field name nor an int, or an index into a non-sequence."""
+
+
+class InvalidTopic(SugarError, ValueError):
+    """A topic that cannot be built: bad name or data_timeout."""
+
+
+class InvalidQoS(SugarError, ValueError):
+    """A QoS policy value outside its domain."""
+
+
 class InvalidCondition(SugarError, ValueError):
-    """A condition that cannot be built: bad operator, reference or shape."""
+    """A condition that cannot be built: bad operator, reference, shape or depth."""
 
 
 class InvalidEventOption(SugarError, ValueError):
@@ -20,7 +52,7 @@ class InvalidEventOption(SugarError, ValueError):
 
 
 class InvalidReference(SugarError, TypeError):
-    """A reference value of the wrong type for the field it is compared with."""
+    """A reference value that can never match its field: wrong type, out of the field's range, NaN."""
 
 
 class SerializationError(SugarError, ValueError):
@@ -31,5 +63,18 @@ class InvalidAction(SugarError, ValueError):
     """An action that cannot be built, serialized or called as asked."""
 
 
+class ServiceTimeout(SugarError, TimeoutError):
+    """A ROS service that is not available, or did not answer, within the action's timeout."""
+
+
 class InvalidConfig(SugarError, ValueError):
     """A component configuration outside its domain."""
+
+
+class InvalidFieldValue(SugarError, ValueError):
+    """A value that a message field cannot hold; `expected` says what it can."""
+
+    def __init__(self, value: object, expected: str) -> None:
+        super().__init__(f"{value!r} ({type(value).__name__}) is not {expected}")
+        self.value = value
+        self.expected = expected

@@ -195,10 +195,15 @@ def test_fallbacks_round_trip() -> None:
     assert restored.on_algorithm_fail is not None and restored.on_algorithm_fail.max_retries == 3
 
 
+def _retype(data: dict[str, Any], **fields: str) -> None:
+    del data["component"], data["method"]
+    data.update(fields)
+
+
 @pytest.mark.parametrize(("mutate", "fragment"), [
     (lambda d: d.update(kind="eval"), "unknown kind 'eval'"),
-    (lambda d: d.update(kind="builtin", name="os.system"), "unknown built-in action 'os.system'"),
-    (lambda d: d.update(kind="function", function="os:system"), "'os:system' is not in the allowlist"),
+    (lambda d: _retype(d, kind="builtin", name="os.system"), "unknown built-in action 'os.system'"),
+    (lambda d: _retype(d, kind="function", function="os:system"), "'os:system' is not in the allowlist"),
     (lambda d: d.update(args="x"), "args: expected list"),
     (lambda d: d.update(version=9), "reads version 1"),
     (lambda d: d.update(args=[{"$msg": "os/msg/system"}]), "not of the form"),

@@ -138,7 +138,7 @@ HOSTILE = [
     (_mutate(["version"], True), "version: expected int"),
     (_mutate(["name"], KeyError), "missing field 'name'"),
     (_mutate(["options", "hold_for"], -3), "hold_for must be a number of seconds >= 0"),
-    (_mutate(["options", "exec"], "rm -rf /"), "unknown option(s) exec"),
+    (_mutate(["options", "exec"], "rm -rf /"), "event.options: unknown field(s) 'exec'"),
     (_mutate(["options", "on_change"], "yes"), "on_change: expected bool"),
     (_mutate(["condition", "topics", "/battery_level", "qos", "depth"], -1), "depth must be an int >= 1"),
     (_mutate(["condition", "topics", "/battery_level", "data_timeout"], "1"), "data_timeout: expected"),

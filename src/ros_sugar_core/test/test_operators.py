@@ -56,7 +56,7 @@ SCALAR_CASES = [
     (f32.msg.data.not_in([1.0, 2.0]), RosFloat32(data=3.0), True),
     (f32.msg.data.not_in([1.0, 2.0]), RosFloat32(data=1.0), False),
     (i32.msg.data == 3, RosInt32(data=3), True),
-    (i32.msg.data < 2.5, RosInt32(data=2), True),
+    (i32.msg.data < 3.0, RosInt32(data=2), True),  # an integral float on an int field is that int
     (i32.msg.data > -1, RosInt32(data=-2), False),
     (i32.msg.data.is_in({1, 2, 3}), RosInt32(data=3), True),
     (i32.msg.data.not_in((1, 2, 3)), RosInt32(data=3), False),

@@ -1,23 +1,25 @@
-"""Check and normalise a condition's reference value against the field it is compared with."""
+"""Check and normalise a condition's reference value against the field it is compared with.
+
+A reference that can never match its field is refused, naming the field: the rule of
+`ros_sugar.io.values` (types, integer ranges, finite floats, float32's range, string bounds),
+sizes of fixed and bounded sequences, and non-empty choice lists.
+"""
 
 from __future__ import annotations
 
-import numbers
 import struct
 from typing import Any
 
-from ..errors import InvalidCondition, InvalidReference
+from ..errors import InvalidCondition, InvalidFieldValue, InvalidReference
 from ..io.fields import FieldType, Kind, field_names
+from ..io.values import scalar_value
 from .operators import Operator, RefShape
 
 _COLLECTIONS = (list, tuple, set, frozenset)
 
 
 def _float32(x: float) -> float:
-    try:
-        return float(struct.unpack("f", struct.pack("f", x))[0])
-    except OverflowError:  # beyond float32's range: compares the same unrounded
-        return x
+    return float(struct.unpack("f", struct.pack("f", x))[0])
 
 
 def _wrong(where: str, field: FieldType, value: Any, expected: str) -> InvalidReference:
@@ -28,33 +30,22 @@ def _wrong(where: str, field: FieldType, value: Any, expected: str) -> InvalidRe
 
 def normalize_value(field: FieldType, value: Any, where: str) -> Any:
     """`value` as a builtin of the field's type: float32 fields round it to single precision."""
-    kind = field.kind
-    if kind is Kind.BOOL:
-        if isinstance(value, bool):
-            return value
-        raise _wrong(where, field, value, "a bool")
-    if kind in (Kind.INT, Kind.FLOAT):
-        if isinstance(value, bool) or not isinstance(value, numbers.Real):
-            raise _wrong(where, field, value, "a number")
-        if kind is Kind.INT and isinstance(value, numbers.Integral):
-            return int(value)
-        return _float32(float(value)) if field.float32 else float(value)
-    if kind is Kind.STRING:
-        if isinstance(value, str):
-            return value
-        raise _wrong(where, field, value, "a str")
-    if kind is Kind.BYTE:
-        if isinstance(value, bytes) and len(value) == 1:
-            return value
-        raise _wrong(where, field, value, "a single byte (bytes of length 1)")
-    if kind is Kind.SEQUENCE:
+    if field.kind is Kind.MESSAGE:
+        raise InvalidCondition(f"{where}: cannot compare a whole message ({field.ros_name}); compare one of its fields")
+    if field.kind is Kind.SEQUENCE:
         assert field.element is not None
-        if not isinstance(value, _COLLECTIONS) or isinstance(value, (set, frozenset)):
+        if not isinstance(value, (list, tuple)):
             raise _wrong(where, field, value, f"a list of {field.element.ros_name}")
         if field.size is not None and len(value) != field.size:
             raise _wrong(where, field, value, f"a list of {field.size} values")
+        if field.max_size is not None and len(value) > field.max_size:
+            raise _wrong(where, field, value, f"a list of at most {field.max_size} values")
         return tuple(normalize_value(field.element, v, f"{where}[{i}]") for i, v in enumerate(value))
-    raise InvalidCondition(f"{where}: cannot compare a whole message ({field.ros_name}); compare one of its fields")
+    try:
+        normal = scalar_value(field, value)
+    except InvalidFieldValue as exc:
+        raise _wrong(where, field, value, exc.expected) from exc
+    return _float32(normal) if field.float32 else normal
 
 
 def _collection(field: FieldType, value: Any, where: str, item: Any) -> tuple[Any, ...]:

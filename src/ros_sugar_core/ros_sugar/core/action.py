@@ -4,30 +4,30 @@ An Action wraps a component method, a plain function, an ``async def`` coroutine
 an event loop of its own), or a built-in of `ros_sugar.actions`. Arguments given as
 ``topic.msg.field`` builders are read from the triggering data at call time; a callable with
 a ``topics`` parameter receives the whole topic cache. Across processes an action travels as
-a JSON reference (component + method, ``module:function``, built-in name) with JSON arguments.
+a JSON reference (component + method, ``module:function``, built-in name) with JSON arguments
+(`ros_sugar.core.action_json`). Arguments nest at most `ros_sugar.limits.MAX_DEPTH` levels.
 """
 
 from __future__ import annotations
 
 import asyncio
-import importlib
 import inspect
+import re
 import typing
 from collections.abc import Callable, Collection, Mapping
 from typing import Any
 
 import attrs
 
-from ..errors import InvalidAction, SerializationError
+from .. import _json as J
+from ..errors import InvalidAction, InvalidType
 from ..io.fields import Kind, field_names
-from ..io.msg_json import from_json_value, to_json_value
-from ..io.msg_types import is_message_class
 from ..io.topic import Topic
-from . import _json_fields as J
+from ..limits import MAX_DEPTH, nesting_depth
 from .condition_builder import MsgConditionBuilder
 
-SCHEMA = "ros_sugar/action"
-VERSION = 1
+_IDENTIFIER = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
+_FUNCTION_REF = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z_][A-Za-z0-9_]*)*:[A-Za-z_][A-Za-z0-9_.]*$")
 
 
 @attrs.define
@@ -54,30 +54,39 @@ class ActionContext:
 
 @attrs.frozen
 class Builtin:
-    """A built-in action: `run(context, **kwargs)`, and `prepare(context, **kwargs)` to create resources."""
+    """A built-in action of `ros_sugar.actions`.
+
+    `build(**kwargs)` is its public, validating constructor (``actions.log``), which JSON
+    loading calls too; `run(context, **kwargs)` does the work; `prepare(context, **kwargs)`
+    creates resources before the first run.
+    """
 
     name: str
     run: Callable[..., Any]
+    build: Callable[..., Action]
     prepare: Callable[..., None] | None = None
-
-
-BUILTINS: dict[str, Builtin] = {}
-
-
-def register_builtin(builtin: Builtin) -> Builtin:
-    BUILTINS[builtin.name] = builtin
-    return builtin
 
 
 class MissingActionArgument(InvalidAction):
     """An argument read from a topic that has no data yet."""
 
 
-def _is_component(obj: Any) -> bool:
+def is_component(obj: Any) -> bool:
     return bool(getattr(obj, "_is_sugar_component", False))
 
 
-def _function_ref(fn: Callable[..., Any]) -> tuple[str, str | None]:
+def allowlist(allowed_functions: Any) -> frozenset[str]:
+    """The allowlist as a set of exact ``module:function`` names; anything else is an InvalidType."""
+    if not isinstance(allowed_functions, (list, tuple, set, frozenset)):
+        raise InvalidType(f"allowed_functions must be a list, tuple or set of 'module:function' names, "
+                          f"got {type(allowed_functions).__name__} {allowed_functions!r:.60}")
+    for ref in allowed_functions:
+        if not isinstance(ref, str) or not _FUNCTION_REF.match(ref):
+            raise InvalidType(f"allowed_functions: {ref!r:.60} is not a 'module:function' name")
+    return frozenset(allowed_functions)
+
+
+def function_ref(fn: Callable[..., Any]) -> tuple[str, str | None]:
     """(`module:qualname`, reason it cannot be imported by that name, or None)."""
     module = getattr(fn, "__module__", None) or "?"
     qualname = getattr(fn, "__qualname__", getattr(fn, "__name__", repr(fn)))
@@ -105,29 +114,30 @@ class Action:
             raise InvalidAction(f"action {method!r}: args must be a tuple or list, got {args!r}")
         if kwargs is not None and not isinstance(kwargs, dict):
             raise InvalidAction(f"action {method!r}: kwargs must be a dict, got {kwargs!r}")
+        for where, value in [*((f"args[{i}]", a) for i, a in enumerate(args)),
+                             *((f"kwargs[{k!r}]", v) for k, v in (kwargs or {}).items())]:
+            if nesting_depth(value) > MAX_DEPTH:
+                raise InvalidAction(f"action {method!r}: argument {where} is nested deeper than {MAX_DEPTH} levels")
         self.method: Callable[..., Any] | None = method
         self.args = tuple(args)
         self.kwargs: dict[str, Any] = dict(kwargs or {})
         self.builtin: Builtin | None = None
         owner = getattr(method, "__self__", None)
-        if inspect.ismethod(method) and _is_component(owner):
+        if inspect.ismethod(method) and is_component(owner):
             self.kind = "component"
             self.component: str | None = owner.component_name  # type: ignore[union-attr]
             self.name = method.__name__
         else:
             self.kind = "function"
             self.component = None
-            self.name = _function_ref(method)[0]
+            self.name = function_ref(method)[0]
 
     # --- alternative constructors ------------------------------------------------------------
     @classmethod
-    def builtin_action(cls, name: str, **kwargs: Any) -> Action:
-        """The built-in `name` of `ros_sugar.actions` with keyword arguments."""
-        builtin = BUILTINS.get(name)
-        if builtin is None:
-            raise InvalidAction(f"unknown built-in action {name!r}; built-ins are: {', '.join(sorted(BUILTINS))}")
+    def builtin_action(cls, builtin: Builtin, **kwargs: Any) -> Action:
+        """`builtin` (of `ros_sugar.actions`) with its keyword arguments, as its constructor validated them."""
         action = cls(builtin.run, kwargs=kwargs)
-        action.kind, action.name, action.builtin = "builtin", name, builtin
+        action.kind, action.name, action.builtin = "builtin", builtin.name, builtin
         component = kwargs.get("component")
         action.component = component if isinstance(component, str) else getattr(component, "component_name", None)
         return action
@@ -136,6 +146,10 @@ class Action:
     def component_method(cls, component: str, method: str, args: tuple[Any, ...] = (),
                          kwargs: dict[str, Any] | None = None) -> Action:
         """A reference to `component`'s method `method`, unbound (bind it where it runs)."""
+        for what, name in (("component", component), ("method", method)):
+            if not isinstance(name, str) or not _IDENTIFIER.match(name):
+                raise InvalidAction(f"a component method reference needs a {what} name (an identifier), "
+                                    f"got {name!r}")
         action = cls(_unbound, args, kwargs)
         action.method, action.kind, action.component, action.name = None, "component", component, method
         return action
@@ -224,24 +238,11 @@ class Action:
         builder = _conversion(topic, hint, f"action '{self.label}' parameter '{param.name}'")
         return Action(self.method, self.args, {**self.kwargs, param.name: builder})
 
-    # --- JSON ----------------------------------------------------------------------------------
+    # --- JSON (schema ``ros_sugar/action``: see `ros_sugar.core.action_json`) --------------------
     def to_dict(self) -> dict[str, Any]:
-        where = f"action '{self.label}'"
-        data: dict[str, Any] = {"schema": SCHEMA, "version": VERSION, "kind": self.kind}
-        if self.kind == "component":
-            data.update(component=self.component, method=self.name)
-        elif self.kind == "builtin":
-            data["name"] = self.name
-        else:
-            assert self.method is not None
-            ref, problem = _function_ref(self.method)
-            if problem is not None:
-                raise InvalidAction(f"{where} cannot cross a process boundary: {problem}; "
-                                    "use a module-level function (referenced as module:function)")
-            data["function"] = ref
-        data["args"] = [_encode(a, f"{where} args[{i}]") for i, a in enumerate(self.args)]
-        data["kwargs"] = {k: _encode(v, f"{where} kwargs[{k!r}]") for k, v in self.kwargs.items()}
-        return data
+        from . import action_json
+
+        return action_json.to_dict(self)
 
     def to_json(self) -> str:
         return J.dumps(self.to_dict(), f"action '{self.label}'")
@@ -249,29 +250,9 @@ class Action:
     @classmethod
     def from_dict(cls, data: Any, *, allowed_functions: Collection[str] = (), where: str = "action") -> Action:
         """An Action from its JSON object. Functions load only if their ``module:function`` is allowed."""
-        data = J.obj(data, where)
-        J.schema(data, SCHEMA, VERSION, where)
-        kind = J.field(data, "kind", str, where)
-        args = tuple(_decode(a, f"{where}.args[{i}]") for i, a in enumerate(J.field(data, "args", list, where, [])))
-        raw_kwargs = J.obj(J.field(data, "kwargs", dict, where, {}), f"{where}.kwargs")
-        kwargs = {k: _decode(v, f"{where}.kwargs.{k}") for k, v in raw_kwargs.items()}
-        if kind == "component":
-            return cls.component_method(J.field(data, "component", str, where), J.field(data, "method", str, where),
-                                        args, kwargs)
-        if kind == "builtin":
-            import ros_sugar.actions  # noqa: F401  (registers the built-ins)
+        from . import action_json
 
-            try:
-                return cls.builtin_action(J.field(data, "name", str, where), **kwargs)
-            except InvalidAction as exc:
-                raise SerializationError(f"{where}.name: {exc}") from None
-        if kind == "function":
-            ref = J.field(data, "function", str, where)
-            if ref not in allowed_functions:
-                raise SerializationError(f"{where}.function: {ref!r} is not in the allowlist of functions "
-                                         "written at start-up")
-            return cls(_import_function(ref, f"{where}.function"), args, kwargs)
-        raise SerializationError(f"{where}.kind: unknown kind {kind!r}; expected component, function or builtin")
+        return action_json.from_dict(data, allowed_functions=allowed_functions, where=where)
 
     @classmethod
     def from_json(cls, text: str | bytes, *, allowed_functions: Collection[str] = ()) -> Action:
@@ -323,65 +304,3 @@ def _conversion(topic: Topic, hint: Any, where: str) -> MsgConditionBuilder:
         raise InvalidAction(f"{where} expects {hint.__name__}, but {topic.type_name} has no {kind.value} field")
     raise InvalidAction(f"{where} expects {hint.__name__}, but {topic.type_name} has several {kind.value} fields "
                         f"({', '.join(candidates)}): ambiguous; pass e.g. kwargs={{'...': topic.msg.{candidates[0]}}}")
-
-
-def _encode(value: Any, where: str) -> Any:
-    if isinstance(value, MsgConditionBuilder):
-        return {"$field": {"topic": value.topic.to_dict(), "path": list(value.path)}}
-    if isinstance(value, Topic):
-        return {"$topic": value.to_dict()}
-    if _is_component(value):
-        return {"$component": value.component_name}
-    if is_message_class(type(value)):
-        return to_json_value(value)
-    if value is None or isinstance(value, (bool, int, float, str)):
-        return value
-    if isinstance(value, (list, tuple)):
-        return [_encode(v, f"{where}[{i}]") for i, v in enumerate(value)]
-    if isinstance(value, dict) and all(isinstance(k, str) for k in value):
-        return {k: _encode(v, f"{where}[{k!r}]") for k, v in value.items()}
-    raise InvalidAction(f"{where}: {value!r} ({type(value).__name__}) cannot be written as JSON")
-
-
-def _decode(value: Any, where: str) -> Any:
-    if isinstance(value, list):
-        return [_decode(v, f"{where}[{i}]") for i, v in enumerate(value)]
-    if not isinstance(value, dict):
-        return value
-    from ._condition_json import topic_from_dict
-
-    if "$field" in value:
-        spec = J.obj(value["$field"], f"{where}.$field")
-        topic_data = J.obj(J.field(spec, "topic", dict, f"{where}.$field"), f"{where}.$field.topic")
-        topic = topic_from_dict(J.field(topic_data, "name", str, f"{where}.$field.topic"), topic_data,
-                                f"{where}.$field.topic")
-        builder = topic.msg
-        try:
-            for step in J.field(spec, "path", list, f"{where}.$field"):
-                builder = builder[step]
-        except (AttributeError, TypeError, IndexError) as exc:
-            raise SerializationError(f"{where}.$field.path: {exc}") from None
-        return builder
-    if "$topic" in value:
-        data = J.obj(value["$topic"], f"{where}.$topic")
-        return topic_from_dict(J.field(data, "name", str, f"{where}.$topic"), data, f"{where}.$topic")
-    if "$component" in value:
-        return J.field(value, "$component", str, where)
-    if "$msg" in value:
-        return from_json_value(value, where)
-    return {k: _decode(v, f"{where}.{k}") for k, v in value.items()}
-
-
-def _import_function(ref: str, where: str) -> Callable[..., Any]:
-    module_name, _, qualname = ref.partition(":")
-    try:
-        obj: Any = importlib.import_module(module_name)
-        for part in qualname.split("."):
-            obj = getattr(obj, part)
-    except (ImportError, AttributeError, ValueError) as exc:
-        raise SerializationError(f"{where}: cannot import {ref!r} ({exc})") from None
-    if not callable(obj):
-        raise SerializationError(f"{where}: {ref!r} is not callable")
-    return obj  # type: ignore[no-any-return]
-
-

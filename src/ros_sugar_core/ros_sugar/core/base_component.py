@@ -23,6 +23,7 @@ from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from typing import Any
 
+import attrs
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from rclpy.parameter import Parameter
@@ -85,7 +86,7 @@ class BaseComponent(LifecycleNode):
                                 f"got {type(fallbacks).__name__}")
         fallbacks = fallbacks or ComponentFallbacks()
         if fallbacks.on_any_fail is None:  # the seed's default: keep broadcasting the failure
-            fallbacks.on_any_fail = Fallback(Action(self.broadcast_status), max_retries=None)
+            fallbacks = attrs.evolve(fallbacks, on_any_fail=Fallback(Action(self.broadcast_status), max_retries=None))
         return fallbacks
 
     @property

@@ -14,10 +14,11 @@ from typing import Any
 
 import attrs
 
-from ..errors import InvalidCondition
+from .. import _json as J
+from ..errors import InvalidCondition, InvalidType
 from ..io.fields import MISSING, FieldType, PathStep, child, field_label, safe_reader
 from ..io.topic import Topic
-from . import _json_fields
+from ..limits import MAX_DEPTH
 from ._compiler import compile_condition
 from ._references import normalize_ref
 from .operators import OPERATORS, ConditionLogicOp, Operator, RefShape, implementation
@@ -40,6 +41,9 @@ class Condition:
 
     Build leaves with ``topic.msg.field < value`` and composites with ``& | ~``; the
     classmethods `leaf` and `compose` are what those call, and what JSON loading calls.
+    A tree deeper than `ros_sugar.limits.MAX_DEPTH` levels cannot be built (nor loaded).
+    Sugarcoat's read-only names are kept: `topic_name`, `attribute_path`, `operator_func`,
+    `ref_value`, `logic_operator` and `sub_conditions`.
     """
 
     topic: Topic | None = None
@@ -50,6 +54,18 @@ class Condition:
     conditions: tuple[Condition, ...] = ()
     _evaluator: Evaluator | None = attrs.field(init=False, eq=False, default=None)
     _field: FieldType | None = attrs.field(init=False, eq=False, default=None)
+    _depth: int = attrs.field(init=False, eq=False, default=1)
+
+    def __attrs_post_init__(self) -> None:
+        if self.logic is None:
+            return
+        if self.logic is ConditionLogicOp.NONE:
+            raise InvalidCondition("ConditionLogicOp.NONE marks a leaf; a composite is AND, OR or NOT")
+        depth = 1 + max((c._depth for c in self.conditions if isinstance(c, Condition)), default=0)
+        if depth > MAX_DEPTH:
+            raise InvalidCondition(f"condition tree deeper than {MAX_DEPTH} levels ({self.logic.name} at "
+                                   f"level {depth}); flatten it, e.g. (a & b) & c is one AND")
+        object.__setattr__(self, "_depth", depth)
 
     # --- construction ---------------------------------------------------------------------
     @classmethod
@@ -70,9 +86,11 @@ class Condition:
 
     @classmethod
     def compose(cls, logic: ConditionLogicOp, conditions: tuple[Condition, ...]) -> Condition:
+        if not isinstance(logic, ConditionLogicOp) or logic is ConditionLogicOp.NONE:
+            raise InvalidCondition(f"a composite condition is AND, OR or NOT, got {logic!r}")
         for c in conditions:
             if not isinstance(c, Condition):
-                raise TypeError(f"cannot combine a Condition with {c!r} ({type(c).__name__}) using {logic.name}")
+                raise InvalidType(f"cannot combine a Condition with {c!r} ({type(c).__name__}) using {logic.name}")
         if logic is ConditionLogicOp.NOT and len(conditions) != 1:
             raise InvalidCondition(f"NOT takes exactly one condition, got {len(conditions)}")
         if logic is not ConditionLogicOp.NOT and len(conditions) < 2:
@@ -97,7 +115,7 @@ class Condition:
         return Condition.compose(ConditionLogicOp.NOT, (self,))
 
     def __bool__(self) -> bool:
-        raise TypeError(
+        raise InvalidType(
             f"condition {self} has no truth value of its own: combine conditions with & | ~ (not and/or/not), "
             "write 0 < x < 5 as (x > 0) & (x < 5), and evaluate with condition.evaluate(cache)"
         )
@@ -132,7 +150,39 @@ class Condition:
         return {leaf.topic.name: leaf.topic for leaf in self.leaves() if leaf.topic is not None}
 
     def depth(self) -> int:
-        return 1 if self.is_leaf else 1 + max(c.depth() for c in self.conditions)
+        """Levels of the tree: 1 for a leaf."""
+        return self._depth
+
+    # --- Sugarcoat's names (read-only views) -------------------------------------------------
+    @property
+    def topic_name(self) -> str | None:
+        """The leaf's topic name (None on a composite)."""
+        return self.topic.name if self.topic is not None else None
+
+    @property
+    def attribute_path(self) -> list[PathStep]:
+        """The leaf's path into the message, e.g. ``["pose", "pose", "position", "x"]``."""
+        return list(self.path)
+
+    @property
+    def operator_func(self) -> Callable[[Any, Any], bool] | None:
+        """The leaf's operator as a callable (``operator.lt`` for ``<``); None on a composite."""
+        return self.op.func if self.operator is not None else None
+
+    @property
+    def ref_value(self) -> Any:
+        """The leaf's reference value (lists where the JSON has lists)."""
+        return ref_as_json(self.ref)
+
+    @property
+    def logic_operator(self) -> ConditionLogicOp:
+        """AND, OR or NOT on a composite; NONE on a leaf."""
+        return self.logic if self.logic is not None else ConditionLogicOp.NONE
+
+    @property
+    def sub_conditions(self) -> list[Condition]:
+        """The parts of a composite (empty on a leaf)."""
+        return list(self.conditions)
 
     def __str__(self) -> str:
         if self.is_leaf:
@@ -214,17 +264,22 @@ class Condition:
         return _condition_json.to_dict(self)
 
     def to_json(self) -> str:
-        return _json_fields.dumps(self.to_dict(), f"condition {self}")
+        return J.dumps(self.to_dict(), f"condition {self}")
 
     @classmethod
-    def from_dict(cls, data: Any) -> Condition:
+    def from_dict(cls, data: Any, where: str = "condition") -> Condition:
         from . import _condition_json
 
-        return _condition_json.from_dict(data)
+        return _condition_json.from_dict(data, where)
 
     @classmethod
     def from_json(cls, text: str | bytes) -> Condition:
-        return cls.from_dict(_json_fields.loads(text, "condition"))
+        return cls.from_dict(J.loads(text, "condition"))
+
+
+def ref_as_json(ref: Any) -> Any:
+    """A normalised reference with its tuples as lists."""
+    return [ref_as_json(r) for r in ref] if isinstance(ref, tuple) else ref
 
 
 def is_stale(topic: Topic, received: Mapping[str, float] | None, now: float) -> bool:

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from typing import Any
 
+from ..errors import InvalidPathStep, InvalidType, UnknownField
 from ..io.fields import FieldType, PathStep, child, field_label, read_path
 from ..io.topic import Topic
 from .condition import Condition
@@ -31,13 +32,13 @@ class MsgConditionBuilder:
 
     def __getattr__(self, name: str) -> MsgConditionBuilder:
         if name.startswith("__"):
-            raise AttributeError(name)
+            raise UnknownField(name)
         return self._step(name)
 
     def __getitem__(self, step: int | str) -> MsgConditionBuilder:
         """``[0]`` indexes a sequence; ``["name"]`` reads a field whose name a method of this class shadows."""
         if isinstance(step, bool) or not isinstance(step, (int, str)):
-            raise TypeError(f"{self!r}: an index must be an int index (or a field name), got {step!r}")
+            raise InvalidPathStep(f"{self!r}: an index must be an int index (or a field name), got {step!r}")
         return self._step(step)
 
     @property
@@ -60,13 +61,13 @@ class MsgConditionBuilder:
         return f"<{field_label(self._topic.name, self._path)}: {self._field.ros_name}>"
 
     def __bool__(self) -> bool:
-        raise TypeError(f"{self!r} is a message field, not a condition: compare it (e.g. `< 10`) first")
+        raise InvalidType(f"{self!r} is a message field, not a condition: compare it (e.g. `< 10`) first")
 
     def __iter__(self) -> Any:
-        raise TypeError(f"{self!r} is a message field, not iterable: index it (field[0]) or use .contains_*()")
+        raise InvalidType(f"{self!r} is a message field, not iterable: index it (field[0]) or use .contains_*()")
 
     def __contains__(self, item: Any) -> bool:
-        raise TypeError(f"{self!r}: write field.contains(x) or field.is_in([...]) instead of `in`")
+        raise InvalidType(f"{self!r}: write field.contains(x) or field.is_in([...]) instead of `in`")
 
     # --- conditions -----------------------------------------------------------------------
     def _leaf(self, operator: str, ref: Any = None) -> Condition:

@@ -9,18 +9,32 @@ from __future__ import annotations
 
 import math
 import uuid
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from typing import Any
 
-from ..errors import InvalidEventOption, SerializationError
+from .. import _json as J
+from ..errors import InvalidEventOption, InvalidType, SerializationError
 from ..io.topic import Topic
-from . import _condition_json
-from . import _json_fields as J
 from .condition import Condition
 from .event_trigger import EventTrigger
+from .operators import ConditionLogicOp
 
 SCHEMA = "ros_sugar/event"
 VERSION = 1
+_OPTIONS = ("on_change", "handle_once", "keep_event_delay", "hold_for")
+
+
+def on_any(topics: Topic | Sequence[Topic]) -> Condition:
+    """OnAny: TRUE once every topic has fresh data (one topic, or an AND over several)."""
+    if isinstance(topics, Topic):
+        return Condition.leaf(topics, (), "any")
+    if not topics or not all(isinstance(t, Topic) for t in topics):
+        raise InvalidType(f"Event takes a Condition, a Topic or a non-empty list of Topics, got {topics!r}")
+    names = [t.name for t in topics]
+    if len(set(names)) != len(names):
+        raise InvalidEventOption(f"Event over topics {names}: a topic is listed twice")
+    leaves = tuple(Condition.leaf(t, (), "any") for t in topics)
+    return leaves[0] if len(leaves) == 1 else Condition.compose(ConditionLogicOp.AND, leaves)
 
 
 def _seconds(name: str, value: Any, event: str) -> float:
@@ -32,6 +46,8 @@ def _seconds(name: str, value: Any, event: str) -> float:
 class Event:
     """``Event(topic.msg.data < 10.0)``, or ``Event(topic)`` to fire on any fresh message (OnAny).
 
+    ``Event([topic_a, topic_b])`` is OnAny over several topics: it fires once all have fresh data.
+
     Options: ``on_change`` (fire on transitions into TRUE), ``handle_once`` (at most once per
     bringup), ``keep_event_delay`` (seconds without re-firing), ``hold_for`` (seconds the
     condition must stay TRUE first), ``name`` (defaults to the condition's text).
@@ -41,7 +57,7 @@ class Event:
 
     def __init__(
         self,
-        event_condition: Condition | Topic,
+        event_condition: Condition | Topic | Sequence[Topic],
         *,
         on_change: bool = False,
         handle_once: bool = False,
@@ -50,11 +66,11 @@ class Event:
         name: str | None = None,
         event_id: str | None = None,
     ) -> None:
-        if isinstance(event_condition, Topic):
-            event_condition = Condition.leaf(event_condition, (), "any")
+        if isinstance(event_condition, (Topic, list, tuple)):
+            event_condition = on_any(event_condition)
         if not isinstance(event_condition, Condition):
-            raise TypeError(f"Event takes a Condition (e.g. topic.msg.data < 10) or a Topic, "
-                            f"got {event_condition!r} ({type(event_condition).__name__})")
+            raise InvalidType(f"Event takes a Condition (e.g. topic.msg.data < 10), a Topic or a list of Topics, "
+                              f"got {event_condition!r} ({type(event_condition).__name__})")
         self.condition = event_condition
         if name is not None and (not isinstance(name, str) or not name.strip()):
             raise InvalidEventOption(f"event name must be a non-empty string, got {name!r}")
@@ -100,32 +116,30 @@ class Event:
     # --- JSON -----------------------------------------------------------------------------
     def to_dict(self) -> dict[str, Any]:
         return {"schema": SCHEMA, "version": VERSION, "id": self.id, "name": self.name,
-                "options": self.options(), "condition": _condition_json.to_dict(self.condition)}
+                "options": self.options(), "condition": self.condition.to_dict()}
 
     def to_json(self) -> str:
         return J.dumps(self.to_dict(), f"event '{self.name}'")
 
     @classmethod
     def from_dict(cls, data: Any, where: str = "event") -> Event:
-        data = J.obj(data, where)
+        data = J.record(data, where, (*J.HEADER, "id", "name", "options", "condition"))
         J.schema(data, SCHEMA, VERSION, where)
         name = J.field(data, "name", str, where)
         event_id = J.field(data, "id", str, where)
-        options = J.obj(J.field(data, "options", dict, where, default={}), f"{where}.options")
-        unknown = set(options) - {"on_change", "handle_once", "keep_event_delay", "hold_for"}
-        if unknown:
-            raise SerializationError(f"{where}.options: unknown option(s) {', '.join(sorted(unknown))}")
+        at = f"{where}.options"
+        options = J.record(J.field(data, "options", dict, where, default={}), at, _OPTIONS)
         kwargs = {
-            "on_change": J.field(options, "on_change", bool, f"{where}.options", False),
-            "handle_once": J.field(options, "handle_once", bool, f"{where}.options", False),
-            "keep_event_delay": J.field(options, "keep_event_delay", (int, float), f"{where}.options", 0.0),
-            "hold_for": J.field(options, "hold_for", (int, float), f"{where}.options", 0.0),
+            "on_change": J.field(options, "on_change", bool, at, False),
+            "handle_once": J.field(options, "handle_once", bool, at, False),
+            "keep_event_delay": J.field(options, "keep_event_delay", (int, float), at, 0.0),
+            "hold_for": J.field(options, "hold_for", (int, float), at, 0.0),
         }
-        condition = _condition_json.from_dict(J.field(data, "condition", dict, where), f"{where}.condition")
+        condition = Condition.from_dict(J.field(data, "condition", dict, where), f"{where}.condition")
         try:
             return cls(condition, name=name, event_id=event_id, **kwargs)
         except InvalidEventOption as exc:
-            raise SerializationError(f"{where}: {exc}") from None
+            raise SerializationError(f"{where}: {exc}") from exc
 
     @classmethod
     def from_json(cls, text: str | bytes) -> Event:

@@ -25,11 +25,15 @@ from typing import Any
 
 import attrs
 
+from .. import _json as J
 from ..errors import InvalidAction, SerializationError
-from . import _json_fields as J
-from .action import Action
+from .action import Action, allowlist
 from .config import Backoff
 from .status import StatusLevel
+
+FALLBACK_SCHEMA = "ros_sugar/fallback"
+FALLBACKS_SCHEMA = "ros_sugar/fallbacks"
+VERSION = 1
 
 
 def _actions(value: Any) -> tuple[Action, ...]:
@@ -55,17 +59,21 @@ class Fallback:
     max_retries: int | None = attrs.field(default=None, validator=_retries)
 
     def to_dict(self) -> dict[str, Any]:
-        return {"action": [a.to_dict() for a in self.action], "max_retries": self.max_retries}
+        """Schema ``ros_sugar/fallback``: the actions in order and max_retries (null: forever)."""
+        return {"schema": FALLBACK_SCHEMA, "version": VERSION, "action": [a.to_dict() for a in self.action],
+                "max_retries": self.max_retries}
 
     @classmethod
     def from_dict(cls, data: Any, *, allowed_functions: Collection[str] = (), where: str = "fallback") -> Fallback:
-        data = J.obj(data, where)
+        allowlist(allowed_functions)  # a bad allowlist fails even where no function is named
+        data = J.record(data, where, (*J.HEADER, "action", "max_retries"))
+        J.schema(data, FALLBACK_SCHEMA, VERSION, where)
         actions = [Action.from_dict(a, allowed_functions=allowed_functions, where=f"{where}.action[{i}]")
                    for i, a in enumerate(J.field(data, "action", list, where))]
         try:
             return cls(actions, max_retries=J.field(data, "max_retries", (int, type(None)), where, None))
         except InvalidAction as exc:
-            raise SerializationError(f"{where}: {exc}") from None
+            raise SerializationError(f"{where}: {exc}") from exc
 
 
 def _fallback(value: Any) -> Fallback | None:
@@ -82,9 +90,13 @@ _LEVEL_ATTRIBUTE = {
 _SLOTS = ("on_any_fail", "on_component_fail", "on_algorithm_fail", "on_system_fail", "on_giveup")
 
 
-@attrs.define
+@attrs.frozen
 class ComponentFallbacks:
-    """One optional `Fallback` per failure level, ``on_any_fail`` for the rest, ``on_giveup`` last."""
+    """One optional `Fallback` per failure level, ``on_any_fail`` for the rest, ``on_giveup`` last.
+
+    Immutable, so one object can serve several components: defaults are filled in with
+    ``attrs.evolve(fallbacks, on_any_fail=...)``, never by writing into the caller's object.
+    """
 
     on_any_fail: Fallback | None = attrs.field(default=None, converter=_fallback)
     on_component_fail: Fallback | None = attrs.field(default=None, converter=_fallback)
@@ -103,17 +115,19 @@ class ComponentFallbacks:
         return [a for slot in _SLOTS if (fb := getattr(self, slot)) is not None for a in fb.action]
 
     def to_dict(self) -> dict[str, Any]:
-        return {slot: (fb.to_dict() if (fb := getattr(self, slot)) is not None else None) for slot in _SLOTS}
+        """Schema ``ros_sugar/fallbacks``: one Fallback object (or null) per slot."""
+        slots = {slot: (fb.to_dict() if (fb := getattr(self, slot)) is not None else None) for slot in _SLOTS}
+        return {"schema": FALLBACKS_SCHEMA, "version": VERSION, **slots}
 
     @classmethod
     def from_dict(cls, data: Any, *, allowed_functions: Collection[str] = (),
                   where: str = "fallbacks") -> ComponentFallbacks:
-        data = J.obj(data, where)
-        unknown = set(data) - set(_SLOTS)
-        if unknown:
-            raise SerializationError(f"{where}: unknown field(s) {', '.join(sorted(unknown))}")
-        return cls(**{slot: Fallback.from_dict(v, allowed_functions=allowed_functions, where=f"{where}.{slot}")
-                      for slot, v in data.items() if v is not None})
+        allowlist(allowed_functions)  # a bad allowlist fails even where no function is named
+        data = J.record(data, where, (*J.HEADER, *_SLOTS))
+        J.schema(data, FALLBACKS_SCHEMA, VERSION, where)
+        return cls(**{slot: Fallback.from_dict(data[slot], allowed_functions=allowed_functions,
+                                               where=f"{where}.{slot}")
+                      for slot in _SLOTS if data.get(slot) is not None})
 
 
 class Phase(enum.Enum):

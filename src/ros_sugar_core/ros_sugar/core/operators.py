@@ -20,11 +20,15 @@ from ..io.fields import FieldType, Kind
 
 
 class ConditionLogicOp(enum.Enum):
-    """How a composite condition combines its parts (Kleene three-valued logic)."""
+    """How a composite condition combines its parts (Kleene three-valued logic); NONE: a leaf's.
+
+    NONE is what `Condition.logic_operator` says of a leaf; no composite and no JSON has it.
+    """
 
     AND = "and"
     OR = "or"
     NOT = "not"
+    NONE = "none"
 
 
 class RefShape(enum.Enum):

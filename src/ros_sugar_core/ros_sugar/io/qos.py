@@ -7,6 +7,9 @@ from typing import Any
 
 import attrs
 
+from .. import _json as J
+from ..errors import InvalidQoS, InvalidType, SerializationError
+
 _HISTORY = ("keep_last", "keep_all", "system_default")
 _RELIABILITY = ("reliable", "best_effort", "system_default")
 _DURABILITY = ("volatile", "transient_local", "system_default")
@@ -15,14 +18,14 @@ _DURABILITY = ("volatile", "transient_local", "system_default")
 def _one_of(choices: tuple[str, ...]) -> Any:
     def check(_inst: Any, attribute: attrs.Attribute[str], value: str) -> None:
         if value not in choices:
-            raise ValueError(f"QoS {attribute.name} {value!r} is not one of {', '.join(choices)}")
+            raise InvalidQoS(f"QoS {attribute.name} {value!r} is not one of {', '.join(choices)}")
 
     return check
 
 
 def _positive_depth(_inst: Any, _attribute: Any, value: int) -> None:
     if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-        raise ValueError(f"QoS depth must be an int >= 1, got {value!r}")
+        raise InvalidQoS(f"QoS depth must be an int >= 1, got {value!r}")
 
 
 @attrs.frozen
@@ -45,7 +48,7 @@ class QoSConfig:
                 durability=profile.durability.name.lower(),
             )
         except AttributeError as exc:
-            raise TypeError(f"qos_profile {profile!r} is neither a QoSConfig nor an rclpy QoSProfile") from exc
+            raise InvalidType(f"qos_profile {profile!r} is neither a QoSConfig nor an rclpy QoSProfile") from exc
 
     def to_profile(self) -> Any:
         """The rclpy ``QoSProfile`` (imports rclpy)."""
@@ -59,3 +62,21 @@ class QoSConfig:
 
     def to_dict(self) -> dict[str, Any]:
         return attrs.asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: Any, where: str = "qos") -> QoSConfig:
+        """Inverse of `to_dict`; a missing policy takes its default, an unknown one is refused."""
+        data = J.record(data, where, _FIELDS)
+        default = cls()
+        try:
+            return cls(
+                history=J.field(data, "history", str, where, default.history),
+                depth=J.field(data, "depth", int, where, default.depth),
+                reliability=J.field(data, "reliability", str, where, default.reliability),
+                durability=J.field(data, "durability", str, where, default.durability),
+            )
+        except InvalidQoS as exc:
+            raise SerializationError(f"{where}: {exc}") from exc
+
+
+_FIELDS = tuple(a.name for a in attrs.fields(QoSConfig))

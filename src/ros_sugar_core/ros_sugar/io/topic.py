@@ -8,6 +8,8 @@ from typing import TYPE_CHECKING, Any
 
 import attrs
 
+from .. import _json as J
+from ..errors import InvalidTopic, SerializationError, SugarError
 from .fields import FieldType, message_field_type
 from .msg_types import resolve_msg_type, type_name
 from .qos import QoSConfig
@@ -20,7 +22,7 @@ _TOPIC_NAME = re.compile(r"^~?/?[A-Za-z_{][A-Za-z0-9_{}~]*(/[A-Za-z_{][A-Za-z0-9
 
 def _check_name(_inst: Any, _attribute: Any, value: Any) -> None:
     if not isinstance(value, str) or not _TOPIC_NAME.match(value):
-        raise ValueError(f"topic name {value!r} is not a valid ROS topic name")
+        raise InvalidTopic(f"topic name {value!r} is not a valid ROS topic name")
 
 
 def _to_qos(value: Any) -> QoSConfig:
@@ -35,7 +37,7 @@ def _check_timeout(inst: Any, _attribute: Any, value: Any) -> None:
     if value is None:
         return
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not value > 0 or math.isnan(value):
-        raise ValueError(f"topic {inst.name!r}: data_timeout must be a number > 0 (or None: never stale), "
+        raise InvalidTopic(f"topic {inst.name!r}: data_timeout must be a number > 0 (or None: never stale), "
                          f"got {value!r}")
 
 
@@ -72,5 +74,22 @@ class Topic:
         return {"name": self.name, "msg_type": self.type_name, "qos": self.qos_profile.to_dict(),
                 "data_timeout": self.data_timeout}
 
+    @classmethod
+    def from_dict(cls, data: Any, where: str = "topic", *, name: str | None = None) -> Topic:
+        """Inverse of `to_dict`. `name`: the topic's name where the JSON keys topics by name
+        (a condition's ``topics``), so the object itself carries no ``name``."""
+        data = J.record(data, where, _KEYS if name is None else _KEYS[1:])
+        if name is None:
+            name = J.field(data, "name", str, where)
+        qos = QoSConfig.from_dict(J.field(data, "qos", dict, where, {}), f"{where}.qos")
+        try:
+            return cls(name=name, msg_type=J.field(data, "msg_type", str, where), qos_profile=qos,
+                       data_timeout=J.field(data, "data_timeout", (int, float, type(None)), where, 1.0))
+        except SugarError as exc:
+            raise SerializationError(f"{where}: {exc}") from exc
+
     def __str__(self) -> str:
         return self.name
+
+
+_KEYS = ("name", "msg_type", "qos", "data_timeout")

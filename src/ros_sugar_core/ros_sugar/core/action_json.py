@@ -1,0 +1,167 @@
+"""JSON form of actions (schema ``ros_sugar/action``, version 1). See docs/json-schema.md.
+
+An action travels as a reference, never as code: a component and a method name, a built-in's
+name (rebuilt through its own validating constructor, from the static table of
+`ros_sugar.actions`), or a ``module:function`` that loads only if it is in the allowlist the
+Launcher wrote at start-up. Arguments are JSON values, or one of the reference forms
+``{"$field": ...}``, ``{"$topic": ...}``, ``{"$component": ...}``, ``{"$msg": ..., "fields": ...}``.
+"""
+
+from __future__ import annotations
+
+import importlib
+import inspect
+from collections.abc import Callable
+from typing import Any
+
+from .. import _json as J
+from ..actions import BUILTINS
+from ..errors import InvalidAction, SerializationError, SugarError
+from ..io.msg_json import from_json_value, to_json_value
+from ..io.msg_types import is_message_class
+from ..io.topic import Topic
+from ..limits import MAX_DEPTH
+from .action import Action, allowlist, function_ref, is_component
+from .condition_builder import MsgConditionBuilder
+
+SCHEMA = "ros_sugar/action"
+VERSION = 1
+_KEYS = {
+    "component": (*J.HEADER, "kind", "component", "method", "args", "kwargs"),
+    "builtin": (*J.HEADER, "kind", "name", "args", "kwargs"),
+    "function": (*J.HEADER, "kind", "function", "args", "kwargs"),
+}
+
+
+# --- writing ----------------------------------------------------------------------------------------
+def to_dict(action: Action) -> dict[str, Any]:
+    where = f"action '{action.label}'"
+    data: dict[str, Any] = {"schema": SCHEMA, "version": VERSION, "kind": action.kind}
+    if action.kind == "component":
+        data.update(component=action.component, method=action.name)
+    elif action.kind == "builtin":
+        data["name"] = action.name
+    else:
+        assert action.method is not None
+        ref, problem = function_ref(action.method)
+        if problem is not None:
+            raise InvalidAction(f"{where} cannot cross a process boundary: {problem}; "
+                                "use a module-level function (referenced as module:function)")
+        data["function"] = ref
+    data["args"] = [_encode(a, f"{where} args[{i}]") for i, a in enumerate(action.args)]
+    data["kwargs"] = {k: _encode(v, f"{where} kwargs[{k!r}]") for k, v in action.kwargs.items()}
+    return data
+
+
+def _encode(value: Any, where: str) -> Any:
+    if isinstance(value, MsgConditionBuilder):
+        return {"$field": {"topic": value.topic.to_dict(), "path": list(value.path)}}
+    if isinstance(value, Topic):
+        return {"$topic": value.to_dict()}
+    if is_component(value):
+        return {"$component": value.component_name}
+    if is_message_class(type(value)):
+        return to_json_value(value)
+    if value is None or isinstance(value, (bool, int, float, str)):
+        return value
+    if isinstance(value, (list, tuple)):
+        return [_encode(v, f"{where}[{i}]") for i, v in enumerate(value)]
+    if isinstance(value, dict) and all(isinstance(k, str) and not k.startswith("$") for k in value):
+        return {k: _encode(v, f"{where}[{k!r}]") for k, v in value.items()}
+    raise InvalidAction(f"{where}: {value!r} ({type(value).__name__}) cannot be written as JSON "
+                        "(dict keys must be strings not starting with '$')")
+
+
+# --- reading ----------------------------------------------------------------------------------------
+def from_dict(data: Any, *, allowed_functions: Any = (), where: str = "action") -> Action:
+    """An Action from its JSON object; every field is checked and named on error."""
+    allowed = allowlist(allowed_functions)
+    data = J.mapping(data, where)
+    kind = J.field(data, "kind", str, where)
+    if kind not in _KEYS:
+        raise SerializationError(f"{where}.kind: unknown kind {kind!r}; expected component, function or builtin")
+    data = J.record(data, where, _KEYS[kind])
+    J.schema(data, SCHEMA, VERSION, where)
+    args = tuple(_decode(a, f"{where}.args[{i}]", 0) for i, a in enumerate(J.field(data, "args", list, where, [])))
+    raw_kwargs = J.mapping(J.field(data, "kwargs", dict, where, {}), f"{where}.kwargs")
+    kwargs = {k: _decode(v, f"{where}.kwargs.{k}", 0) for k, v in raw_kwargs.items()}
+    try:
+        if kind == "component":
+            return Action.component_method(J.field(data, "component", str, where),
+                                           J.field(data, "method", str, where), args, kwargs)
+        if kind == "builtin":
+            return _builtin(J.field(data, "name", str, where), args, kwargs, where)
+        ref = J.field(data, "function", str, where)
+        if ref not in allowed:
+            raise SerializationError(f"{where}.function: {ref!r} is not in the allowlist of functions "
+                                     "written at start-up")
+        return Action(_import_function(ref, f"{where}.function"), args, kwargs)
+    except SerializationError:
+        raise
+    except SugarError as exc:
+        raise SerializationError(f"{where}: {exc}") from exc
+
+
+def _builtin(name: str, args: tuple[Any, ...], kwargs: dict[str, Any], where: str) -> Action:
+    builtin = BUILTINS.get(name)
+    if builtin is None:
+        raise SerializationError(f"{where}.name: unknown built-in action {name!r}; built-ins are: "
+                                 f"{', '.join(sorted(BUILTINS))}")
+    if args:
+        raise SerializationError(f"{where}.args: built-in '{name}' takes keyword arguments only")
+    try:
+        inspect.signature(builtin.build).bind(**kwargs)
+    except TypeError as exc:
+        raise SerializationError(f"{where}.kwargs: built-in '{name}': {exc}") from exc
+    return builtin.build(**kwargs)
+
+
+def _decode(value: Any, where: str, depth: int) -> Any:
+    if isinstance(value, list):
+        _check_depth(depth + 1, where)
+        return [_decode(v, f"{where}[{i}]", depth + 1) for i, v in enumerate(value)]
+    if not isinstance(value, dict):
+        return value
+    special = [k for k in value if k.startswith("$")]
+    if not special:
+        _check_depth(depth + 1, where)
+        return {k: _decode(v, f"{where}.{k}", depth + 1) for k, v in value.items()}
+    form = special[0]
+    if form == "$field":
+        spec = J.record(J.record(value, where, ("$field",))["$field"], f"{where}.$field", ("topic", "path"))
+        topic = Topic.from_dict(J.field(spec, "topic", dict, f"{where}.$field"), f"{where}.$field.topic")
+        builder = topic.msg
+        path = J.field(spec, "path", list, f"{where}.$field")
+        try:
+            for step in path:
+                builder = builder[step]
+        except SugarError as exc:
+            raise SerializationError(f"{where}.$field.path: {exc}") from exc
+        return builder
+    if form == "$topic":
+        return Topic.from_dict(J.record(value, where, ("$topic",))["$topic"], f"{where}.$topic")
+    if form == "$component":
+        return J.field(J.record(value, where, ("$component",)), "$component", str, where)
+    if form == "$msg":
+        return from_json_value(value, where)
+    raise SerializationError(f"{where}: unknown reference {form!r}; expected $field, $topic, $component or $msg "
+                             "(keys beginning with '$' are reserved)")
+
+
+def _check_depth(depth: int, where: str) -> None:
+    if depth > MAX_DEPTH:
+        raise SerializationError(f"{where}: argument nested deeper than {MAX_DEPTH} levels")
+
+
+def _import_function(ref: str, where: str) -> Callable[..., Any]:
+    module_name, _, qualname = ref.partition(":")
+    try:
+        obj: Any = importlib.import_module(module_name)
+        for part in qualname.split("."):
+            obj = getattr(obj, part)
+    except (ImportError, AttributeError, ValueError) as exc:
+        raise SerializationError(f"{where}: cannot import {ref!r} ({exc})") from exc
+    if not callable(obj):
+        raise SerializationError(f"{where}: {ref!r} is not callable")
+    return obj  # type: ignore[no-any-return]
+
