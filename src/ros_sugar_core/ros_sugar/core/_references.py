@@ -7,19 +7,14 @@ sizes of fixed and bounded sequences, and non-empty choice lists.
 
 from __future__ import annotations
 
-import struct
 from typing import Any
 
 from ..errors import InvalidCondition, InvalidFieldValue, InvalidReference
 from ..io.fields import FieldType, Kind, field_names
-from ..io.values import scalar_value
+from ..io.values import scalar_value, to_float32
 from .operators import Operator, RefShape
 
 _COLLECTIONS = (list, tuple, set, frozenset)
-
-
-def _float32(x: float) -> float:
-    return float(struct.unpack("f", struct.pack("f", x))[0])
 
 
 def _wrong(where: str, field: FieldType, value: Any, expected: str) -> InvalidReference:
@@ -45,7 +40,7 @@ def normalize_value(field: FieldType, value: Any, where: str) -> Any:
         normal = scalar_value(field, value)
     except InvalidFieldValue as exc:
         raise _wrong(where, field, value, exc.expected) from exc
-    return _float32(normal) if field.float32 else normal
+    return to_float32(normal) if field.float32 else normal
 
 
 def _collection(field: FieldType, value: Any, where: str, item: Any) -> tuple[Any, ...]:

@@ -64,9 +64,11 @@ def _real(field: FieldType, value: Any) -> float:
         raise InvalidFieldValue(value, "a number (NaN never compares equal, nor less, nor greater)")
     if math.isinf(number):
         raise InvalidFieldValue(value, "a finite number")
-    if field.float32:
-        try:
-            struct.pack("f", number)
-        except OverflowError as exc:
-            raise InvalidFieldValue(value, "within the range of a float32 (about ±3.4028235e38)") from exc
+    if field.float32 and math.isinf(to_float32(number)):
+        raise InvalidFieldValue(value, "within the range of a float32 (about ±3.4028235e38)")
     return number
+
+
+def to_float32(number: float) -> float:
+    """`number` rounded to single precision (inf beyond float32's range: native packing never raises)."""
+    return float(struct.unpack("f", struct.pack("f", number))[0])
