@@ -236,3 +236,47 @@ def test_action_refuses_non_callables() -> None:
     """Action('stop') is an InvalidAction."""
     with pytest.raises(InvalidAction, match="takes a callable"):
         Action("stop")  # type: ignore[arg-type]
+
+
+def _builtin_json(name: str, **kwargs: Any) -> dict[str, Any]:
+    return {"schema": "ros_sugar/action", "version": 1, "kind": "builtin", "name": name, "args": [], "kwargs": kwargs}
+
+
+_FLOAT_TOPIC = {"$topic": battery.to_dict()}
+
+
+@pytest.mark.parametrize(("data", "fragment"), [
+    (_builtin_json("log"), "action.kwargs: built-in 'log': missing a required argument: 'msg'"),
+    (_builtin_json("log", msg=3), "action: log: msg must be a str, got 3"),
+    (_builtin_json("log", msg="x", level="evil"), "unexpected keyword argument 'level'"),
+    (_builtin_json("stop", component=3), "action: expected a component (or its name), got 3"),
+    (_builtin_json("shutdown"), "missing a required argument: 'component'"),
+    (_builtin_json("publish_message", topic=_FLOAT_TOPIC, msg=5), "msg must be a std_msgs/msg/Float32, got int"),
+    (_builtin_json("publish_message", topic="/b", msg=5), "topic must be a Topic"),
+    (_builtin_json("update_parameter", component="nav", param_name="", new_value=1), "param_name must be"),
+    (_builtin_json("send_srv_request", srv_name="/s", srv_type="std_srvs/srv/Nope"), "has no service 'Nope'"),
+    ({**_builtin_json("log", msg="x"), "args": ["positional"]}, "takes keyword arguments only"),
+])
+def test_builtins_from_json_run_the_constructors_checks(data: dict[str, Any], fragment: str) -> None:
+    """A built-in loads only through its own validating constructor: bad arguments are refused at load."""
+    with pytest.raises(SerializationError) as err:
+        Action.from_json(json.dumps(data))
+    assert fragment in str(err.value)
+
+
+def test_builtins_are_a_static_table_kept_with_the_builtins() -> None:
+    """ros_sugar.actions.BUILTINS maps each name to run and its constructor; core.action keeps no registry."""
+    import ros_sugar.core.action as action_module
+
+    assert set(actions.BUILTINS) == {"log", "publish_message", "start", "stop", "restart", "shutdown",
+                                     "update_parameter", "send_srv_request", "broadcast_status"}
+    assert actions.BUILTINS["log"].build is actions.log
+    with pytest.raises(TypeError):
+        actions.BUILTINS["evil"] = actions.BUILTINS["log"]  # type: ignore[index]
+    assert not hasattr(action_module, "BUILTINS") and not hasattr(action_module, "register_builtin")
+
+
+def test_shutdown_builtin_round_trips() -> None:
+    """actions.shutdown serializes by name and loads back equal."""
+    action = actions.shutdown(component="navigator")
+    assert Action.from_json(action.to_json()).to_dict() == action.to_dict()

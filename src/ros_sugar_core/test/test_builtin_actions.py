@@ -14,10 +14,11 @@ from std_srvs.srv import Trigger
 from ros_sugar import actions
 from ros_sugar.core import ActionContext, BaseComponentConfig
 from ros_sugar.core.base_component import BaseComponent
-from ros_sugar.errors import InvalidAction
+from ros_sugar.errors import InvalidAction, ServiceTimeout
 from ros_sugar.io import QoSConfig, Topic
 from ros_sugar.io.supported_types import Float32
 from ros_sugar.testing import Recorder, Spinning, wait_for
+from ros_sugar.utils import component_action
 from ros_sugar_msgs.msg import ComponentStatus
 
 # status_rate 0.01 Hz: no heartbeat within a test, so every status message seen is a broadcast
@@ -31,6 +32,19 @@ class Driver(BaseComponent):
     def init_node(self, **kwargs: Any) -> None:
         super().init_node(**kwargs)
         self.declare_parameter("speed", 1.0)
+
+
+class Navigator(BaseComponent):
+    """The seed's Navigator: its own @component_action `stop` means "stop the robot", not the lifecycle."""
+
+    def __init__(self, name: str) -> None:
+        super().__init__(name, config=QUIET)
+        self.robot_stops = 0
+
+    @component_action
+    def stop(self) -> bool:  # type: ignore[override]
+        self.robot_stops += 1
+        return True
 
 
 @pytest.fixture
@@ -93,8 +107,41 @@ def test_lifecycle_action_on_a_missing_component_times_out_clearly(rig: Any) -> 
     """A lifecycle action on a component that is not there raises naming the service."""
     _driver, _monitor, ctx = rig
     ctx.timeout = 0.5
-    with pytest.raises(TimeoutError, match="'/ghost/get_state' not available"):
+    with pytest.raises(ServiceTimeout, match="'/ghost/get_state' not available") as err:
         actions.start(component="ghost").execute(ctx)
+    assert isinstance(err.value, TimeoutError)
+
+
+@pytest.mark.parametrize("by_name", [False, True], ids=["local", "lifecycle_services"])
+def test_shutdown_finalizes_from_any_primary_state(rig: Any, by_name: bool) -> None:
+    """shutdown takes the lifecycle "shutdown" transition from ACTIVE (and is done once FINALIZED)."""
+    driver, _monitor, ctx = rig
+    target = "driver" if by_name else driver
+    assert actions.start(component=target).execute(ctx) is True
+    assert actions.shutdown(component=target).execute(ctx) is True
+    assert driver.lifecycle_state == "finalized"
+    assert actions.shutdown(component=target).execute(ctx) is True
+
+
+@pytest.mark.parametrize("by_name", [False, True], ids=["local", "lifecycle_services"])
+def test_lifecycle_builtins_ignore_a_subclass_method_of_the_same_name(ros_context: Context, by_name: bool) -> None:
+    """The seed's Navigator defines stop() (stop the robot): actions.stop still deactivates the node."""
+    nav = Navigator("navigator")
+    nav.init_node(context=ros_context)
+    monitor = Node("nav_monitor", context=ros_context)
+    ctx = ActionContext(node=monitor, timeout=5.0)
+    target = "navigator" if by_name else nav
+    try:
+        with Spinning(ros_context, nav, monitor):
+            assert actions.start(component=target).execute(ctx) is True
+            assert actions.stop(component=target).execute(ctx) is True
+            assert nav.lifecycle_state == "inactive"
+            assert actions.restart(component=target).execute(ctx) is True
+            assert nav.lifecycle_state == "active"
+        assert nav.robot_stops == 0
+    finally:
+        nav.destroy_node()
+        monitor.destroy_node()
 
 
 @pytest.mark.parametrize("by_name", [False, True], ids=["local", "set_parameters_service"])
@@ -127,8 +174,9 @@ def test_send_srv_request_calls_the_service(rig: Any, ros_context: Context) -> N
         assert action.execute(ctx) is True
     server.destroy_node()
     assert hits == [1, 1]
-    with pytest.raises(InvalidAction, match="not of the form 'pkg/srv/Type'"):
+    with pytest.raises(InvalidAction, match="not of the form 'pkg/srv/Type'") as err:
         actions.send_srv_request(srv_name="/x", srv_type="os/system")
+    assert err.value.__cause__ is not None
     with pytest.raises(InvalidAction, match="no service package 'nope'"):
         actions.send_srv_request(srv_name="/x", srv_type="nope/srv/Trigger")
 

@@ -155,3 +155,58 @@ def test_component_fallbacks_accept_bare_actions() -> None:
     fbs = ComponentFallbacks(on_component_fail=restart, on_giveup=[notify, alarm])
     assert fbs.on_component_fail == Fallback(restart)
     assert fbs.on_giveup is not None and fbs.on_giveup.action == (notify, alarm)
+
+
+def test_a_level_change_keeps_the_back_off_already_due() -> None:
+    """A failed attempt at one level, then a level change: the other level's action waits out the back-off."""
+    fbs = ComponentFallbacks(on_algorithm_fail=Fallback(reset), on_component_fail=Fallback(restart))
+    chain = FallbackChain(fbs, Backoff(initial=2.0, factor=1.0, max_delay=2.0))
+    assert chain.due(ALG, 0.0) is reset
+    chain.done(False, 0.0)
+    assert chain.due(COMP, 0.5) is None  # not at tick rate: the back-off carries over the level change
+    assert chain.due(COMP, 1.9) is None
+    assert chain.due(COMP, 2.0) is restart
+
+
+def test_component_fallbacks_are_immutable_and_shareable() -> None:
+    """ComponentFallbacks is frozen; defaults come through attrs.evolve, leaving the original alone."""
+    import attrs
+
+    fbs = ComponentFallbacks(on_component_fail=restart)
+    with pytest.raises(attrs.exceptions.FrozenInstanceError):
+        fbs.on_any_fail = Fallback(reset)  # type: ignore[misc]
+    filled = attrs.evolve(fbs, on_any_fail=reset)
+    assert fbs.on_any_fail is None and filled.on_any_fail == Fallback(reset)
+    assert filled.on_component_fail is fbs.on_component_fail
+
+
+def test_two_components_sharing_fallbacks_each_broadcast_their_own_status() -> None:
+    """The default on_any_fail is written into a copy: each component broadcasts itself (defect 8)."""
+    from ros_sugar.core.base_component import BaseComponent
+
+    shared = ComponentFallbacks(on_component_fail=restart)
+    first, second = BaseComponent("first", fallbacks=shared), BaseComponent("second", fallbacks=shared)
+    assert shared.on_any_fail is None
+    for component in (first, second):
+        default = component.fallbacks.on_any_fail
+        assert default is not None and default.action[0].method.__self__ is component  # type: ignore[union-attr]
+
+
+def test_fallback_json_carries_a_schema_header() -> None:
+    """Fallback and ComponentFallbacks JSON have schema/version like every Sugar object; others are refused."""
+    from ros_sugar import actions
+    from ros_sugar.errors import SerializationError
+
+    fallback = Fallback(actions.log(msg="x"), max_retries=2)
+    data = fallback.to_dict()
+    assert (data["schema"], data["version"]) == ("ros_sugar/fallback", 1)
+    assert Fallback.from_dict(data).to_dict() == data
+    fbs = ComponentFallbacks(on_giveup=fallback).to_dict()
+    assert (fbs["schema"], fbs["version"]) == ("ros_sugar/fallbacks", 1)
+    for bad, fragment in (({**data, "version": 2}, "fallback.version: this Sugar reads version 1"),
+                          ({k: v for k, v in data.items() if k != "schema"}, "fallback: missing field 'schema'"),
+                          ({**data, "schema": "ros_sugar/fallbacks"}, "expected 'ros_sugar/fallback'")):
+        with pytest.raises(SerializationError, match=fragment):
+            Fallback.from_dict(bad)
+    with pytest.raises(SerializationError, match="fallbacks.version"):
+        ComponentFallbacks.from_dict({**fbs, "version": 7})

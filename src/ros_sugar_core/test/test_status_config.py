@@ -48,6 +48,9 @@ def test_source_names_must_be_strings() -> None:
 
 @pytest.mark.parametrize(("kwargs", "fragment"), [
     ({"loop_rate": 0}, "loop_rate must be a number > 0"),
+    ({"loop_rate": float("nan")}, "loop_rate must be a number > 0, got nan"),
+    ({"action_timeout": float("nan")}, "action_timeout must be a number > 0"),
+    ({"fallback_backoff": {"initial": float("nan")}}, "initial must be a number > 0"),
     ({"status_rate": -1}, "status_rate"),
     ({"loop_rate": "fast"}, "loop_rate"),
     ({"status_rate": 1.0, "heartbeat_timeout": 1.0}, "shorter than two heartbeats"),

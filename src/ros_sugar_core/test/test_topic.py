@@ -6,7 +6,7 @@ import pytest
 from rclpy.qos import QoSDurabilityPolicy, QoSProfile, QoSReliabilityPolicy
 from std_msgs.msg import Float32 as RosFloat32
 
-from ros_sugar.errors import SugarError, UnknownMessageType
+from ros_sugar.errors import InvalidQoS, InvalidTopic, InvalidType, SugarError, UnknownField, UnknownMessageType
 from ros_sugar.io import QoSConfig, Topic
 from ros_sugar.io.supported_types import ComponentStatus, Float32, LaserScan, Odometry
 
@@ -44,14 +44,15 @@ def test_unknown_message_types_are_named(msg_type: object, fragment: str) -> Non
 @pytest.mark.parametrize("name", ["", "battery level", "/1abc", "//x", None])
 def test_invalid_topic_names_are_refused(name: object) -> None:
     """A name that is not a ROS topic name fails at construction."""
-    with pytest.raises(ValueError, match="not a valid ROS topic name"):
-        Topic(name=name, msg_type=Float32)  # type: ignore[arg-type]
+    with pytest.raises(InvalidTopic, match="not a valid ROS topic name") as err:
+        Topic(name=name, msg_type=Float32)
+    assert isinstance(err.value, ValueError)  # type: ignore[arg-type]
 
 
 @pytest.mark.parametrize("timeout", [0, -1.0, float("nan"), "1", True])
 def test_invalid_data_timeout_is_refused(timeout: object) -> None:
     """data_timeout must be a positive number of seconds (or None)."""
-    with pytest.raises(ValueError, match="data_timeout"):
+    with pytest.raises(InvalidTopic, match="data_timeout"):
         Topic(name="/b", msg_type=Float32, data_timeout=timeout)  # type: ignore[arg-type]
 
 
@@ -66,9 +67,21 @@ def test_qos_from_rclpy_profile_round_trips() -> None:
 
 def test_bad_qos_is_named() -> None:
     """A QoS value outside its domain names the policy."""
-    with pytest.raises(ValueError, match="reliability 'sometimes'"):
+    with pytest.raises(InvalidQoS, match="reliability 'sometimes'"):
         QoSConfig(reliability="sometimes")
-    with pytest.raises(ValueError, match="depth"):
+    with pytest.raises(InvalidQoS, match="depth"):
         QoSConfig(depth=0)
-    with pytest.raises(TypeError, match="neither a QoSConfig"):
+    with pytest.raises(InvalidType, match="neither a QoSConfig") as err:
         Topic(name="/x", msg_type=Float32, qos_profile="reliable")
+    assert isinstance(err.value, TypeError) and err.value.__cause__ is not None
+
+
+def test_path_errors_are_sugar_errors_and_builtin_ones() -> None:
+    """A bad field is an UnknownField (also AttributeError), a bad index an InvalidType-like TypeError."""
+    topic = Topic(name="/odom", msg_type=Odometry)
+    with pytest.raises(UnknownField, match="has no field 'pos'") as err:
+        topic.msg.pose.pos  # noqa: B018
+    assert isinstance(err.value, AttributeError)
+    with pytest.raises(SugarError) as err2:
+        topic.msg.pose[0]
+    assert isinstance(err2.value, TypeError)
