@@ -208,5 +208,5 @@ def test_fallback_json_carries_a_schema_header() -> None:
                           ({**data, "schema": "ros_sugar/fallbacks"}, "expected 'ros_sugar/fallback'")):
         with pytest.raises(SerializationError, match=fragment):
             Fallback.from_dict(bad)
-    with pytest.raises(SerializationError, match="fallbacks.version"):
+    with pytest.raises(SerializationError, match=r"fallbacks\.version"):
         ComponentFallbacks.from_dict({**fbs, "version": 7})

@@ -72,7 +72,8 @@ UNKNOWN: list[tuple[Callable[[dict[str, Any]], Any], dict[str, Any], str]] = [
     (_load_action, _with(FIELD_ARG, ["args", 0, "$field"], "paht", []), "action.args[0].$field: unknown field(s)"),
     (_load_action, _with(FIELD_ARG, ["args", 0, "$field", "topic"], "data_timeot", 2),
      "action.args[0].$field.topic: unknown field(s) 'data_timeot'"),
-    (_load_action, _with(FIELD_ARG, ["args"], 0, {"$component": "nav", "x": 1}), "action.args[0]: unknown field(s) 'x'"),
+    (_load_action, _with(FIELD_ARG, ["args"], 0, {"$component": "nav", "x": 1}),
+     "action.args[0]: unknown field(s) 'x'"),
     (_load_action, _with(FIELD_ARG, ["args"], 0, {"$eval": "1"}), "action.args[0]: unknown reference '$eval'"),
     (_load_fallbacks, _with(FALLBACKS, [], "on_any_failure", None), "fallbacks: unknown field(s) 'on_any_failure'"),
     (_load_fallbacks, _with(FALLBACKS, ["on_any_fail"], "max_retry", 3),
@@ -164,7 +165,7 @@ def test_condition_depth_limit_is_the_same_in_python_and_json() -> None:
     deepest = _nots(MAX_DEPTH)
     assert Condition.from_json(deepest.to_json()) == deepest and deepest.depth() == MAX_DEPTH
     with pytest.raises(InvalidCondition, match=f"deeper than {MAX_DEPTH} levels"):
-        ~deepest
+        _ = ~deepest
     data = json.loads(deepest.to_json())
     data["tree"] = {"logic": "not", "conditions": [data["tree"]]}
     with pytest.raises(SerializationError, match=f"deeper than {MAX_DEPTH} levels"):
@@ -196,7 +197,7 @@ def test_action_argument_depth_limit_is_the_same_in_python_and_json() -> None:
             Action(notify, args=args, kwargs=kwargs)
     data = json.loads(action.to_json())
     data["args"] = [_nested(600)]
-    with pytest.raises(SerializationError, match=rf"action.args\[0\](\[0\])+: argument nested deeper than"):
+    with pytest.raises(SerializationError, match=r"action.args\[0\](\[0\])+: argument nested deeper than"):
         Action.from_json(json.dumps(data), allowed_functions={"test_json_strict:notify"})
 
 

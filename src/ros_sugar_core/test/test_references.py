@@ -97,6 +97,6 @@ def test_json_references_beyond_range_are_refused_cleanly(ref_text: str, fragmen
 
 def test_python_huge_reference_is_a_sugar_error_not_overflow() -> None:
     """battery.msg.data < 10**400 raises a SugarError naming the field (the cause is kept)."""
-    with pytest.raises(SugarError, match="'/f32.data'") as err:
+    with pytest.raises(SugarError, match=r"'/f32\.data'") as err:
         f32.msg.data < 10**400  # noqa: B015
     assert isinstance(err.value.__cause__, SugarError)
