@@ -7,24 +7,26 @@ from collections.abc import Callable, Sequence
 
 import rclpy
 from rclpy.context import Context
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor, SingleThreadedExecutor
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
+SHUTDOWN_TIMEOUT = 2.0  # seconds to wait for callbacks in progress once a signal came
 
-def spin_node(make_node: Callable[[Context], Node], args: Sequence[str] | None = None, *,
-              multithreaded: bool = False) -> int:
+
+def spin_node(make_node: Callable[[Context], Node], args: Sequence[str] | None = None) -> int:
     """Init a context from `args` (``--ros-args`` included), spin `make_node`'s node, return 0.
 
-    `multithreaded` spins on a MultiThreadedExecutor (components: a service call may wait).
-
+    The node is spun on a single-threaded executor, which keeps up with a 1 kHz topic here
+    (rclpy's MultiThreadedExecutor does not); a node with slow work hands it to worker threads.
     rclpy's signal handlers turn SIGINT and SIGTERM into a context shutdown; the spin then
-    ends, and the node and context are torn down without rcl's "context is not valid" noise.
+    ends, and the node and context are torn down without rcl's "context is not valid" noise,
+    within SHUTDOWN_TIMEOUT even if a callback (a service awaiting a hung action) is pending.
     """
     context = Context()
     rclpy.init(args=list(sys.argv if args is None else args), context=context,
                signal_handler_options=SignalHandlerOptions.ALL)
-    executor = MultiThreadedExecutor(context=context) if multithreaded else SingleThreadedExecutor(context=context)
+    executor = SingleThreadedExecutor(context=context)
     node: Node | None = None
     try:
         node = make_node(context)
@@ -37,7 +39,7 @@ def spin_node(make_node: Callable[[Context], Node], args: Sequence[str] | None =
             raise
         # a signal shut the context down while the node was being built: a clean stop
     finally:
-        executor.shutdown()
+        executor.shutdown(timeout_sec=SHUTDOWN_TIMEOUT)
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown(context=context)

@@ -2,15 +2,31 @@
 
 Construct it anywhere (no rclpy needed yet); `init_node(context=...)` creates the node. From
 then on it publishes ``ros_sugar_msgs/ComponentStatus`` on ``<name>/status`` at
-``config.status_rate`` (a heartbeat, in every lifecycle state) and at once on every change,
-serves ``<name>/execute_method`` for its ``@component_action`` methods, and drives its
-`FallbackChain`: while unhealthy, fallback actions run on the component's own bounded worker
-pool, spaced by the back-off, never on the executor thread. While ACTIVE, `_execution_step`
-runs at ``config.loop_rate``; an exception in it is logged and reported as a component-level
-failure, and the node keeps running. Lifecycle transitions work through the standard
+``config.status_rate`` (a heartbeat, in every lifecycle state) and at once on every change of
+level, serves ``<name>/execute_method`` for its ``@component_action`` methods, and drives its
+`FallbackChain` while ACTIVE. Lifecycle transitions work through the standard
 ``lifecycle_msgs`` services, so any ROS tool can drive it.
 
-Spin it on a `MultiThreadedExecutor` so that a long action call does not stall its loop.
+Threads (one design for "keep up with the inputs" and "survive a hung step"):
+
+- The executor thread runs only short callbacks: input subscriptions (into `topics`), the
+  heartbeat, the fallback tick and the services. Spin the component on a single-threaded
+  executor (rclpy's ``MultiThreadedExecutor`` loses most of a 1 kHz topic); nothing here
+  needs more executor threads.
+- `_execution_step` runs at ``config.loop_rate`` while ACTIVE on a thread of its own
+  (`StepLoop`). A step that raises is a component-level failure (logged once per distinct
+  error per interval); a step running longer than ``config.step_timeout`` is reported as
+  "step hung for N s" on the status topic while the heartbeat and services go on.
+- Fallback actions and ``execute_method`` calls run on the component's `ActionRunner`, and
+  lifecycle transitions requested over ROS on a runner of their own, each with a deadline
+  (``config.action_timeout``); the services answer when the work is done, without holding
+  the executor (their callbacks are coroutines that await the job).
+- Transitions are serialized: a caller of `start()` while another thread is mid-transition
+  waits for it and gets the true outcome.
+
+Fallbacks run only while ACTIVE: a component that was deactivated (by an operator, an event
+or a lifecycle tool) stays so, and a deactivate, cleanup or shutdown that does not come from
+a fallback action of its own cancels the recovery in progress.
 """
 
 from __future__ import annotations
@@ -19,29 +35,42 @@ import json
 import re
 import threading
 import time
+import traceback
 from collections.abc import Callable
-from concurrent.futures import ThreadPoolExecutor
 from typing import Any
 
+import attrs
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from rclpy.parameter import Parameter
+from rclpy.task import Future
 
 from ros_sugar_msgs.msg import ComponentStatus
 from ros_sugar_msgs.srv import ExecuteMethod
 
-from ..errors import InvalidConfig
+from ..errors import InvalidConfig, SerializationError
 from ..io.msg_json import to_json_value
 from ..io.topic import Topic
 from ..utils.component_action import component_action, describe_action, find_component_action
+from . import _json_fields as J
 from .action import Action, ActionContext
+from .action_runner import ActionRunner, Job, RunnerFull, Status
 from .config import BaseComponentConfig
+from .error_throttle import ErrorThrottle
 from .fallbacks import ComponentFallbacks, Fallback, FallbackChain, bind_fallbacks
 from .status import HealthStatus, StatusSnapshot
+from .step_loop import StepLoop
 from .topic_cache import TopicCache
 
 _NODE_NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 _FALLBACK_TICK = 0.02  # seconds between checks of the fallback chain (cheap: a lock and a compare)
+MAX_KWARGS_JSON = 65536  # bytes of an execute_method request's kwargs_json
+LIFECYCLE_VERBS = ("start", "stop", "restart", "shutdown")
+_TRANSITION_CALLBACKS = ("configure", "cleanup", "shutdown", "activate", "deactivate", "error")
+
+
+class _Refused(Exception):
+    """An execute_method request refused before anything ran (the text is the answer)."""
 
 
 class BaseComponent(LifecycleNode):
@@ -85,7 +114,7 @@ class BaseComponent(LifecycleNode):
                                 f"got {type(fallbacks).__name__}")
         fallbacks = fallbacks or ComponentFallbacks()
         if fallbacks.on_any_fail is None:  # the seed's default: keep broadcasting the failure
-            fallbacks.on_any_fail = Fallback(Action(self.broadcast_status), max_retries=None)
+            fallbacks = attrs.evolve(fallbacks, on_any_fail=Fallback(Action(self.broadcast_status), max_retries=None))
         return fallbacks
 
     @property
@@ -105,48 +134,83 @@ class BaseComponent(LifecycleNode):
             raise RuntimeError(f"component '{self.component_name}' already has a node")
         LifecycleNode.__init__(self, self.component_name, context=context, **node_kwargs)
         self._node_started = True
-        self._alive = True  # until destroy_node: status changes after it are not published
         if self.get_name() != self.component_name:  # renamed by a `-r __node:=...` remap
             self.component_name = self.health_status.component_name = self.get_name()
-        self._guard_change_state_service()
-        self._fallbacks = bind_fallbacks(self._fallbacks, self)
+        name = self.component_name
+        logger = self.get_logger()
+        self._alive = True  # until destroy_node: nothing is published after it
+        self._publish_lock = threading.Lock()
+        self._transition_lock = threading.RLock()
+        self.last_transition_error = ""  # why the last transition failed ("" when it succeeded)
+        self._errors = ErrorThrottle()
+        self._runner = ActionRunner(f"{name}-actions", workers=2, logger=logger)
+        self._lifecycle_runner = ActionRunner(f"{name}-lifecycle", workers=1, queue_size=8, logger=logger)
+        self._loop = StepLoop(self._step_once, self.config.loop_rate, name)
+        self._hung_step_reported: StatusSnapshot | None = None
         self._reentrant = ReentrantCallbackGroup()
-        self._status_pub = self.create_publisher(ComponentStatus, f"{self.component_name}/status", 10)
-        self._heartbeat = self.create_timer(1.0 / self.config.status_rate, self.broadcast_status)
+        self._wrap_transition_callbacks()
+        self._serve_change_state_off_the_executor()
+        self._fallbacks = bind_fallbacks(self._fallbacks, self)
+        self._status_pub = self.create_publisher(ComponentStatus, f"{name}/status", 10)
+        self._heartbeat = self.create_timer(1.0 / self.config.status_rate, self._heartbeat_tick)
         self.health_status.subscribe(self._publish_status)
-        self.create_service(ExecuteMethod, f"{self.component_name}/execute_method", self._on_execute_method,
+        self.create_service(ExecuteMethod, f"{name}/execute_method", self._on_execute_method,
                             callback_group=self._reentrant)
-        self._workers = ThreadPoolExecutor(max_workers=2, thread_name_prefix=f"{self.component_name}-actions")
         self._chain_lock = threading.Lock()
         self._chain = FallbackChain(self._fallbacks, self.config.fallback_backoff)
-        self._attempt = 0  # id of the fallback attempt out, so a late answer after a time-out is ignored
-        self._attempt_started = 0.0
+        self._attempt = 0  # id of the fallback attempt out: a cancelled attempt's late answer is ignored
+        self._in_fallback = threading.local()  # set on the thread running a fallback attempt
         self.action_context = ActionContext(node=self, topics=self.topics, timeout=self.config.action_timeout)
         for action in self._fallbacks.actions():
             action.prepare(self.action_context)
         self._fallback_timer = self.create_timer(_FALLBACK_TICK, self._fallback_tick)
-        self._loop_timer: Any = None
-        self.get_logger().info(f"component '{self.component_name}' ready")
+        logger.info(f"component '{name}' ready")
 
     def destroy_node(self) -> None:
         if self._node_started:
-            self._alive = False
-            self._workers.shutdown(wait=False, cancel_futures=True)
+            with self._publish_lock:
+                self._alive = False
+            self._loop.stop()
+            self._runner.shutdown()
+            self._lifecycle_runner.shutdown()
         super().destroy_node()
 
-    # --- the loop --------------------------------------------------------------------------------
+    @property
+    def hung_actions(self) -> int:
+        """Fallback actions and execute_method calls still running past their deadline."""
+        return self._runner.hung + self._lifecycle_runner.hung
+
+    # --- the loop (on its own thread) ------------------------------------------------------------
     def _execution_step(self) -> None:
         """One step of the component's work, at ``config.loop_rate`` while ACTIVE. Override it."""
 
-    def _loop_tick(self) -> None:
+    def _step_once(self) -> None:
         try:
             self._execution_step()
         except Exception as exc:
-            self.get_logger().error(f"component '{self.component_name}': execution step raised "
-                                    f"{type(exc).__name__}: {exc}")
-            self.health_status.set_fail_component(msg=f"execution step raised {type(exc).__name__}: {exc}")
+            where = traceback.extract_tb(exc.__traceback__)[-1]
+            text = f"execution step raised {type(exc).__name__}: {exc}"
+            line = self._errors.admit((type(exc), where.filename, where.lineno), text, time.monotonic())
+            if line is not None:
+                self.get_logger().error(f"component '{self.component_name}': {line}")
+            self.health_status.set_fail_component(msg=text)
+        finally:
+            reported = self._hung_step_reported
+            if reported is not None:  # the hung step came back: the failure it caused is over
+                self._hung_step_reported = None
+                if self.health_status.snapshot == reported:
+                    self.health_status.set_healthy()
 
     # --- health ----------------------------------------------------------------------------------
+    def _heartbeat_tick(self) -> None:
+        overrun = self._loop.overrun(time.monotonic())
+        if overrun > self.config.step_timeout and self._hung_step_reported is None:
+            text = f"step hung for {overrun:.1f} s (step_timeout {self.config.step_timeout:g} s)"
+            self.get_logger().error(f"component '{self.component_name}': {text}")
+            self.health_status.set_fail_component(msg=text)
+            self._hung_step_reported = self.health_status.snapshot
+        self.broadcast_status()
+
     def _status_msg(self, state: StatusSnapshot) -> ComponentStatus:
         msg = ComponentStatus(status=int(state.level), msg=state.msg, src_topics=list(state.topics),
                               src_components=list(state.components), src_algorithms=list(state.algorithms))
@@ -154,44 +218,56 @@ class BaseComponent(LifecycleNode):
         return msg
 
     def _publish_status(self, state: StatusSnapshot) -> None:
-        if self._alive and self.context.ok():
-            self._status_pub.publish(self._status_msg(state))
+        with self._publish_lock:
+            if self._alive and self.context.ok():
+                self._status_pub.publish(self._status_msg(state))
 
     # --- fallback chain --------------------------------------------------------------------------
     def _fallback_tick(self) -> None:
-        now = time.monotonic()
+        if self.lifecycle_state != "active":
+            return  # a stopped component stays stopped: no recovery runs
         with self._chain_lock:
-            if self._chain.pending is not None:
-                if now - self._attempt_started > self.config.action_timeout:
-                    self.get_logger().error(f"component '{self.component_name}': fallback action "
-                                            f"'{self._chain.pending.label}' timed out after "
-                                            f"{self.config.action_timeout}s")
-                    self._attempt += 1
-                    self._chain.done(False, now)
-                return
-            action = self._chain.due(self.health_status.level, now)
+            action = self._chain.due(self.health_status.level, time.monotonic())
             if action is None:
                 return
             self._attempt += 1
-            self._attempt_started = now
             attempt = self._attempt
         self.get_logger().info(f"component '{self.component_name}': {self.health_status.level.name}, "
                                f"running fallback '{action.label}'")
-        self._workers.submit(self._run_fallback, action, attempt)
-
-    def _run_fallback(self, action: Action, attempt: int) -> None:
         try:
-            result = action.execute(self.action_context)
-        except Exception as exc:
-            self.get_logger().error(f"component '{self.component_name}': fallback action '{action.label}' "
-                                    f"raised {type(exc).__name__}: {exc}")
-            result = False
+            job = self._runner.submit(lambda: self._run_fallback(action), label=f"fallback {action.label}",
+                                      timeout=self.config.action_timeout)
+        except RunnerFull as exc:
+            self.get_logger().error(f"component '{self.component_name}': {exc}")
+            self._fallback_done(attempt, False)
+            return
+        job.add_done_callback(lambda done: self._fallback_done(attempt, done.status is Status.SUCCEEDED
+                                                               and done.value is True, done))
+
+    def _run_fallback(self, action: Action) -> Any:
+        self._in_fallback.active = True
+        try:
+            return action.execute(self.action_context)
+        finally:
+            self._in_fallback.active = False
+
+    def _fallback_done(self, attempt: int, recovered: bool, job: Job | None = None) -> None:
+        if job is not None and job.status is Status.RAISED:
+            self.get_logger().error(f"component '{self.component_name}': fallback {job.describe()}")
         with self._chain_lock:
-            if attempt != self._attempt:
-                return  # timed out meanwhile: already counted as a failure
-            if result is True:
+            if attempt != self._attempt or self._chain.pending is None:
+                return  # cancelled meanwhile (the component was stopped): the answer is moot
+            if recovered:
                 self.health_status.set_healthy()
-            self._chain.done(result is True, time.monotonic())
+            self._chain.done(recovered, time.monotonic())
+
+    def _cancel_recovery(self) -> None:
+        """Forget the recovery in progress, unless this transition is one of its own actions."""
+        if getattr(self._in_fallback, "active", False):
+            return
+        with self._chain_lock:
+            self._attempt += 1
+            self._chain.rearm()
 
     # --- lifecycle -------------------------------------------------------------------------------
     @property
@@ -215,15 +291,12 @@ class BaseComponent(LifecycleNode):
         return store
 
     def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
-        if self._loop_timer is None:
-            self._loop_timer = self.create_timer(1.0 / self.config.loop_rate, self._loop_tick)
-        else:
-            self._loop_timer.reset()
+        self._loop.start()
         return TransitionCallbackReturn.SUCCESS
 
     def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
-        if self._loop_timer is not None:
-            self._loop_timer.cancel()
+        self._loop.stop()
+        self._cancel_recovery()
         return TransitionCallbackReturn.SUCCESS
 
     def on_cleanup(self, state: LifecycleState) -> TransitionCallbackReturn:
@@ -233,65 +306,166 @@ class BaseComponent(LifecycleNode):
         for pub in self.publishers_dict.values():
             self.destroy_publisher(pub)
         self.publishers_dict.clear()
+        self._cancel_recovery()
         return TransitionCallbackReturn.SUCCESS
 
     def on_shutdown(self, state: LifecycleState) -> TransitionCallbackReturn:
-        if self._loop_timer is not None:
-            self._loop_timer.cancel()
+        self._loop.stop()
+        self._cancel_recovery()
         return TransitionCallbackReturn.SUCCESS
 
-    def _guard_change_state_service(self) -> None:
-        """rclpy's ChangeState handler raises on a transition invalid in the current state, which
-        leaves the caller without an answer and stops the executor; answer success=False instead."""
+    def _wrap_transition_callbacks(self) -> None:
+        """rclpy turns an exception in a transition callback into ERROR silently: log it and keep the reason."""
+        for transition in _TRANSITION_CALLBACKS:
+            state_id = next(k for k, cb in self._callbacks.items() if cb.__name__ == f"on_{transition}")
+            self._callbacks[state_id] = self._reported(transition, self._callbacks[state_id])
+
+    def _reported(self, transition: str, callback: Callable[[LifecycleState], TransitionCallbackReturn]
+                  ) -> Callable[[LifecycleState], TransitionCallbackReturn]:
+        def run(state: LifecycleState) -> TransitionCallbackReturn:
+            try:
+                result = callback(state)
+            except Exception as exc:
+                self.last_transition_error = f"on_{transition} raised {type(exc).__name__}: {exc}"
+                self.get_logger().error(f"component '{self.component_name}': transition '{transition}' from "
+                                        f"{state.label}: {self.last_transition_error}")
+                return TransitionCallbackReturn.ERROR
+            if result != TransitionCallbackReturn.SUCCESS:
+                self.last_transition_error = f"on_{transition} returned {getattr(result, 'name', result)}"
+                self.get_logger().error(f"component '{self.component_name}': transition '{transition}' from "
+                                        f"{state.label}: {self.last_transition_error}")
+            return result
+
+        return run
+
+    def _serve_change_state_off_the_executor(self) -> None:
+        """rclpy runs ChangeState on the executor thread and raises on a transition invalid in the
+        current state (leaving the caller without an answer). Run each request on the lifecycle
+        runner, serialized with local transitions, and answer success=False on any error."""
         service = self._service_change_state
         handler = service.callback
+        service.callback_group = self._reentrant
+        self._reentrant.add_entity(service)
 
-        def guarded(request: Any, response: Any) -> Any:
-            try:
+        def transition(request: Any, response: Any) -> Any:
+            with self._transition_lock:
                 return handler(request, response)
-            except Exception as exc:
-                self.get_logger().error(f"component '{self.component_name}': transition "
-                                        f"{request.transition.label or request.transition.id} refused in state "
-                                        f"{self.lifecycle_state}: {exc}")
+
+        async def serve(request: Any, response: Any) -> Any:
+            label = request.transition.label or str(request.transition.id)
+            try:
+                job = self._lifecycle_runner.submit(lambda: transition(request, response),
+                                                    label=f"transition {label}", timeout=self.config.action_timeout)
+            except RunnerFull as exc:
+                self.get_logger().error(f"component '{self.component_name}': {exc}")
                 response.success = False
                 return response
+            await self._awaited(job)
+            if job.status is not Status.SUCCEEDED:
+                self.get_logger().error(f"component '{self.component_name}': {job.describe()} refused in state "
+                                        f"{self.lifecycle_state}")
+                response.success = False
+            return response
 
-        service.callback = guarded
+        service.callback = serve
+
+    async def _awaited(self, job: Job) -> None:
+        """Wait for `job` in a coroutine callback, leaving the executor free meanwhile."""
+        future = Future()
+        executor = self.executor
+
+        def told(_job: Job) -> None:
+            future.set_result(None)
+            if executor is not None:
+                executor.wake()
+
+        job.add_done_callback(told)
+        await future
 
     def _transition(self, name: str) -> bool:
         try:
             result = getattr(self, f"trigger_{name}")()
         except Exception as exc:
-            self.get_logger().error(f"component '{self.component_name}': {name} from {self.lifecycle_state} "
-                                    f"failed: {exc}")
+            self.last_transition_error = f"{name} is not possible from {self.lifecycle_state} ({exc})"
+            self.get_logger().error(f"component '{self.component_name}': {self.last_transition_error}")
             return False
         return bool(result == TransitionCallbackReturn.SUCCESS)
 
-    # --- built-in component actions -----------------------------------------------------------
-    @component_action
-    def start(self) -> bool:
-        """Bring the component to ACTIVE (configuring it first if needed)."""
+    def drive_lifecycle(self, verb: str) -> bool:
+        """Take the lifecycle to where `verb` (start, stop, restart, shutdown) says; True once there.
+
+        What the built-in lifecycle actions call, whatever methods a subclass defines under
+        those names. Serialized with every other transition: a second caller waits for the
+        first and then sees the state it left.
+        """
+        if verb not in LIFECYCLE_VERBS:
+            raise ValueError(f"component '{self.component_name}': unknown lifecycle verb {verb!r}; "
+                             f"expected one of {', '.join(LIFECYCLE_VERBS)}")
+        with self._transition_lock:
+            self.last_transition_error = ""
+            if verb == "start":
+                ok = self._start()
+            elif verb == "stop":
+                ok = self._stop()
+            elif verb == "restart":
+                ok = self._stop() and self._transition("cleanup") and self._start()
+            else:
+                ok = self.lifecycle_state == "finalized" or self._transition("shutdown")
+                ok = ok and self.lifecycle_state == "finalized"
+        return ok
+
+    def _start(self) -> bool:
         if self.lifecycle_state == "unconfigured" and not self._transition("configure"):
             return False
         if self.lifecycle_state == "inactive" and not self._transition("activate"):
             return False
         return self.lifecycle_state == "active"
 
-    @component_action
-    def stop(self) -> bool:
-        """Bring the component to INACTIVE."""
+    def _stop(self) -> bool:
         if self.lifecycle_state == "active" and not self._transition("deactivate"):
             return False
         return self.lifecycle_state == "inactive"
 
+    def trigger_configure(self) -> Any:
+        with self._transition_lock:
+            return super().trigger_configure()
+
+    def trigger_cleanup(self) -> Any:
+        with self._transition_lock:
+            return super().trigger_cleanup()
+
+    def trigger_activate(self) -> Any:
+        with self._transition_lock:
+            return super().trigger_activate()
+
+    def trigger_deactivate(self) -> Any:
+        with self._transition_lock:
+            return super().trigger_deactivate()
+
+    def trigger_shutdown(self) -> Any:
+        with self._transition_lock:
+            return super().trigger_shutdown()
+
+    # --- built-in component actions -----------------------------------------------------------
+    @component_action
+    def start(self) -> bool:
+        """Bring the component to ACTIVE (configuring it first if needed)."""
+        return self.drive_lifecycle("start")
+
+    @component_action
+    def stop(self) -> bool:
+        """Bring the component to INACTIVE."""
+        return self.drive_lifecycle("stop")
+
     @component_action
     def restart(self) -> bool:
         """Deactivate, clean up, configure and activate the component again."""
-        if not self.stop():
-            return False
-        if not self._transition("cleanup"):
-            return False
-        return self.start()
+        return self.drive_lifecycle("restart")
+
+    @component_action
+    def shutdown(self) -> bool:
+        """Finalize the component (the lifecycle shutdown transition); it cannot be started again."""
+        return self.drive_lifecycle("shutdown")
 
     @component_action
     def broadcast_status(self) -> None:
@@ -320,39 +494,52 @@ class BaseComponent(LifecycleNode):
         """The component's actions as a JSON list of OpenAI-style tool descriptions (for LLM agents)."""
         return json.dumps([describe_action(getattr(cls, name)) for name in cls.action_names()])
 
-    def _on_execute_method(self, request: Any, response: Any) -> Any:
-        response.success, response.error_msg, response.response_json = False, "", ""
+    def _requested_call(self, request: Any) -> Callable[[], Any]:
+        """The call an ExecuteMethod request asks for; `_Refused` with the reason if it may not run."""
         name = request.name
-        method = find_component_action(type(self), name)
-        if method is None:
-            response.error_msg = (f"'{name}' is not a @component_action of component '{self.component_name}'; "
-                                  f"its actions are: {', '.join(self.action_names())}")
-            return response
+        action = find_component_action(type(self), name)
+        if action is None:
+            raise _Refused(f"'{name}' is not a @component_action of component '{self.component_name}'; "
+                           f"its actions are: {', '.join(self.action_names())}")
+        if action._action_active and self.lifecycle_state != "active":
+            raise _Refused(f"'{name}' needs component '{self.component_name}' active; it is {self.lifecycle_state}")
+        text = request.kwargs_json
+        if len(text.encode()) > MAX_KWARGS_JSON:
+            raise _Refused(f"'{name}': kwargs_json is {len(text.encode())} bytes; the limit is {MAX_KWARGS_JSON}")
         try:
-            kwargs = json.loads(request.kwargs_json) if request.kwargs_json.strip() else {}
-        except ValueError as exc:
-            response.error_msg = f"'{name}': kwargs_json is not valid JSON ({exc})"
-            return response
+            kwargs = J.loads(text, f"'{name}': kwargs_json") if text.strip() else {}
+        except SerializationError as exc:
+            raise _Refused(str(exc)) from exc
         if not isinstance(kwargs, dict):
-            response.error_msg = f"'{name}': kwargs_json must be a JSON object, got {request.kwargs_json[:60]}"
+            raise _Refused(f"'{name}': kwargs_json must be a JSON object, got {text[:60]}")
+        method = getattr(self, name)
+        return lambda: method(**kwargs)
+
+    async def _on_execute_method(self, request: Any, response: Any) -> Any:
+        response.success, response.error_msg, response.response_json = False, "", ""
+        try:
+            call = self._requested_call(request)
+            job = self._runner.submit(call, label=f"{self.component_name}.{request.name}",
+                                      timeout=self.config.action_timeout)
+        except (_Refused, RunnerFull) as exc:
+            response.error_msg = str(exc)
             return response
-        if method._action_active and self.lifecycle_state != "active":
-            response.error_msg = (f"'{name}' needs component '{self.component_name}' active; "
-                                  f"it is {self.lifecycle_state}")
+        except Exception as exc:  # whatever else goes wrong, the caller gets an answer and the node lives
+            response.error_msg = f"'{request.name[:60]}' could not be handled: {type(exc).__name__}: {exc}"
+            self.get_logger().error(f"component '{self.component_name}': execute_method {response.error_msg}")
+            return response
+        await self._awaited(job)
+        if job.status is Status.RAISED:
+            self.get_logger().error(f"component '{self.component_name}': action {job.describe()}")
+        if job.status not in (Status.SUCCEEDED, Status.FAILED):
+            response.error_msg = job.describe()
             return response
         try:
-            result = getattr(self, name)(**kwargs)
-        except Exception as exc:
-            self.get_logger().error(f"component '{self.component_name}': action '{name}' raised "
-                                    f"{type(exc).__name__}: {exc}")
-            response.error_msg = f"'{name}' raised {type(exc).__name__}: {exc}"
-            return response
-        try:
-            response.response_json = json.dumps(to_json_value(result))
+            response.response_json = json.dumps(to_json_value(job.value), allow_nan=False)
         except (TypeError, ValueError) as exc:
-            response.error_msg = f"'{name}' returned a result that is not JSON-serializable: {exc}"
+            response.error_msg = f"'{request.name}' returned a result that is not JSON-serializable: {exc}"
             return response
-        response.success = result is not False
-        if result is False:
-            response.error_msg = f"'{name}' returned False"
+        response.success = job.succeeded
+        if not job.succeeded:
+            response.error_msg = f"'{request.name}' returned False"
         return response

@@ -56,7 +56,10 @@ class BaseComponentConfig:
     - ``heartbeat_timeout``: silence after which a watcher may call the component hung;
       must leave room for at least two heartbeats.
     - ``fallback_backoff``: spacing of fallback retries.
-    - ``action_timeout``: how long a built-in action waits for a ROS service.
+    - ``action_timeout``: the deadline of one fallback action, ``execute_method`` call or
+      lifecycle transition requested over ROS (and how long a built-in waits for a service).
+    - ``step_timeout``: a `_execution_step` running longer is reported as a component-level
+      failure ("step hung for N s") while it goes on.
     """
 
     loop_rate: float = attrs.field(default=10.0, validator=_positive)
@@ -64,6 +67,7 @@ class BaseComponentConfig:
     heartbeat_timeout: float = attrs.field(default=1.0, validator=_positive)
     fallback_backoff: Backoff = attrs.field(factory=Backoff, converter=_to_backoff)
     action_timeout: float = attrs.field(default=5.0, validator=_positive)
+    step_timeout: float = attrs.field(default=3.0, validator=_positive)
 
     def __attrs_post_init__(self) -> None:
         if self.heartbeat_timeout < 2.0 / self.status_rate:

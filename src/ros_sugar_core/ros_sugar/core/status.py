@@ -1,7 +1,9 @@
 """`HealthStatus`: a component's health level and its sources; thread-safe, no ROS.
 
-Levels are those of ``ros_sugar_msgs/ComponentStatus``. Every change is reported to the
-listeners (the component publishes at once); the source lists are cleared when healthy.
+Levels are those of ``ros_sugar_msgs/ComponentStatus``. A change of level or of sources is
+reported to the listeners (the component publishes at once); a new message text alone is
+kept, and goes out with the next heartbeat, so that a failure repeated with varying text
+does not flood the status topic. The source lists are cleared when healthy.
 """
 
 from __future__ import annotations
@@ -67,7 +69,7 @@ class HealthStatus:
 
     def _set(self, state: StatusSnapshot) -> None:
         with self._lock:
-            changed = state != self._state
+            changed = attrs.evolve(state, msg="") != attrs.evolve(self._state, msg="")
             self._state = state
         if changed:
             for listener in self._listeners:

@@ -1,4 +1,4 @@
-"""Spin nodes on a background MultiThreadedExecutor for the length of a test."""
+"""Spin nodes on a background single-threaded executor for the length of a test."""
 
 from __future__ import annotations
 
@@ -10,10 +10,10 @@ from typing import Any
 class Spinning:
     """``with Spinning(context, node_a, node_b) as spin:`` spins the nodes until the block ends."""
 
-    def __init__(self, context: Any, *nodes: Any, threads: int = 4) -> None:
-        from rclpy.executors import MultiThreadedExecutor
+    def __init__(self, context: Any, *nodes: Any) -> None:
+        from rclpy.executors import SingleThreadedExecutor
 
-        self.executor = MultiThreadedExecutor(num_threads=threads, context=context)
+        self.executor = SingleThreadedExecutor(context=context)
         for node in nodes:
             self.executor.add_node(node)
         self._thread = threading.Thread(target=self._spin, name="sugar-test-spin", daemon=True)
