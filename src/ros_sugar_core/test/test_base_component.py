@@ -2,13 +2,12 @@
 
 from __future__ import annotations
 
-import contextlib
 import json
 import threading
-from collections.abc import Iterator
 from typing import Any
 
 import pytest
+from _components import FAST, Caller, levels, running
 from rclpy.context import Context
 from rclpy.node import Node
 from std_msgs.msg import Float32 as RosFloat32
@@ -21,10 +20,6 @@ from ros_sugar.io.supported_types import Float32
 from ros_sugar.testing import Recorder, Spinning, wait_for
 from ros_sugar.utils import component_action
 from ros_sugar_msgs.msg import ComponentStatus
-from ros_sugar_msgs.srv import ExecuteMethod
-
-FAST = BaseComponentConfig(loop_rate=50, status_rate=20, heartbeat_timeout=0.5,
-                           fallback_backoff=Backoff(initial=0.01, factor=2.0, max_delay=0.05))
 
 
 class Planner(BaseComponent):
@@ -80,24 +75,6 @@ class Crashy(BaseComponent):
         raise ValueError("sensor value out of range")
 
 
-@contextlib.contextmanager
-def running(context: Context, component: BaseComponent) -> Iterator[Recorder]:
-    """Init `component`, record its status topic from a probe node, spin both; destroy both after."""
-    component.init_node(context=context)
-    probe = Node("probe", context=context)
-    status = Recorder(probe, ComponentStatus, f"/{component.component_name}/status")
-    try:
-        with Spinning(context, component, probe):
-            yield status
-    finally:
-        component.destroy_node()
-        probe.destroy_node()
-
-
-def _levels(recorder: Recorder) -> list[int]:
-    return [m.status for m in recorder.snapshot()]
-
-
 def test_failure_runs_fallbacks_in_order_then_status_is_healthy(ros_context: Context) -> None:
     """Algorithm failure -> reset x2 (fail), explode (raises, counted as a failure), reload (True) -> HEALTHY."""
     planner = Planner("planner", config=FAST)
@@ -107,8 +84,8 @@ def test_failure_runs_fallbacks_in_order_then_status_is_healthy(ros_context: Con
         wait_for(lambda: status.snapshot(), 10.0, what="first heartbeat")
         assert planner.start()
         wait_for(lambda: "reload" in planner.calls, 10.0, what="reload to run")
-        wait_for(lambda: _levels(status)[-1] == ComponentStatus.STATUS_HEALTHY and
-                 ComponentStatus.STATUS_FAILURE_ALGORITHM_LEVEL in _levels(status), 10.0,
+        wait_for(lambda: levels(status)[-1] == ComponentStatus.STATUS_HEALTHY and
+                 ComponentStatus.STATUS_FAILURE_ALGORITHM_LEVEL in levels(status), 10.0,
                  what="HEALTHY after the algorithm failure on /planner/status")
     assert planner.calls == ["reset", "reset", "explode", "explode", "reload"]
     failure = next(m for m in status.snapshot() if m.status == ComponentStatus.STATUS_FAILURE_ALGORITHM_LEVEL)
@@ -152,17 +129,7 @@ def test_heartbeat_is_published_while_inactive(ros_context: Context) -> None:
         assert planner._transition("configure") and planner.lifecycle_state == "inactive"
         wait_for(lambda: len(status.snapshot()) >= 5, 10.0, what="five heartbeats while inactive")
         assert planner.steps == 0
-    assert set(_levels(status)) == {ComponentStatus.STATUS_HEALTHY}
-
-
-class _Caller:
-    def __init__(self, node: Node, component: str) -> None:
-        self.client = node.create_client(ExecuteMethod, f"/{component}/execute_method")
-
-    def __call__(self, name: str, kwargs_json: str = "") -> Any:
-        assert self.client.wait_for_service(timeout_sec=10.0)
-        future = self.client.call_async(ExecuteMethod.Request(name=name, kwargs_json=kwargs_json))
-        return wait_for(lambda: future.result() if future.done() else None, 10.0, what=f"answer to {name}")
+    assert set(levels(status)) == {ComponentStatus.STATUS_HEALTHY}
 
 
 @pytest.fixture
@@ -171,7 +138,7 @@ def planner_service(ros_context: Context) -> Any:
     planner.init_node(context=ros_context)
     probe = Node("caller", context=ros_context)
     with Spinning(ros_context, planner, probe):
-        yield planner, _Caller(probe, "svc")
+        yield planner, Caller(probe, "svc")
     planner.destroy_node()
     probe.destroy_node()
 

@@ -4,12 +4,15 @@ from __future__ import annotations
 
 import sys
 from collections.abc import Callable, Sequence
+from pathlib import Path
 
 import rclpy
 from rclpy.context import Context
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
+
+from ros_sugar.errors import SugarError
 
 SHUTDOWN_TIMEOUT = 2.0  # seconds to wait for callbacks in progress once a signal came
 
@@ -34,6 +37,9 @@ def spin_node(make_node: Callable[[Context], Node], args: Sequence[str] | None =
         executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except SugarError as exc:  # bad start-up configuration: one clear line, not a traceback
+        print(f"{Path(sys.argv[0]).name}: error: {exc}", file=sys.stderr)
+        return 1
     except Exception:
         if context.ok():
             raise

@@ -213,12 +213,13 @@ class ActionRunner:
                 job.status = Status.RUNNING
                 heapq.heappush(self._running, (job.deadline, next(self._seq), job))
                 self._lock.notify_all()  # the watchdog has a new deadline
+            error: Exception | None = None
             try:
                 value = job._fn()
             except Exception as exc:
                 status, value, error = Status.RAISED, None, exc
             else:
-                status, error = (Status.FAILED if value is False else Status.SUCCEEDED), None
+                status = Status.FAILED if value is False else Status.SUCCEEDED
             with self._lock:
                 replaced = job in self._hung  # timed out: a new worker took this thread's place
                 self._hung.discard(job)
@@ -233,20 +234,23 @@ class ActionRunner:
         while True:
             expired: list[Job] = []
             with self._lock:
-                if self._closed and not self._running:
-                    return
                 now = self._clock()
                 while self._running and (self._running[0][2].done or self._running[0][0] <= now):
                     _, _, job = heapq.heappop(self._running)
                     if not job.done:
                         expired.append(job)
                         self._hung.add(job)
-                        if not self._closed:
-                            self._spawn()
                 if not expired:
+                    if self._closed and not self._running:
+                        return
                     wait = self._running[0][0] - now if self._running else None
                     self._lock.wait(wait if wait is None else min(wait, 1.0))
-            for job in expired:
+                    continue
+            for job in expired:  # told before a replacement can start the next job
                 self._logger.error(f"action '{job.label}' timed out after {job.timeout:g}s; its thread is left "
                                    f"running ({self.hung} hung in '{self.name}')")
                 job._finish(Status.TIMEOUT)
+            with self._lock:
+                if not self._closed:
+                    for _ in expired:
+                        self._spawn()

@@ -367,7 +367,7 @@ class BaseComponent(LifecycleNode):
                 response.success = False
             return response
 
-        service.callback = serve
+        service.callback = serve  # type: ignore[assignment]  # rclpy awaits coroutine callbacks
 
     async def _awaited(self, job: Job) -> None:
         """Wait for `job` in a coroutine callback, leaving the executor free meanwhile."""

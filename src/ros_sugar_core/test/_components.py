@@ -1,0 +1,49 @@
+"""Helpers of the component tests: a fast config, a running component with its status recorded, a caller."""
+
+from __future__ import annotations
+
+import contextlib
+from collections.abc import Iterator
+from typing import Any
+
+from rclpy.context import Context
+from rclpy.node import Node
+
+from ros_sugar.core import Backoff, BaseComponentConfig
+from ros_sugar.core.base_component import BaseComponent
+from ros_sugar.testing import Recorder, Spinning, wait_for
+from ros_sugar_msgs.msg import ComponentStatus
+from ros_sugar_msgs.srv import ExecuteMethod
+
+FAST = BaseComponentConfig(loop_rate=50, status_rate=20, heartbeat_timeout=0.5,
+                           fallback_backoff=Backoff(initial=0.01, factor=2.0, max_delay=0.05))
+
+
+@contextlib.contextmanager
+def running(context: Context, component: BaseComponent) -> Iterator[Recorder]:
+    """Init `component`, record its status topic from a probe node, spin both; destroy both after."""
+    component.init_node(context=context)
+    probe = Node("probe", context=context)
+    status = Recorder(probe, ComponentStatus, f"/{component.component_name}/status")
+    try:
+        with Spinning(context, component, probe):
+            yield status
+    finally:
+        component.destroy_node()
+        probe.destroy_node()
+
+
+def levels(recorder: Recorder) -> list[int]:
+    return [m.status for m in recorder.snapshot()]
+
+
+class Caller:
+    """Calls <component>/execute_method from `node` and waits for the answer."""
+
+    def __init__(self, node: Node, component: str) -> None:
+        self.client = node.create_client(ExecuteMethod, f"/{component}/execute_method")
+
+    def __call__(self, name: str, kwargs_json: str = "") -> Any:
+        assert self.client.wait_for_service(timeout_sec=10.0)
+        future = self.client.call_async(ExecuteMethod.Request(name=name, kwargs_json=kwargs_json))
+        return wait_for(lambda: future.result() if future.done() else None, 10.0, what=f"answer to {name}")

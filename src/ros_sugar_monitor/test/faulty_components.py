@@ -1,0 +1,71 @@
+"""Components that misbehave on purpose, run by the `component` executable in child processes
+(``-p component_class:=faulty_components:<Class>``, with this directory on PYTHONPATH)."""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections.abc import Callable
+from typing import Any
+
+from ros_sugar.core import Action, ComponentFallbacks, Fallback
+from ros_sugar.core.base_component import BaseComponent
+from ros_sugar.io import Topic
+from ros_sugar.io.qos import QoSConfig
+from ros_sugar.utils import component_action
+
+_FOREVER = threading.Event()  # never set
+
+
+class HangingStep(BaseComponent):
+    """Its first step never returns."""
+
+    def _execution_step(self) -> None:
+        _FOREVER.wait()
+
+
+class HangingFallback(BaseComponent):
+    """Fails its algorithm at once; its only fallback never returns."""
+
+    def __init__(self, name: str, **kwargs: Any) -> None:
+        super().__init__(name, **kwargs)
+        self.fallbacks = ComponentFallbacks(on_algorithm_fail=Fallback(Action(self.hang)))
+
+    def _execution_step(self) -> None:
+        self.health_status.set_fail_algorithm(algorithm_names=["scan_filter"])
+
+    @component_action
+    def hang(self) -> bool:
+        _FOREVER.wait()
+        return True
+
+
+class BusyListener(HangingFallback):
+    """Counts the messages of /fast while its steps take 0.3 s and its fallback hangs forever."""
+
+    def __init__(self, name: str, **kwargs: Any) -> None:
+        super().__init__(name, inputs=[Topic(name="/fast", msg_type="std_msgs/msg/Header",
+                                             qos_profile=QoSConfig(depth=100), data_timeout=None)], **kwargs)
+        self.received = 0
+
+    def _cache_input(self, name: str) -> Callable[[Any], None]:
+        store = super()._cache_input(name)
+
+        def counting(msg: Any) -> None:
+            self.received += 1
+            store(msg)
+
+        return counting
+
+    def _execution_step(self) -> None:
+        super()._execution_step()
+        time.sleep(0.3)  # a long step, on the step thread
+
+    @component_action
+    def count(self) -> bool:
+        return self.received  # type: ignore[return-value]
+
+    @component_action
+    def long_call(self) -> bool:
+        time.sleep(2.0)
+        return True
