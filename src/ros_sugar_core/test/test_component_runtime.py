@@ -399,3 +399,21 @@ def test_builtin_lifecycle_actions_drive_the_lifecycle_whatever_the_subclass_def
         assert Action(nav.shutdown).execute(context) is True
         assert nav.lifecycle_state == "finalized"
         assert nav.start() is False and nav.lifecycle_state == "finalized"
+
+
+# --- destroy -----------------------------------------------------------------------------------------
+def test_destroy_ends_the_worker_threads_and_nothing_is_published_after_it(ros_context: Context) -> None:
+    """After destroy_node: the action and lifecycle runners' threads end, and a health change does not
+    try to publish (on the destroyed publisher, that raises)."""
+    comp = Worker("destroyed", config=FAST)
+    comp.init_node(context=ros_context)
+    probe = Node("probe", context=ros_context)
+    status = Recorder(probe, ComponentStatus, "/destroyed/status")
+    with Spinning(ros_context, comp, probe):
+        assert Caller(probe, "destroyed")("count").success  # the runner has worked
+        wait_for(lambda: status.snapshot(), 10.0, what="a heartbeat")
+        comp.destroy_node()
+        comp.health_status.set_fail_system(topic_names=["/scan"])  # after destroy: no publish, no error
+        wait_for(lambda: not [t for t in threading.enumerate() if t.name.startswith("destroyed-")], 10.0,
+                 what="the component's threads to end")
+    probe.destroy_node()

@@ -255,7 +255,7 @@ class BaseComponent(LifecycleNode):
         if job is not None and job.status is Status.RAISED:
             self.get_logger().error(f"component '{self.component_name}': fallback {job.describe()}")
         with self._chain_lock:
-            if attempt != self._attempt or self._chain.pending is None:
+            if attempt != self._attempt:
                 return  # cancelled meanwhile (the component was stopped): the answer is moot
             if recovered:
                 self.health_status.set_healthy()
