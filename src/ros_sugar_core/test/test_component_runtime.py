@@ -382,7 +382,6 @@ class Navigator(Worker):
         return True
 
 
-@pytest.mark.xfail(strict=True, reason="actions.py calls drive_lifecycle once the built-ins change lands")
 def test_builtin_lifecycle_actions_drive_the_lifecycle_whatever_the_subclass_defines(ros_context: Context) -> None:
     """actions.stop deactivates a Navigator whose own stop() is a robot command; Action(nav.stop) runs
     the user's method; Action(nav.shutdown) finalizes the node."""

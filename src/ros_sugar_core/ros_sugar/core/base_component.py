@@ -48,11 +48,11 @@ from rclpy.task import Future
 from ros_sugar_msgs.msg import ComponentStatus
 from ros_sugar_msgs.srv import ExecuteMethod
 
+from .. import _json as J
 from ..errors import InvalidConfig, SerializationError
 from ..io.msg_json import to_json_value
 from ..io.topic import Topic
 from ..utils.component_action import component_action, describe_action, find_component_action
-from . import _json_fields as J
 from .action import Action, ActionContext
 from .action_runner import ActionRunner, Job, RunnerFull, Status
 from .config import BaseComponentConfig
