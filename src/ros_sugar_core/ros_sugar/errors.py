@@ -78,3 +78,7 @@ class InvalidFieldValue(SugarError, ValueError):
         super().__init__(f"{value!r} ({type(value).__name__}) is not {expected}")
         self.value = value
         self.expected = expected
+
+
+class InvalidState(SugarError, RuntimeError):
+    """An operation asked of an object in a state where it cannot be done (a node made twice)."""

@@ -95,6 +95,8 @@ def _heartbeats_pass(status: Recorder, n: int) -> None:
     ("[" * 30000 + "]" * 30000, "nested too deeply"),
     ('{"n": ' + "1" * 5000 + "}", "malformed JSON"),
     ('{"n": 1', "malformed JSON"),
+    ('{"n": 1, "n": 2}', "duplicate key"),
+    ('{"n": NaN}', "NaN"),
     ("[1]", "must be a JSON object"),
 ])
 def test_a_hostile_request_is_answered_and_changes_nothing(worker: Any, kwargs_json: str, fragment: str) -> None:

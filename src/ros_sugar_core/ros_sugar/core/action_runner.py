@@ -33,7 +33,7 @@ import time
 from collections.abc import Callable
 from typing import Any
 
-from ..errors import SugarError
+from ..errors import InvalidAction, InvalidConfig, SugarError
 
 _log = logging.getLogger(__name__)
 
@@ -132,7 +132,7 @@ class ActionRunner:
                  logger: Any = None, clock: Callable[[], float] = time.monotonic) -> None:
         for what, value, least in (("workers", workers, 1), ("queue_size", queue_size, 1), ("max_hung", max_hung, 0)):
             if isinstance(value, bool) or not isinstance(value, int) or value < least:
-                raise ValueError(f"action runner '{name}': {what} must be an int >= {least}, got {value!r}")
+                raise InvalidConfig(f"action runner '{name}': {what} must be an int >= {least}, got {value!r}")
         self.name = name
         self.workers = workers
         self.queue_size = queue_size
@@ -169,7 +169,7 @@ class ActionRunner:
     def submit(self, fn: Callable[[], Any], *, label: str, timeout: float) -> Job:
         """Queue `fn()`; it gets `timeout` seconds once it starts. Raises `RunnerFull` instead of blocking."""
         if not (isinstance(timeout, (int, float)) and timeout > 0):
-            raise ValueError(f"action '{label}': timeout must be a number of seconds > 0, got {timeout!r}")
+            raise InvalidAction(f"action '{label}': timeout must be a number of seconds > 0, got {timeout!r}")
         job = Job(fn, label, float(timeout))
         with self._lock:
             if self._closed:

@@ -49,7 +49,7 @@ from ros_sugar_msgs.msg import ComponentStatus
 from ros_sugar_msgs.srv import ExecuteMethod
 
 from .. import _json as J
-from ..errors import InvalidConfig, SerializationError
+from ..errors import InvalidAction, InvalidConfig, InvalidState, SerializationError
 from ..io.msg_json import to_json_value
 from ..io.topic import Topic
 from ..utils.component_action import component_action, describe_action, find_component_action
@@ -131,7 +131,7 @@ class BaseComponent(LifecycleNode):
     def init_node(self, *, context: Any = None, **node_kwargs: Any) -> None:
         """Create the ROS node (in `context`); the component is then UNCONFIGURED."""
         if self._node_started:
-            raise RuntimeError(f"component '{self.component_name}' already has a node")
+            raise InvalidState(f"component '{self.component_name}' already has a node")
         LifecycleNode.__init__(self, self.component_name, context=context, **node_kwargs)
         self._node_started = True
         if self.get_name() != self.component_name:  # renamed by a `-r __node:=...` remap
@@ -399,7 +399,7 @@ class BaseComponent(LifecycleNode):
         first and then sees the state it left.
         """
         if verb not in LIFECYCLE_VERBS:
-            raise ValueError(f"component '{self.component_name}': unknown lifecycle verb {verb!r}; "
+            raise InvalidAction(f"component '{self.component_name}': unknown lifecycle verb {verb!r}; "
                              f"expected one of {', '.join(LIFECYCLE_VERBS)}")
         with self._transition_lock:
             self.last_transition_error = ""

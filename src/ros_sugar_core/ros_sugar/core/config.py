@@ -43,7 +43,7 @@ def _to_backoff(value: Any) -> Backoff:
         try:
             return Backoff(**value)
         except TypeError as exc:
-            raise InvalidConfig(f"fallback_backoff: {exc}") from None
+            raise InvalidConfig(f"fallback_backoff: {exc}") from exc
     raise InvalidConfig(f"fallback_backoff must be a Backoff, got {value!r}")
 
 

@@ -13,6 +13,8 @@ from collections.abc import Hashable
 
 import attrs
 
+from ..errors import InvalidConfig
+
 
 @attrs.define
 class _Seen:
@@ -25,7 +27,7 @@ class ErrorThrottle:
 
     def __init__(self, interval: float = 5.0, max_keys: int = 256) -> None:
         if not interval > 0:
-            raise ValueError(f"ErrorThrottle interval must be > 0 seconds, got {interval!r}")
+            raise InvalidConfig(f"ErrorThrottle interval must be > 0 seconds, got {interval!r}")
         self.interval = interval
         self.max_keys = max_keys
         self._seen: dict[Hashable, _Seen] = {}

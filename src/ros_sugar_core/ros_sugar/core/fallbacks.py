@@ -26,7 +26,7 @@ from typing import Any
 import attrs
 
 from .. import _json as J
-from ..errors import InvalidAction, SerializationError
+from ..errors import InvalidAction, InvalidState, SerializationError
 from .action import Action, allowlist
 from .config import Backoff
 from .status import StatusLevel
@@ -195,7 +195,7 @@ class FallbackChain:
     def done(self, success: bool, now: float) -> None:
         """Report the outcome of the action `due` returned. Success re-arms the chain."""
         if self.pending is None:
-            raise RuntimeError("FallbackChain.done() without an action out")
+            raise InvalidState("FallbackChain.done() without an action out")
         self.pending = None
         if success:
             self.rearm()

@@ -14,6 +14,8 @@ from collections.abc import Callable, Sequence
 
 import attrs
 
+from ..errors import InvalidType
+
 
 class StatusLevel(enum.IntEnum):
     HEALTHY = 0
@@ -38,7 +40,7 @@ def _names(what: str, names: Sequence[str] | None) -> tuple[str, ...]:
     if isinstance(names, str):
         return (names,)
     if not all(isinstance(n, str) for n in names):
-        raise TypeError(f"{what} must be strings, got {list(names)!r}")
+        raise InvalidType(f"{what} must be strings, got {list(names)!r}")
     return tuple(names)
 
 

@@ -14,7 +14,7 @@ import typing
 from collections.abc import Callable
 from typing import Any, TypeVar, overload
 
-from ..errors import InvalidAction
+from ..errors import InvalidAction, InvalidType
 
 F = TypeVar("F", bound=Callable[..., Any])
 
@@ -70,7 +70,7 @@ def _decorate(fn: F, description: dict[str, Any] | None, active: bool) -> F:
         from rclpy.lifecycle import LifecycleNode
 
         if not isinstance(self, LifecycleNode):
-            raise TypeError(f"@component_action '{fn.__qualname__}' must be called on a lifecycle node, "
+            raise InvalidType(f"@component_action '{fn.__qualname__}' must be called on a lifecycle node, "
                             f"not {type(self).__name__}")
         if active:
             state = self._state_machine.current_state[1]
