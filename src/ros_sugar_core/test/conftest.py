@@ -1,3 +1,3 @@
-"""Shared Sugar fixtures: private ROS domain, Context per test, reaped child processes."""
+"""Shared Sugar fixtures: private ROS domain, Context per test."""
 
 from ros_sugar.testing.fixtures import *  # noqa: F403

@@ -12,7 +12,8 @@ from rclpy.node import Node
 
 from ros_sugar import actions
 from ros_sugar.core import ActionContext
-from ros_sugar.testing import ChildProcesses, Recorder, Spinning, wait_for
+from ros_sugar.testing import Recorder, Spinning, wait_for
+from ros_sugar_monitor.processes import ProcessSupervisor
 from ros_sugar_msgs.msg import ComponentStatus
 from ros_sugar_msgs.srv import ExecuteMethod
 
@@ -23,7 +24,7 @@ def _call(client: Any, request: Any) -> Any:
     return wait_for(lambda: future.result() if future.done() else None, 10.0, what=f"{client.srv_name} answer")
 
 
-def test_lifecycle_driven_from_another_process(ros_context: Context, processes: ChildProcesses) -> None:
+def test_lifecycle_driven_from_another_process(ros_context: Context, processes: ProcessSupervisor) -> None:
     """configure/activate/deactivate/cleanup/shutdown via ChangeState, state via GetState, health on
     /lidar/status, an invalid transition refused with an answer; SIGTERM then exits 0."""
     proc = processes.run_ros("ros_sugar_monitor", "component", "--ros-args", "-r", "__node:=lidar")
@@ -56,7 +57,7 @@ def test_lifecycle_driven_from_another_process(ros_context: Context, processes: 
         assert transition(Transition.TRANSITION_INACTIVE_SHUTDOWN) and state() == "finalized"
     manager.destroy_node()
     assert {m.status for m in status.snapshot()} == {ComponentStatus.STATUS_HEALTHY}
-    code = processes.stop(proc, signal.SIGTERM)
-    output = processes.output(proc)
+    code = proc.stop(signal.SIGTERM)
+    output = proc.output()
     assert code == 0, output
     assert "Traceback" not in output, output

@@ -1,10 +1,11 @@
-"""Test helpers shared by every Sugar package: ROS isolation, deadline waits, child processes.
+"""Test helpers shared by every Sugar package: ROS isolation, spinning, deadline waits.
 
 Use from a package's ``test/conftest.py`` with ``from ros_sugar.testing.fixtures import *``.
+Child processes are product code (`ros_sugar_monitor.processes`); their fixture is
+``from ros_sugar_monitor.testing import *``.
 """
 
-from .processes import ChildProcesses, resolve_executable
 from .spinning import Recorder, Spinning
 from .waiting import wait_for
 
-__all__ = ["ChildProcesses", "Recorder", "Spinning", "resolve_executable", "wait_for"]
+__all__ = ["Recorder", "Spinning", "wait_for"]

@@ -1,6 +1,7 @@
-"""Pytest fixtures: a private ROS_DOMAIN_ID per test session, a Context per test, child processes.
+"""Pytest fixtures: a private ROS_DOMAIN_ID per test session, a Context per test.
 
 Import everything into a package's ``test/conftest.py``: ``from ros_sugar.testing.fixtures import *``.
+(The `processes` fixture is in `ros_sugar_monitor.testing`: process supervision is the monitor's.)
 """
 
 from __future__ import annotations
@@ -13,12 +14,10 @@ from typing import IO, TYPE_CHECKING
 
 import pytest
 
-from .processes import ChildProcesses
-
 if TYPE_CHECKING:
     from rclpy.context import Context
 
-__all__ = ["processes", "ros_context", "ros_domain"]
+__all__ = ["ros_context", "ros_domain"]
 
 _LOCK_DIR = Path(os.environ.get("TMPDIR", "/tmp"))
 
@@ -70,12 +69,3 @@ def ros_context(ros_domain: int) -> Iterator[Context]:
     finally:
         try_shutdown(context=context)
 
-
-@pytest.fixture
-def processes() -> Iterator[ChildProcesses]:
-    """Start child processes through this; every one still running is stopped after the test."""
-    children = ChildProcesses()
-    try:
-        yield children
-    finally:
-        children.reap()
