@@ -1,9 +1,10 @@
 #!/usr/bin/env bash
 # Run a command in the workspace's ROS environment: scripts/env.sh python -c 'import rclpy'.
-cd "$(dirname "$0")/.."
-export AMENT_PREFIX_PATH=$PWD/.venv CMAKE_PREFIX_PATH=$PWD/.venv
-export PATH=$PWD/.venv/bin:$PATH
+# SUGAR_ENV=3.12 uses that interpreter's workspace (see scripts/paths.sh).
+# shellcheck source=scripts/paths.sh
+source "$(dirname "$0")/paths.sh"
+export AMENT_PREFIX_PATH=$VENV CMAKE_PREFIX_PATH=$VENV
+export PATH=$VENV/bin:$PATH
 # shellcheck disable=SC1091
-source install/setup.bash
-cd "$OLDPWD"
+source "$INSTALL_BASE/setup.bash"
 exec "$@"

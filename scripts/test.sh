@@ -1,26 +1,32 @@
 #!/usr/bin/env bash
 # colcon test with pytest in every Python package; fails on any failure, and on a package
 # whose pytest ran no test (pytest's exit 5 must not pass silently).
+# SUGAR_ENV=3.12 tests that interpreter's workspace (see scripts/paths.sh). The closing line also
+# goes to $BUILD_BASE/sugar-test-summary.txt, for .ci/run to add up several runs.
 set -o pipefail
 cd "$(dirname "$0")/.."
-export AMENT_PREFIX_PATH=$PWD/.venv CMAKE_PREFIX_PATH=$PWD/.venv PATH=$PWD/.venv/bin:$PATH
+# shellcheck source=scripts/paths.sh
+source scripts/paths.sh
+export AMENT_PREFIX_PATH=$VENV CMAKE_PREFIX_PATH=$VENV PATH=$VENV/bin:$PATH
 # shellcheck disable=SC1091
-source install/setup.bash
-rm -rf build/*/pytest.xml build/*/test_results
-colcon test --event-handlers console_direct+ --return-code-on-test-failure \
-  --pytest-args -p no:cacheprovider -q
+source "$INSTALL_BASE/setup.bash"
+rm -rf "$BUILD_BASE"/*/pytest.xml "$BUILD_BASE"/*/test_results "$BUILD_BASE/sugar-test-summary.txt"
+echo "test: $(python --version) in ${VENV#"$ROOT"/}"
+colcon --log-base "$LOG_BASE" test --build-base "$BUILD_BASE" --install-base "$INSTALL_BASE" \
+  --event-handlers console_direct+ --return-code-on-test-failure --pytest-args -p no:cacheprovider -q
 rc=$?
-colcon test-result --verbose
+colcon test-result --test-result-base "$BUILD_BASE" --verbose
 result_rc=$?
 # per package: a report must exist and count at least one test; then one closing line for all
-python3 - "$(colcon list --names-only --base-paths src | tr '\n' ' ')" <<'PY'
+python - "$BUILD_BASE" "$(colcon list --names-only --base-paths src | tr '\n' ' ')" <<'PY'
 import os, sys, xml.etree.ElementTree as E
 passed = failed = skipped = 0
 missing = False
-for pkg in sys.argv[1].split():
+build = sys.argv[1]
+for pkg in sys.argv[2].split():
     if not os.path.exists(f"src/{pkg}/setup.py"):
         continue  # not a Python package
-    path = f"build/{pkg}/pytest.xml"
+    path = f"{build}/{pkg}/pytest.xml"
     if not os.path.exists(path):
         print(f"test: {pkg} produced no pytest report", file=sys.stderr)
         missing = True
@@ -33,7 +39,10 @@ for pkg in sys.argv[1].split():
         print(f"test: {pkg} ran no test", file=sys.stderr)
         missing = True
     passed, failed, skipped = passed + n - f - e - s, failed + f + e, skipped + s
-print(f"{passed} passed, {failed} failed, {skipped} skipped")
+line = f"{passed} passed, {failed} failed, {skipped} skipped"
+print(line)
+with open(f"{build}/sugar-test-summary.txt", "w") as f:
+    f.write(line + "\n")
 sys.exit(1 if missing else 0)
 PY
 status=$?

@@ -17,5 +17,5 @@ setup(
     maintainer_email="sugar-dev@example.com",
     description="Sugar core: topics, conditions, events, actions, fallbacks, BaseComponent.",
     license="MIT",
-    tests_require=["pytest"],
+    extras_require={"test": ["pytest"]},
 )

@@ -17,7 +17,7 @@ setup(
     maintainer_email="sugar-dev@example.com",
     description="Runnable Sugar recipes.",
     license="MIT",
-    tests_require=["pytest"],
+    extras_require={"test": ["pytest"]},
     entry_points={
         "console_scripts": [
             "demo = ros_sugar_examples.demo:main",

@@ -17,7 +17,7 @@ setup(
     maintainer_email="sugar-dev@example.com",
     description="Sugar Monitor node and Launcher.",
     license="MIT",
-    tests_require=["pytest"],
+    extras_require={"test": ["pytest"]},
     entry_points={
         "console_scripts": [
             "monitor = ros_sugar_monitor.executables.monitor:main",

@@ -31,6 +31,7 @@ from rclpy.context import Context
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
+from rclpy.utilities import try_shutdown
 from std_msgs.msg import Float32 as RosFloat32
 
 from ros_sugar import actions
@@ -128,8 +129,10 @@ class _EventLoop:
         self.workers = ThreadPoolExecutor(max_workers=2)
         self.fired: list[str] = []
         for name, topic in self.index.topics.items():
-            node.create_subscription(topic.msg_type, name, lambda msg, name=name: self.on_message(name, msg),
-                                     topic.qos_profile.to_profile())
+            node.create_subscription(topic.msg_type, name, self._handler(name), topic.qos_profile.to_profile())
+
+    def _handler(self, name: str) -> Callable[[Any], None]:
+        return lambda msg: self.on_message(name, msg)
 
     def on_message(self, name: str, msg: Any) -> None:
         self.cache.put(name, msg)
@@ -198,7 +201,7 @@ def main() -> int:
         loop.workers.shutdown(wait=True)
         for n in (node, *components):
             n.destroy_node()
-        rclpy.try_shutdown(context=context)
+        try_shutdown(context=context)
 
 if __name__ == "__main__":
     sys.exit(main())
