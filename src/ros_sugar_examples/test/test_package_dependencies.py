@@ -20,7 +20,7 @@ NOT_DEPENDENCIES = {"setuptools"}  # ament_python's build tool
 
 def _imports(files: list[Path]) -> set[str]:
     """Top-level names of every absolute import in `files`, lazy ones inside functions included."""
-    names = set()
+    names: set[str] = set()
     for path in files:
         for node in ast.walk(ast.parse(path.read_text(), str(path))):
             if isinstance(node, ast.Import):
@@ -33,7 +33,7 @@ def _imports(files: list[Path]) -> set[str]:
 def _keys(package: str, files: list[Path]) -> set[str]:
     """The rosdep keys `files` of `package` need."""
     local = {p.parent.name for p in files if p.name == "__init__.py"} | {p.stem for p in files}
-    keys = set()
+    keys: set[str] = set()
     for name in _imports(files) - local - set(sys.stdlib_module_names) - NOT_DEPENDENCIES - {"__future__"}:
         key = ROSDEP_KEYS.get(name, WORKSPACE_MODULES.get(name, name))
         if key != package:
@@ -43,7 +43,8 @@ def _keys(package: str, files: list[Path]) -> set[str]:
 
 def _split(package: str) -> tuple[list[Path], list[Path]]:
     """(runtime modules, test-time modules) of `package`: tests and `testing` helpers are test-time."""
-    runtime, test_time = [], []
+    runtime: list[Path] = []
+    test_time: list[Path] = []
     for path in (SRC / package).rglob("*.py"):
         parts = path.relative_to(SRC / package).parts
         if parts[0] == "test" or "testing" in parts or path.stem == "testing":
