@@ -2,16 +2,21 @@
 # Set up the Sugar workspace from nothing: venv, pinned ROS 2 Jazzy wheels, the CMake path fix,
 # colcon build. Every step is skipped when its inputs have not changed, so a second run is a no-op.
 #   PYTHON=/path/to/python3.12   the interpreter of the venv (default python3)
-#   SUGAR_ENV=3.12               a workspace of its own: .venv-3.12, build-3.12, install-3.12, log-3.12
+#   SUGAR_ENV=3.12               a workspace of its own: .venv-3.12, build-3.12, install-3.12, log-3.12;
+#                                without PYTHON, scripts/find-python.sh finds that version
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ROOT=$PWD
 # shellcheck source=scripts/paths.sh
 source scripts/paths.sh
-PY=${PYTHON:-python3}
-
 die() { echo "setup: $*" >&2; exit 1; }
 step() { echo "setup: $*"; }
+
+PY=${PYTHON:-python3}
+if [ -z "${PYTHON:-}" ] && [[ ${SUGAR_ENV:-} =~ ^3\.[0-9]+$ ]]; then
+  # SUGAR_ENV=3.12 alone: that version's interpreter, wherever it is
+  PY=$(scripts/find-python.sh "$SUGAR_ENV") || exit 1
+fi
 
 # --- prerequisites, named with the Debian package that provides them ---------------------------
 command -v "$PY" >/dev/null || die "no '$PY' on PATH: install python3 (apt-get install python3)"
@@ -21,6 +26,9 @@ case "$version" in
   "") die "'$PY' does not run: install python3 (apt-get install python3), or set PYTHON=/path/to/python3.11" ;;
   *) die "Python $version found: the ROS 2 Jazzy wheels need CPython 3.11 or 3.12 (set PYTHON=...)" ;;
 esac
+if [[ ${SUGAR_ENV:-} =~ ^3\.[0-9]+$ ]] && [ "$SUGAR_ENV" != "$version" ]; then
+  die "SUGAR_ENV=$SUGAR_ENV names Python $SUGAR_ENV, but '$PY' is $version (unset PYTHON, or point it at a python$SUGAR_ENV)"
+fi
 "$PY" -c 'import venv, ensurepip' 2>/dev/null \
   || die "'$PY -m venv' cannot work (no ensurepip): apt-get install python3-venv"
 command -v cmake >/dev/null || die "no 'cmake' on PATH: apt-get install cmake"
