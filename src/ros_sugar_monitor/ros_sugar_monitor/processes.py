@@ -152,6 +152,7 @@ class ManagedProcess:
         self._owns_log = owns_log
         self._lock = threading.Lock()
         self._reaped: int | None = None
+        self._sent: set[int] = set()  # signals the group was sent (stop() does not repeat one)
         with open(log_path, "ab") as log:  # O_APPEND: readers have offsets of their own
             self._popen = subprocess.Popen(self.argv, stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT,
                                            start_new_session=True, env=None if env is None else dict(env), cwd=cwd)
@@ -214,6 +215,7 @@ class ManagedProcess:
 
     def send_signal(self, sig: int) -> None:
         """Send `sig` to the child's whole process group (nothing if the group is gone)."""
+        self._sent.add(sig)
         try:
             os.killpg(self.pgid, sig)
         except ProcessLookupError:
@@ -232,7 +234,8 @@ class ManagedProcess:
             try:
                 deadline = time.monotonic() + timeout
                 if self._alive():
-                    self.send_signal(sig)
+                    if sig not in self._sent:  # a second SIGINT would interrupt the child's own clean-up
+                        self.send_signal(sig)
                     if not _wait_until(lambda: not self._alive(), deadline):
                         _log.warning("process '%s' (pid %d): group still alive %.1f s after %s: SIGKILL",
                                      self.name, self.pid, timeout, signal.Signals(sig).name)

@@ -181,3 +181,20 @@ def test_empty_argv_is_refused(processes: ProcessSupervisor) -> None:
     with pytest.raises(ValueError, match="empty argv"):
         processes.start([])
     assert processes.processes == []
+
+
+def test_stop_all_signals_each_child_once(tmp_path: Path) -> None:
+    """stop_all signals every child (all before waiting for any), each only once: a child that takes
+    a while to clean up on SIGINT is not interrupted by a second one."""
+    slow = ("import signal, sys, time\n"
+            "def bye(*_):\n"
+            "    signal.signal(signal.SIGINT, lambda *_: (print('again', flush=True), sys.exit(9)))\n"
+            "    time.sleep(0.3); print('clean', flush=True); sys.exit(0)\n"
+            "signal.signal(signal.SIGINT, bye); print('ready', flush=True); time.sleep(600)\n")
+    with ProcessSupervisor() as supervisor:
+        procs = [supervisor.start([*PY, slow], log_path=tmp_path / f"{i}.log") for i in range(2)]
+        for proc in procs:
+            wait_for(lambda proc=proc: "ready" in proc.output(), 20.0, what="the child's SIGINT handler")
+        supervisor.stop_all()
+        assert [p.returncode for p in procs] == [0, 0], [p.output() for p in procs]
+        assert all("again" not in p.output() and "clean" in p.output() for p in procs)
