@@ -193,8 +193,7 @@ def test_stop_all_signals_each_child_once(tmp_path: Path) -> None:
             "signal.signal(signal.SIGINT, bye); print('ready', flush=True); time.sleep(600)\n")
     with ProcessSupervisor() as supervisor:
         procs = [supervisor.start([*PY, slow], log_path=tmp_path / f"{i}.log") for i in range(2)]
-        for proc in procs:
-            wait_for(lambda proc=proc: "ready" in proc.output(), 20.0, what="the child's SIGINT handler")
+        wait_for(lambda: all("ready" in p.output() for p in procs), 20.0, what="the children's SIGINT handlers")
         supervisor.stop_all()
         assert [p.returncode for p in procs] == [0, 0], [p.output() for p in procs]
         assert all("again" not in p.output() and "clean" in p.output() for p in procs)
