@@ -11,11 +11,11 @@ setup(
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
     ],
-    install_requires=["setuptools", "attrs"],
+    install_requires=["setuptools", "attrs", "numpy"],
     zip_safe=True,
     maintainer="Sugar developers",
     maintainer_email="sugar-dev@example.com",
     description="Sugar core: topics, conditions, events, actions, fallbacks, BaseComponent.",
     license="MIT",
-    tests_require=["pytest"],
+    extras_require={"test": ["pytest"]},
 )

@@ -11,13 +11,13 @@ setup(
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
     ],
-    install_requires=["setuptools"],
+    install_requires=["setuptools", "attrs"],
     zip_safe=True,
     maintainer="Sugar developers",
     maintainer_email="sugar-dev@example.com",
     description="Sugar Monitor node and Launcher.",
     license="MIT",
-    tests_require=["pytest"],
+    extras_require={"test": ["pytest"]},
     entry_points={
         "console_scripts": [
             "monitor = ros_sugar_monitor.executables.monitor:main",
