@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import subprocess
 import sys
 import threading
@@ -110,7 +111,7 @@ def test_the_queue_is_bounded_and_a_full_queue_refuses_without_running(gates: li
     ran: list[str] = []
     busy = runner.submit(lambda: gate.wait(10.0), label="busy", timeout=10.0)
     wait_for(lambda: busy.status is Status.RUNNING, 5.0, what="the worker to be busy")
-    queued = [runner.submit(lambda i=i: ran.append(f"q{i}"), label=f"q{i}", timeout=5.0) for i in (1, 2)]
+    queued = [runner.submit(functools.partial(ran.append, f"q{i}"), label=f"q{i}", timeout=5.0) for i in (1, 2)]
     with pytest.raises(RunnerFull, match=r"queue full \(2 waiting\): 'q3' not run"):
         runner.submit(lambda: ran.append("q3"), label="q3", timeout=5.0)
     gate.set()

@@ -42,7 +42,7 @@ class Navigator(BaseComponent):
         self.robot_stops = 0
 
     @component_action
-    def stop(self) -> bool:  # type: ignore[override]
+    def stop(self) -> bool:
         self.robot_stops += 1
         return True
 

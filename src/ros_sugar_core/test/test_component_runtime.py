@@ -89,6 +89,19 @@ def _heartbeats_pass(status: Recorder, n: int) -> None:
     wait_for(lambda: len(status.snapshot()) >= seen + n, 10.0, what=f"{n} more heartbeats")
 
 
+def _recorded_verbs(comp: BaseComponent) -> list[str]:
+    """The lifecycle verbs `comp` is driven through from now on, in order."""
+    verbs: list[str] = []
+    original = comp.drive_lifecycle
+
+    def recording(verb: str) -> bool:
+        verbs.append(verb)
+        return original(verb)
+
+    comp.drive_lifecycle = recording  # type: ignore[method-assign]
+    return verbs
+
+
 # --- 1: hostile execute_method requests ---------------------------------------------------------
 @pytest.mark.parametrize(("kwargs_json", "fragment"), [
     ("[" * 100000 + "]" * 100000, "the limit is 65536"),
@@ -162,11 +175,9 @@ class Failing(Worker):
 def test_a_component_stopped_during_a_failure_is_not_restarted_by_its_fallbacks(ros_context: Context) -> None:
     """Fallback restart, then an operator's stop(): it stays INACTIVE; no fallback runs while stopped."""
     comp = Failing("stopped", config=FAST)
-    restarts: list[str] = []
     comp.fallbacks = ComponentFallbacks(on_component_fail=Fallback(Action(comp.restart)))
     with running(ros_context, comp) as status:
-        original = comp.drive_lifecycle
-        comp.drive_lifecycle = lambda verb: restarts.append(verb) or original(verb)  # type: ignore[method-assign]
+        restarts = _recorded_verbs(comp)
         assert comp.start()
         wait_for(lambda: "restart" in restarts, 10.0, what="the fallback restart to run")
         wait_for(lambda: comp.lifecycle_state == "active", 10.0, what="the restart to finish")
@@ -209,10 +220,8 @@ def test_a_fallback_restart_of_itself_is_not_cancelled_by_its_own_deactivate(ros
 
     comp = Flaky("selfrestart", config=FAST)
     comp.fallbacks = ComponentFallbacks(on_component_fail=Fallback(Action(comp.restart)))
-    verbs: list[str] = []
     with running(ros_context, comp) as status:
-        original = comp.drive_lifecycle
-        comp.drive_lifecycle = lambda verb: verbs.append(verb) or original(verb)  # type: ignore[method-assign]
+        verbs = _recorded_verbs(comp)
         assert comp.start()
         wait_for(lambda: comp.health_status.is_healthy and "restart" in verbs, 10.0,
                  what="the restart to recover the component")

@@ -94,7 +94,7 @@ def test_builder_refuses_truthiness_and_in() -> None:
     with pytest.raises(TypeError, match="compare it"):
         bool(battery.msg.data)
     with pytest.raises(TypeError, match="is_in"):
-        _ = 1.0 in battery.msg.data  # type: ignore[operator]
+        _ = 1.0 in battery.msg.data
 
 
 def test_read_returns_the_field_value() -> None:

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import pytest
 from std_msgs.msg import Float32 as RosFloat32
 
@@ -13,7 +15,7 @@ from ros_sugar.io.supported_types import Float32
 T, F, U = True, False, None
 
 
-def run(trigger: EventTrigger, steps: list[tuple[float, bool | None]]) -> list[float]:
+def run(trigger: EventTrigger, steps: Sequence[tuple[float, bool | None]]) -> list[float]:
     """Feed (time, truth) steps; return the times at which the event fired."""
     return [t for t, v in steps if trigger.update(t, v)]
 

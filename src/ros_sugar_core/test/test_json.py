@@ -102,7 +102,8 @@ def test_on_any_event_round_trips() -> None:
 
 
 def _event_dict() -> dict[str, Any]:
-    return json.loads(Event(battery.msg.data < 10, name="low").to_json())
+    data: dict[str, Any] = json.loads(Event(battery.msg.data < 10, name="low").to_json())
+    return data
 
 
 def _mutate(path: list[Any], value: Any) -> dict[str, Any]:

@@ -30,9 +30,9 @@ FIELD_ARG = Action(notify, args=(battery.msg.data,)).to_dict()
 FALLBACKS = ComponentFallbacks(on_any_fail=Fallback(actions.log(msg="x"), max_retries=2)).to_dict()
 
 
-def _with(base: dict[str, Any], path: list[Any], key: str, value: Any) -> dict[str, Any]:
+def _with(base: dict[str, Any], path: list[Any], key: str | int, value: Any) -> dict[str, Any]:
     data = copy.deepcopy(base)
-    node = data
+    node: Any = data
     for step in path:
         node = node[step]
     node[key] = value

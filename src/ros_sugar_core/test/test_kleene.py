@@ -101,8 +101,8 @@ def test_condition_cannot_be_used_as_bool() -> None:
     with pytest.raises(TypeError, match=r"& \| ~"):
         _ = A and B
     with pytest.raises(TypeError, match=r"\(x > 0\) & \(x < 5\)"):
-        _ = 0 < a_topic.msg.data < 5  # type: ignore[operator]
+        _ = 0 < a_topic.msg.data < 5
     with pytest.raises(TypeError, match="cannot combine"):
         Condition.compose(ConditionLogicOp.AND, (A, "x"))  # type: ignore[arg-type]
     with pytest.raises(TypeError):
-        _ = A & 1  # type: ignore[operator]
+        _ = A & 1

@@ -6,13 +6,14 @@ import pytest
 
 from ros_sugar.core import BaseComponentConfig, HealthStatus, StatusLevel
 from ros_sugar.core.config import Backoff
+from ros_sugar.core.status import StatusSnapshot
 from ros_sugar.errors import InvalidConfig
 
 
 def test_levels_and_sources_and_clearing() -> None:
     """Each setter sets its level and sources; set_healthy clears every source list."""
     status = HealthStatus("lidar")
-    seen = []
+    seen: list[StatusSnapshot] = []
     status.subscribe(seen.append)
     status.set_fail_algorithm(algorithm_names=["slam"])
     assert status.level is StatusLevel.FAILURE_ALGORITHM_LEVEL and status.snapshot.algorithms == ("slam",)
@@ -31,7 +32,7 @@ def test_levels_and_sources_and_clearing() -> None:
 def test_listeners_hear_changes_only() -> None:
     """Setting the same state twice notifies once."""
     status = HealthStatus("x")
-    seen = []
+    seen: list[StatusSnapshot] = []
     status.subscribe(seen.append)
     status.set_fail_algorithm(algorithm_names=["a"])
     status.set_fail_algorithm(algorithm_names=["a"])

@@ -45,8 +45,8 @@ def test_unknown_message_types_are_named(msg_type: object, fragment: str) -> Non
 def test_invalid_topic_names_are_refused(name: object) -> None:
     """A name that is not a ROS topic name fails at construction."""
     with pytest.raises(InvalidTopic, match="not a valid ROS topic name") as err:
-        Topic(name=name, msg_type=Float32)
-    assert isinstance(err.value, ValueError)  # type: ignore[arg-type]
+        Topic(name=name, msg_type=Float32)  # type: ignore[arg-type]
+    assert isinstance(err.value, ValueError)
 
 
 @pytest.mark.parametrize("timeout", [0, -1.0, float("nan"), "1", True])

@@ -11,6 +11,7 @@ from rclpy.context import Context
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
+from rclpy.utilities import try_shutdown
 
 from ros_sugar.errors import SugarError
 
@@ -48,5 +49,5 @@ def spin_node(make_node: Callable[[Context], Node], args: Sequence[str] | None =
         executor.shutdown(timeout_sec=SHUTDOWN_TIMEOUT)
         if node is not None:
             node.destroy_node()
-        rclpy.try_shutdown(context=context)
+        try_shutdown(context=context)
     return 0

@@ -16,7 +16,8 @@ from rclpy.context import Context
 from rclpy.node import Node
 from std_msgs.msg import Header
 
-from ros_sugar.testing import ChildProcesses, Recorder, Spinning, wait_for
+from ros_sugar.testing import Recorder, Spinning, wait_for
+from ros_sugar_monitor.processes import ManagedProcess, ProcessSupervisor
 from ros_sugar_msgs.msg import ComponentStatus
 from ros_sugar_msgs.srv import ExecuteMethod
 
@@ -24,7 +25,7 @@ _HERE = Path(__file__).resolve().parent
 SIGNAL_DEADLINE = 5.0  # seconds a component process has to exit after SIGINT/SIGTERM
 
 
-def _start(processes: ChildProcesses, name: str, cls: str | None = None, **config: Any) -> Any:
+def _start(processes: ProcessSupervisor, name: str, cls: str | None = None, **config: Any) -> ManagedProcess:
     args = ["--ros-args", "-r", f"__node:={name}"]
     if cls is not None:
         args += ["-p", f"component_class:=faulty_components:{cls}"]
@@ -52,14 +53,14 @@ def _state(node: Node, name: str) -> str:
     return str(_call(node, GetState, f"/{name}/get_state", GetState.Request()).current_state.label)
 
 
-def _stopped_in_time(processes: ChildProcesses, proc: Any, sig: int) -> tuple[int, float, str]:
+def _stopped_in_time(proc: ManagedProcess, sig: int) -> tuple[int, float, str]:
     began = time.monotonic()
-    code = processes.stop(proc, sig, timeout=SIGNAL_DEADLINE)
-    return code, time.monotonic() - began, processes.output(proc)
+    code = proc.stop(sig, timeout=SIGNAL_DEADLINE)
+    return code, time.monotonic() - began, proc.output()
 
 
 def test_a_hostile_request_does_not_kill_the_component_process(ros_context: Context,
-                                                               processes: ChildProcesses) -> None:
+                                                               processes: ProcessSupervisor) -> None:
     """kwargs_json of 200,000 brackets: success=False naming the limit; the process lives, its state holds."""
     proc = _start(processes, "target")
     node = Node("attacker", context=ros_context)
@@ -68,18 +69,18 @@ def test_a_hostile_request_does_not_kill_the_component_process(ros_context: Cont
         deep = ExecuteMethod.Request(name="broadcast_status", kwargs_json="[" * 100000 + "]" * 100000)
         response = _call(node, ExecuteMethod, "/target/execute_method", deep)
         assert response.success is False and "the limit is 65536" in response.error_msg
-        assert proc.poll() is None, processes.output(proc)
+        assert proc.poll() is None, proc.output()
         assert _state(node, "target") == "active"
         assert _call(node, ExecuteMethod, "/target/execute_method",
                      ExecuteMethod.Request(name="broadcast_status")).success
     node.destroy_node()
-    code, _, output = _stopped_in_time(processes, proc, signal.SIGTERM)
+    code, _, output = _stopped_in_time(proc, signal.SIGTERM)
     assert code == 0 and "Traceback" not in output, output
 
 
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
 def test_a_hung_step_is_reported_and_a_signal_still_ends_the_process(ros_context: Context,
-                                                                     processes: ChildProcesses, sig: int) -> None:
+                                                                     processes: ProcessSupervisor, sig: int) -> None:
     """A step that never returns: 'step hung' on the status topic, lifecycle services still answer, and
     SIGTERM/SIGINT end the process with exit code 0 within the deadline."""
     proc = _start(processes, "stuck", "HangingStep", step_timeout=0.3, status_rate=20.0, heartbeat_timeout=0.5)
@@ -92,27 +93,27 @@ def test_a_hung_step_is_reported_and_a_signal_still_ends_the_process(ros_context
         beats = len(status.snapshot())
         wait_for(lambda: len(status.snapshot()) >= beats + 3, 10.0, what="heartbeats while the step hangs")
     node.destroy_node()
-    code, took, output = _stopped_in_time(processes, proc, sig)
+    code, took, output = _stopped_in_time(proc, sig)
     assert code == 0, f"exit {code} after {took:.1f}s:\n{output}"
     assert "Traceback" not in output, output
 
 
 def test_a_hung_fallback_does_not_keep_the_process_alive_after_sigterm(ros_context: Context,
-                                                                       processes: ChildProcesses) -> None:
+                                                                       processes: ProcessSupervisor) -> None:
     """A fallback action that never returns (and its hung worker) does not block a SIGTERM exit."""
     proc = _start(processes, "hungfb", "HangingFallback", action_timeout=0.3, status_rate=20.0,
                   heartbeat_timeout=0.5)
     node = Node("manager", context=ros_context)
     with Spinning(ros_context, node):
         _activate(node, "hungfb")
-        wait_for(lambda: "timed out after 0.3s" in processes.output(proc), 10.0, what="the fallback to time out")
+        wait_for(lambda: "timed out after 0.3s" in proc.output(), 10.0, what="the fallback to time out")
     node.destroy_node()
-    code, took, output = _stopped_in_time(processes, proc, signal.SIGTERM)
+    code, took, output = _stopped_in_time(proc, signal.SIGTERM)
     assert code == 0, f"exit {code} after {took:.1f}s:\n{output}"
 
 
 def test_a_busy_component_keeps_every_message_of_a_1khz_input(ros_context: Context,
-                                                              processes: ChildProcesses) -> None:
+                                                              processes: ProcessSupervisor) -> None:
     """1,000 messages at 1 kHz from this process all reach the component process, while its steps
     take 0.3 s, a 2 s execute_method call runs and its fallback hangs forever."""
     proc = _start(processes, "busy", "BusyListener", action_timeout=10.0)
@@ -138,7 +139,7 @@ def test_a_busy_component_keeps_every_message_of_a_1khz_input(ros_context: Conte
         assert received() == 1000
         assert wait_for(lambda: pending.result() if pending.done() else None, 10.0, what="the long call").success
     node.destroy_node()
-    code, _, output = _stopped_in_time(processes, proc, signal.SIGTERM)
+    code, _, output = _stopped_in_time(proc, signal.SIGTERM)
     assert code == 0, output
 
 
@@ -149,12 +150,12 @@ def test_a_busy_component_keeps_every_message_of_a_1khz_input(ros_context: Conte
     ("config:='{\"loop_rate\": -1}'", "loop_rate must be a number > 0"),
     ("config:='{\"loop_rat\": 1}'", "unknown config field(s) loop_rat"),
 ])
-def test_bad_start_up_parameters_end_the_process_with_one_clear_line(processes: ChildProcesses, param: str,
+def test_bad_start_up_parameters_end_the_process_with_one_clear_line(processes: ProcessSupervisor, param: str,
                                                                      fragment: str) -> None:
     """A component_class or config that cannot be used: exit 1 with the reason, no traceback."""
     env = {**os.environ, "PYTHONPATH": f"{_HERE}{os.pathsep}{os.environ.get('PYTHONPATH', '')}"}
     proc = processes.run_ros("ros_sugar_monitor", "component", "--ros-args", "-r", "__node:=bad", "-p", param,
                              env=env)
     code = proc.wait(timeout=30.0)
-    output = processes.output(proc)
+    output = proc.output()
     assert code == 1 and fragment in output and "Traceback" not in output, output
