@@ -246,11 +246,11 @@ _FLOAT_TOPIC = {"$topic": battery.to_dict()}
 
 
 @pytest.mark.parametrize(("data", "fragment"), [
-    (_builtin_json("log"), "action.kwargs: built-in 'log': missing a required argument: 'msg'"),
+    (_builtin_json("log"), "action.kwargs: built-in 'log': missing argument(s) msg; it takes: msg, logger_name"),
     (_builtin_json("log", msg=3), "action: log: msg must be a str, got 3"),
-    (_builtin_json("log", msg="x", level="evil"), "unexpected keyword argument 'level'"),
+    (_builtin_json("log", msg="x", level="evil"), "unknown argument(s) level"),
     (_builtin_json("stop", component=3), "action: expected a component (or its name), got 3"),
-    (_builtin_json("shutdown"), "missing a required argument: 'component'"),
+    (_builtin_json("shutdown"), "missing argument(s) component"),
     (_builtin_json("publish_message", topic=_FLOAT_TOPIC, msg=5), "msg must be a std_msgs/msg/Float32, got int"),
     (_builtin_json("publish_message", topic="/b", msg=5), "topic must be a Topic"),
     (_builtin_json("update_parameter", component="nav", param_name="", new_value=1), "param_name must be"),

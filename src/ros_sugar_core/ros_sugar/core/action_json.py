@@ -109,10 +109,13 @@ def _builtin(name: str, args: tuple[Any, ...], kwargs: dict[str, Any], where: st
                                  f"{', '.join(sorted(BUILTINS))}")
     if args:
         raise SerializationError(f"{where}.args: built-in '{name}' takes keyword arguments only")
-    try:
-        inspect.signature(builtin.build).bind(**kwargs)
-    except TypeError as exc:
-        raise SerializationError(f"{where}.kwargs: built-in '{name}': {exc}") from exc
+    params = inspect.signature(builtin.build).parameters
+    missing = [p for p, spec in params.items() if spec.default is spec.empty and p not in kwargs]
+    unknown = [k for k in kwargs if k not in params]
+    if missing or unknown:
+        problem = "; ".join([*([f"missing argument(s) {', '.join(missing)}"] if missing else []),
+                             *([f"unknown argument(s) {', '.join(unknown)}"] if unknown else [])])
+        raise SerializationError(f"{where}.kwargs: built-in '{name}': {problem}; it takes: {', '.join(params)}")
     return builtin.build(**kwargs)
 
 
