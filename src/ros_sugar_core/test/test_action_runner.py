@@ -121,8 +121,8 @@ def test_the_queue_is_bounded_and_a_full_queue_refuses_without_running(gates: li
 
 
 def test_too_many_hung_workers_refuse_new_jobs(gates: list[threading.Event]) -> None:
-    """Beyond max_hung stuck threads the runner refuses work instead of growing without bound."""
-    runner = ActionRunner("capped", workers=1, max_hung=1)
+    """With max_hung stuck threads the runner refuses work instead of growing without bound."""
+    runner = ActionRunner("capped", workers=1, max_hung=2)
     gate = _gate(gates)
     for i in range(2):
         job = runner.submit(lambda: gate.wait(30.0), label=f"hang{i}", timeout=0.1)
@@ -182,7 +182,7 @@ def test_a_raising_done_callback_does_not_kill_the_worker() -> None:
 @pytest.mark.parametrize(("kwargs", "fragment"), [
     ({"workers": 0}, "workers must be an int >= 1"),
     ({"queue_size": True}, "queue_size must be an int >= 1"),
-    ({"max_hung": -1}, "max_hung must be an int >= 0"),
+    ({"max_hung": 0}, "max_hung must be an int >= 1"),
 ])
 def test_bad_runner_options_are_named(kwargs: dict[str, object], fragment: str) -> None:
     """A runner option out of its domain is refused with its name."""
@@ -190,7 +190,7 @@ def test_bad_runner_options_are_named(kwargs: dict[str, object], fragment: str) 
         ActionRunner("bad", **kwargs)  # type: ignore[arg-type]
 
 
-@pytest.mark.parametrize("timeout", [0, -1.0, float("nan"), "5"])
+@pytest.mark.parametrize("timeout", [0, -1.0, float("nan"), "5", True])
 def test_a_bad_timeout_is_refused_and_nothing_runs(timeout: object) -> None:
     """A job timeout that is not a positive number is refused before the job is queued."""
     runner = ActionRunner("timeouts")

@@ -419,9 +419,10 @@ def test_destroy_ends_the_worker_threads_and_nothing_is_published_after_it(ros_c
     comp.init_node(context=ros_context)
     probe = Node("probe", context=ros_context)
     status = Recorder(probe, ComponentStatus, "/destroyed/status")
-    with Spinning(ros_context, comp, probe):
+    with Spinning(ros_context, comp, probe) as spin:
         assert Caller(probe, "destroyed")("count").success  # the runner has worked
         wait_for(lambda: status.snapshot(), 10.0, what="a heartbeat")
+        spin.executor.remove_node(comp)
         comp.destroy_node()
         comp.health_status.set_fail_system(topic_names=["/scan"])  # after destroy: no publish, no error
         wait_for(lambda: not [t for t in threading.enumerate() if t.name.startswith("destroyed-")], 10.0,

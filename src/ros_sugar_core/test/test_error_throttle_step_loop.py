@@ -63,9 +63,9 @@ def test_step_loop_runs_until_stopped_and_not_after() -> None:
     assert set(calls) == {"loop-step"} and not loop.running
 
 
-def test_a_hung_step_is_measured_and_stop_does_not_wait_for_it() -> None:
-    """overrun() grows while a step hangs; stop() returns at once; a restart runs new steps on a new
-    thread, and the hung thread, once released, never steps again."""
+def test_a_hung_step_is_measured_and_a_restart_does_not_start_a_second_thread() -> None:
+    """overrun() grows while a step hangs, across stop() (which returns at once) and start(); the
+    restart starts no second thread; once released, the loop goes on on the same thread."""
     release, entered = threading.Event(), threading.Event()
     threads: list[int | None] = []
 
@@ -80,12 +80,10 @@ def test_a_hung_step_is_measured_and_stop_does_not_wait_for_it() -> None:
     assert entered.wait(5.0)
     wait_for(lambda: loop.overrun(time.monotonic()) > 0.2, 5.0, what="the overrun to grow")
     loop.stop()
-    assert loop.overrun(time.monotonic()) == 0.0
     loop.start()
-    wait_for(lambda: len(threads) >= 4, 5.0, what="steps of the new generation")
-    hung_thread = threads[0]
+    assert loop.overrun(time.monotonic()) > 0.2  # still the same hung step
+    assert [t.name for t in threading.enumerate()].count("hung-step") == 1
     release.set()
-    seen = len(threads)
-    wait_for(lambda: len(threads) >= seen + 5, 5.0, what="more steps after the release")
+    wait_for(lambda: len(threads) >= 5, 5.0, what="steps after the release")
     loop.stop()
-    assert threads.count(hung_thread) == 1
+    assert set(threads) == {threads[0]}

@@ -210,3 +210,13 @@ def test_fallback_json_carries_a_schema_header() -> None:
             Fallback.from_dict(bad)
     with pytest.raises(SerializationError, match=r"fallbacks\.version"):
         ComponentFallbacks.from_dict({**fbs, "version": 7})
+
+
+def test_a_healthy_report_while_an_action_is_out_does_not_start_a_second_one() -> None:
+    """Health flapping to HEALTHY and back while an action runs: nothing more is due until it is done."""
+    chain = FallbackChain(ComponentFallbacks(on_any_fail=Fallback(reset)), NO_WAIT)
+    assert chain.due(GEN, 0.0) is reset
+    assert chain.due(OK, 0.1) is None
+    assert chain.due(GEN, 0.2) is None  # the first action is still out
+    chain.done(True, 0.3)
+    assert chain.due(GEN, 0.4) is reset

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import sys
+import threading
+import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
@@ -16,6 +18,20 @@ from rclpy.utilities import try_shutdown
 from ros_sugar.errors import SugarError
 
 SHUTDOWN_TIMEOUT = 2.0  # seconds to wait for callbacks in progress once a signal came
+_SHUTDOWN_POLL = 0.1  # seconds between checks that the context is still valid
+
+
+def _wake_when_shut_down(context: Context, executor: SingleThreadedExecutor) -> None:
+    """Wake `executor` once `context` is shut down.
+
+    rclpy's signal thread wakes the executor and then shuts the context down; when the wake-up
+    wins that race, the executor sees a valid context, waits again, and a node with nothing
+    else to wake it (no timer) never returns from spin() (seen: 1 SIGTERM in 30). Nothing tells
+    Python that the rcl context went down, so a daemon thread checks.
+    """
+    while context.ok():
+        time.sleep(_SHUTDOWN_POLL)
+    executor.wake()
 
 
 def spin_node(make_node: Callable[[Context], Node], args: Sequence[str] | None = None) -> int:
@@ -31,6 +47,8 @@ def spin_node(make_node: Callable[[Context], Node], args: Sequence[str] | None =
     rclpy.init(args=list(sys.argv if args is None else args), context=context,
                signal_handler_options=SignalHandlerOptions.ALL)
     executor = SingleThreadedExecutor(context=context)
+    threading.Thread(target=_wake_when_shut_down, args=(context, executor), daemon=True,
+                     name="wake-on-shutdown").start()
     node: Node | None = None
     try:
         node = make_node(context)

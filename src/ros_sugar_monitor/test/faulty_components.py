@@ -8,6 +8,8 @@ import time
 from collections.abc import Callable
 from typing import Any
 
+from rclpy.lifecycle import LifecycleState, TransitionCallbackReturn
+
 from ros_sugar.core import Action, ComponentFallbacks, Fallback
 from ros_sugar.core.base_component import BaseComponent
 from ros_sugar.io import Topic
@@ -69,3 +71,11 @@ class BusyListener(HangingFallback):
     def long_call(self) -> bool:
         time.sleep(2.0)
         return True
+
+
+class SlowConfigure(BaseComponent):
+    """on_configure takes 1.5 s (longer than the action_timeout and step_timeout the test sets)."""
+
+    def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
+        time.sleep(1.5)
+        return super().on_configure(state)

@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 import os
 import signal
+import sys
 import time
 from pathlib import Path
 from typing import Any
@@ -159,3 +160,57 @@ def test_bad_start_up_parameters_end_the_process_with_one_clear_line(processes: 
     code = proc.wait(timeout=30.0)
     output = proc.output()
     assert code == 1 and fragment in output and "Traceback" not in output, output
+
+
+def test_a_slow_configure_over_ros_is_answered_with_its_true_outcome(ros_context: Context,
+                                                                    processes: ProcessSupervisor) -> None:
+    """ChangeState(configure) whose callback takes longer than action_timeout answers success=True when it
+    is done (a transition cannot be abandoned, so it is not timed out); meanwhile the node answers
+    get_state, and the long transition is reported on the status topic."""
+    proc = _start(processes, "slowcfg", "SlowConfigure", action_timeout=0.5, step_timeout=0.3, status_rate=20.0,
+                  heartbeat_timeout=0.5)
+    node = Node("manager", context=ros_context)
+    status = Recorder(node, ComponentStatus, "/slowcfg/status")
+    with Spinning(ros_context, node):
+        client = node.create_client(ChangeState, "/slowcfg/change_state")
+        assert client.wait_for_service(timeout_sec=20.0)
+        request = ChangeState.Request()
+        request.transition.label = "configure"
+        pending = client.call_async(request)
+        wait_for(lambda: any("transition 'configure' hung for" in m.msg for m in status.snapshot()), 10.0,
+                 what="the long configure reported")
+        assert _state(node, "slowcfg") == "configuring"
+        answer = wait_for(lambda: pending.result() if pending.done() else None, 10.0, what="the configure answer")
+        assert answer.success and _state(node, "slowcfg") == "inactive"
+        wait_for(lambda: status.snapshot()[-1].status == ComponentStatus.STATUS_HEALTHY, 10.0,
+                 what="health back once the transition is over")
+    node.destroy_node()
+    code, _, output = _stopped_in_time(proc, signal.SIGTERM)
+    assert code == 0, output
+
+
+_SHUT_DOWN_UNDER_SPIN = """
+import threading
+from rclpy.node import Node
+from ros_sugar_monitor._spin import spin_node
+
+def make(context):
+    node = Node("no_timer", context=context)
+    def shut_down_as_the_signal_thread_does():
+        threading.Event().wait(1.0)  # spin() is blocked in rcl_wait by now
+        with context.handle:
+            context.handle.shutdown()  # rcl_shutdown: no Python callback, no executor wake-up
+        print("context shut down", flush=True)
+    threading.Thread(target=shut_down_as_the_signal_thread_does, daemon=True).start()
+    return node
+
+raise SystemExit(spin_node(make, ["x"]))
+"""
+
+
+def test_spin_returns_when_the_context_is_shut_down_behind_its_back(processes: ProcessSupervisor) -> None:
+    """rclpy's signal thread wakes the executor, then shuts the context down; when the wake-up wins, a
+    node with no timer would wait for ever. spin_node notices the shutdown and returns 0."""
+    proc = processes.start([sys.executable, "-c", _SHUT_DOWN_UNDER_SPIN])
+    code = proc.wait(timeout=1.0 + SIGNAL_DEADLINE)
+    assert code == 0 and "context shut down" in proc.output(), proc.output()

@@ -11,7 +11,8 @@ Monitor's dispatch. The rules:
   `Job` completes with status ``timeout``, and a fresh worker replaces the stuck one, so the
   next job starts on a live thread. The stuck thread is counted in `hung`; if it ever
   returns, its result is discarded (the job's outcome is already told) and the thread ends.
-  At most ``max_hung`` stuck threads are tolerated: past that, submissions are refused.
+  At most ``max_hung`` stuck threads are tolerated: once there are that many, submissions
+  are refused.
 - **Never blocks exit.** Every thread is a daemon; `shutdown` cancels queued jobs and does
   not wait for a hung one.
 
@@ -130,7 +131,7 @@ class ActionRunner:
 
     def __init__(self, name: str, *, workers: int = 2, queue_size: int = 32, max_hung: int = 8,
                  logger: Any = None, clock: Callable[[], float] = time.monotonic) -> None:
-        for what, value, least in (("workers", workers, 1), ("queue_size", queue_size, 1), ("max_hung", max_hung, 0)):
+        for what, value, least in (("workers", workers, 1), ("queue_size", queue_size, 1), ("max_hung", max_hung, 1)):
             if isinstance(value, bool) or not isinstance(value, int) or value < least:
                 raise InvalidConfig(f"action runner '{name}': {what} must be an int >= {least}, got {value!r}")
         self.name = name
@@ -167,14 +168,15 @@ class ActionRunner:
         return self._closed
 
     def submit(self, fn: Callable[[], Any], *, label: str, timeout: float) -> Job:
-        """Queue `fn()`; it gets `timeout` seconds once it starts. Raises `RunnerFull` instead of blocking."""
-        if not (isinstance(timeout, (int, float)) and timeout > 0):
+        """Queue `fn()`; it gets `timeout` seconds once it starts (``math.inf``: no deadline, for work that
+        cannot be abandoned half-way, such as a lifecycle transition). Raises `RunnerFull` instead of blocking."""
+        if isinstance(timeout, bool) or not (isinstance(timeout, (int, float)) and timeout > 0):
             raise InvalidAction(f"action '{label}': timeout must be a number of seconds > 0, got {timeout!r}")
         job = Job(fn, label, float(timeout))
         with self._lock:
             if self._closed:
                 raise RunnerFull(f"action runner '{self.name}' is shut down: '{label}' not run")
-            if len(self._hung) > self.max_hung:
+            if len(self._hung) >= self.max_hung:
                 raise RunnerFull(f"action runner '{self.name}': {len(self._hung)} actions hung "
                                  f"(limit {self.max_hung}): '{label}' not run")
             if len(self._queue) >= self.queue_size:

@@ -17,10 +17,13 @@ Threads (one design for "keep up with the inputs" and "survive a hung step"):
   (`StepLoop`). A step that raises is a component-level failure (logged once per distinct
   error per interval); a step running longer than ``config.step_timeout`` is reported as
   "step hung for N s" on the status topic while the heartbeat and services go on.
-- Fallback actions and ``execute_method`` calls run on the component's `ActionRunner`, and
-  lifecycle transitions requested over ROS on a runner of their own, each with a deadline
-  (``config.action_timeout``); the services answer when the work is done, without holding
-  the executor (their callbacks are coroutines that await the job).
+- Fallback actions, ``execute_method`` calls and lifecycle transitions requested over ROS run
+  on three `ActionRunner` pools of their own, so that callers on the ROS graph cannot starve
+  the recovery. Fallbacks and calls have a deadline (``config.action_timeout``); a transition
+  cannot be abandoned half-way, so it has none: a transition callback running longer than
+  ``config.step_timeout`` is reported on the status topic, as a hung step is. The services
+  answer when the work is done, without holding the executor (their callbacks are coroutines
+  that await the job).
 - Transitions are serialized: a caller of `start()` while another thread is mid-transition
   waits for it and gets the true outcome.
 
@@ -32,6 +35,7 @@ a fallback action of its own cancels the recovery in progress.
 from __future__ import annotations
 
 import json
+import math
 import re
 import threading
 import time
@@ -143,10 +147,12 @@ class BaseComponent(LifecycleNode):
         self._transition_lock = threading.RLock()
         self.last_transition_error = ""  # why the last transition failed ("" when it succeeded)
         self._errors = ErrorThrottle()
-        self._runner = ActionRunner(f"{name}-actions", workers=2, logger=logger)
+        self._fallback_runner = ActionRunner(f"{name}-fallbacks", workers=1, queue_size=1, logger=logger)
+        self._call_runner = ActionRunner(f"{name}-calls", workers=2, logger=logger)
         self._lifecycle_runner = ActionRunner(f"{name}-lifecycle", workers=1, queue_size=8, logger=logger)
         self._loop = StepLoop(self._step_once, self.config.loop_rate, name)
-        self._hung_step_reported: StatusSnapshot | None = None
+        self._transition_started: tuple[str, float] | None = None  # the transition callback in progress
+        self._hung_reports: dict[str, StatusSnapshot] = {}  # "step"/"transition" -> the failure reported
         self._reentrant = ReentrantCallbackGroup()
         self._wrap_transition_callbacks()
         self._serve_change_state_off_the_executor()
@@ -168,17 +174,26 @@ class BaseComponent(LifecycleNode):
 
     def destroy_node(self) -> None:
         if self._node_started:
-            with self._publish_lock:
-                self._alive = False
-            self._loop.stop()
-            self._runner.shutdown()
-            self._lifecycle_runner.shutdown()
+            # a transition in progress finishes first (one that hangs is not waited for long)
+            locked = self._transition_lock.acquire(timeout=self.config.action_timeout)
+            try:
+                with self._publish_lock:
+                    self._alive = False
+                self._loop.stop()
+                for runner in self._runners():
+                    runner.shutdown()
+            finally:
+                if locked:
+                    self._transition_lock.release()
         super().destroy_node()
+
+    def _runners(self) -> tuple[ActionRunner, ...]:
+        return self._fallback_runner, self._call_runner, self._lifecycle_runner
 
     @property
     def hung_actions(self) -> int:
         """Fallback actions and execute_method calls still running past their deadline."""
-        return self._runner.hung + self._lifecycle_runner.hung
+        return sum(runner.hung for runner in self._runners())
 
     # --- the loop (on its own thread) ------------------------------------------------------------
     def _execution_step(self) -> None:
@@ -187,7 +202,7 @@ class BaseComponent(LifecycleNode):
     def _step_once(self) -> None:
         try:
             self._execution_step()
-        except Exception as exc:
+        except BaseException as exc:  # SystemExit too: the step thread is ours, and must go on
             where = traceback.extract_tb(exc.__traceback__)[-1]
             text = f"execution step raised {type(exc).__name__}: {exc}"
             line = self._errors.admit((type(exc), where.filename, where.lineno), text, time.monotonic())
@@ -195,21 +210,30 @@ class BaseComponent(LifecycleNode):
                 self.get_logger().error(f"component '{self.component_name}': {line}")
             self.health_status.set_fail_component(msg=text)
         finally:
-            reported = self._hung_step_reported
-            if reported is not None:  # the hung step came back: the failure it caused is over
-                self._hung_step_reported = None
-                if self.health_status.snapshot == reported:
-                    self.health_status.set_healthy()
+            self._hang_over("step")
 
     # --- health ----------------------------------------------------------------------------------
     def _heartbeat_tick(self) -> None:
-        overrun = self._loop.overrun(time.monotonic())
-        if overrun > self.config.step_timeout and self._hung_step_reported is None:
-            text = f"step hung for {overrun:.1f} s (step_timeout {self.config.step_timeout:g} s)"
+        now = time.monotonic()
+        self._watch("step", "step", self._loop.overrun(now))
+        transition = self._transition_started
+        if transition is not None:
+            self._watch("transition", f"transition '{transition[0]}'", now - transition[1])
+        self.broadcast_status()
+
+    def _watch(self, kind: str, what: str, overrun: float) -> None:
+        """Report `what` as a component-level failure once it has run longer than step_timeout."""
+        if overrun > self.config.step_timeout and kind not in self._hung_reports:
+            text = f"{what} hung for {overrun:.1f} s (step_timeout {self.config.step_timeout:g} s)"
             self.get_logger().error(f"component '{self.component_name}': {text}")
             self.health_status.set_fail_component(msg=text)
-            self._hung_step_reported = self.health_status.snapshot
-        self.broadcast_status()
+            self._hung_reports[kind] = self.health_status.snapshot
+
+    def _hang_over(self, kind: str) -> None:
+        """The hung step or transition came back: the failure it caused is over, unless replaced since."""
+        reported = self._hung_reports.pop(kind, None)
+        if reported is not None and self.health_status.snapshot == reported:
+            self.health_status.set_healthy()
 
     def _status_msg(self, state: StatusSnapshot) -> ComponentStatus:
         msg = ComponentStatus(status=int(state.level), msg=state.msg, src_topics=list(state.topics),
@@ -224,9 +248,9 @@ class BaseComponent(LifecycleNode):
 
     # --- fallback chain --------------------------------------------------------------------------
     def _fallback_tick(self) -> None:
-        if self.lifecycle_state != "active":
-            return  # a stopped component stays stopped: no recovery runs
         with self._chain_lock:
+            if self.lifecycle_state != "active":
+                return  # a stopped component stays stopped: no recovery runs
             action = self._chain.due(self.health_status.level, time.monotonic())
             if action is None:
                 return
@@ -235,8 +259,8 @@ class BaseComponent(LifecycleNode):
         self.get_logger().info(f"component '{self.component_name}': {self.health_status.level.name}, "
                                f"running fallback '{action.label}'")
         try:
-            job = self._runner.submit(lambda: self._run_fallback(action), label=f"fallback {action.label}",
-                                      timeout=self.config.action_timeout)
+            job = self._fallback_runner.submit(lambda: self._run_fallback(action, attempt),
+                                               label=f"fallback {action.label}", timeout=self.config.action_timeout)
         except RunnerFull as exc:
             self.get_logger().error(f"component '{self.component_name}': {exc}")
             self._fallback_done(attempt, False)
@@ -244,12 +268,16 @@ class BaseComponent(LifecycleNode):
         job.add_done_callback(lambda done: self._fallback_done(attempt, done.status is Status.SUCCEEDED
                                                                and done.value is True, done))
 
-    def _run_fallback(self, action: Action) -> Any:
-        self._in_fallback.active = True
+    def _run_fallback(self, action: Action, attempt: int) -> Any:
+        self._in_fallback.attempt = attempt
         try:
             return action.execute(self.action_context)
         finally:
-            self._in_fallback.active = False
+            self._in_fallback.attempt = None
+
+    def _fallback_attempt(self) -> int | None:
+        """The fallback attempt this thread is running, if it runs one."""
+        return getattr(self._in_fallback, "attempt", None)
 
     def _fallback_done(self, attempt: int, recovered: bool, job: Job | None = None) -> None:
         if job is not None and job.status is Status.RAISED:
@@ -263,7 +291,7 @@ class BaseComponent(LifecycleNode):
 
     def _cancel_recovery(self) -> None:
         """Forget the recovery in progress, unless this transition is one of its own actions."""
-        if getattr(self._in_fallback, "active", False):
+        if self._fallback_attempt() == self._attempt:
             return
         with self._chain_lock:
             self._attempt += 1
@@ -323,15 +351,19 @@ class BaseComponent(LifecycleNode):
     def _reported(self, transition: str, callback: Callable[[LifecycleState], TransitionCallbackReturn]
                   ) -> Callable[[LifecycleState], TransitionCallbackReturn]:
         def run(state: LifecycleState) -> TransitionCallbackReturn:
+            self._transition_started = (transition, time.monotonic())
             try:
                 result = callback(state)
             except Exception as exc:
                 self.last_transition_error = f"on_{transition} raised {type(exc).__name__}: {exc}"
-                self.get_logger().error(f"component '{self.component_name}': transition '{transition}' from "
-                                        f"{state.label}: {self.last_transition_error}")
-                return TransitionCallbackReturn.ERROR
+                result = TransitionCallbackReturn.ERROR
+            else:
+                if result != TransitionCallbackReturn.SUCCESS:
+                    self.last_transition_error = f"on_{transition} returned {getattr(result, 'name', result)}"
+            finally:
+                self._transition_started = None
+                self._hang_over("transition")
             if result != TransitionCallbackReturn.SUCCESS:
-                self.last_transition_error = f"on_{transition} returned {getattr(result, 'name', result)}"
                 self.get_logger().error(f"component '{self.component_name}': transition '{transition}' from "
                                         f"{state.label}: {self.last_transition_error}")
             return result
@@ -355,7 +387,7 @@ class BaseComponent(LifecycleNode):
             label = request.transition.label or str(request.transition.id)
             try:
                 job = self._lifecycle_runner.submit(lambda: transition(request, response),
-                                                    label=f"transition {label}", timeout=self.config.action_timeout)
+                                                    label=f"transition {label}", timeout=math.inf)
             except RunnerFull as exc:
                 self.get_logger().error(f"component '{self.component_name}': {exc}")
                 response.success = False
@@ -402,6 +434,15 @@ class BaseComponent(LifecycleNode):
             raise InvalidAction(f"component '{self.component_name}': unknown lifecycle verb {verb!r}; "
                              f"expected one of {', '.join(LIFECYCLE_VERBS)}")
         with self._transition_lock:
+            if not self._alive:
+                self.last_transition_error = "the node is destroyed"
+                return False
+            attempt = self._fallback_attempt()
+            if attempt is not None and attempt != self._attempt:
+                self.last_transition_error = "the recovery this fallback belongs to was cancelled (component stopped)"
+                self.get_logger().warning(f"component '{self.component_name}': {verb} refused: "
+                                          f"{self.last_transition_error}")
+                return False
             self.last_transition_error = ""
             if verb == "start":
                 ok = self._start()
@@ -519,8 +560,8 @@ class BaseComponent(LifecycleNode):
         response.success, response.error_msg, response.response_json = False, "", ""
         try:
             call = self._requested_call(request)
-            job = self._runner.submit(call, label=f"{self.component_name}.{request.name}",
-                                      timeout=self.config.action_timeout)
+            job = self._call_runner.submit(call, label=f"{self.component_name}.{request.name}",
+                                           timeout=self.config.action_timeout)
         except (_Refused, RunnerFull) as exc:
             response.error_msg = str(exc)
             return response

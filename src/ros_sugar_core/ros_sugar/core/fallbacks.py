@@ -12,7 +12,8 @@ Resolution (the seed's, with its gaps fixed):
    then nothing runs until the component is healthy again.
 4. An attempt that returns True ends the episode: the component is set HEALTHY and the chain
    re-arms, so the next failure starts again from step 1. Becoming healthy any other way
-   re-arms it too.
+   re-arms it too, once no action is out: at most one fallback action runs at a time, even
+   when the health flaps while one runs.
 5. Attempts after a failed one wait a back-off (`Backoff`: exponential, capped) instead of
    firing at tick rate. A change of failure level mid-episode starts that level's fallback.
 """
@@ -165,11 +166,11 @@ class FallbackChain:
 
     def due(self, level: StatusLevel, now: float) -> Action | None:
         """The action to run now for a failure at `level`; None when healthy, waiting or done."""
+        if self.pending is not None:
+            return None
         if level is StatusLevel.HEALTHY:
             if self._slot is not None or self.phase is not Phase.CHAIN:
                 self.rearm()
-            return None
-        if self.pending is not None:
             return None
         slot, fallback = self.fallbacks.resolve(level)
         if slot != self._slot:

@@ -3,9 +3,10 @@
 The step is user code; it may take long or never return. It therefore never runs on the
 executor thread, so that the component's subscriptions, services and heartbeat keep
 answering while it runs. `overrun(now)` tells a watchdog how long the step in progress has
-been running. `stop()` does not wait for a step in progress: a hung step keeps its (daemon)
-thread, which ends when the step returns; a `start()` meanwhile begins a new thread, and the
-old one never calls the step again.
+been running. `stop()` does not wait for a step in progress. There is at most one step
+thread: a `start()` while a stopped loop's step is still stuck does not start another (a
+restart cannot unstick a step, and must not leak a thread per try); the loop goes on on that
+thread once the step returns. The thread is a daemon, so a hung step never blocks exit.
 """
 
 from __future__ import annotations
@@ -25,54 +26,49 @@ class StepLoop:
         self._name = name
         self._clock = clock
         self._lock = threading.Lock()
-        self._generation = 0  # bumped by start and stop: a thread runs only while its generation is current
+        self._running = False
+        self._thread: threading.Thread | None = None
         self._wake = threading.Event()
-        self._step_started: float | None = None  # of the current generation's step in progress
+        self._step_started: float | None = None  # of the step in progress
         self.steps = 0
 
     @property
     def running(self) -> bool:
-        with self._lock:
-            return self._generation % 2 == 1
+        return self._running
 
     def start(self) -> None:
         with self._lock:
-            if self._generation % 2 == 1:
+            if self._running:
                 return
-            self._generation += 1
-            generation = self._generation
-            self._wake = threading.Event()
-            self._step_started = None
-        threading.Thread(target=self._run, args=(generation, self._wake), daemon=True,
-                         name=f"{self._name}-step").start()
+            self._running = True
+            self._wake.clear()
+            if self._thread is None:
+                self._thread = threading.Thread(target=self._run, daemon=True, name=f"{self._name}-step")
+                self._thread.start()
 
     def stop(self) -> None:
         with self._lock:
-            if self._generation % 2 == 0:
-                return
-            self._generation += 1
-            self._step_started = None
+            self._running = False
             self._wake.set()
 
     def overrun(self, now: float) -> float:
-        """Seconds the step in progress has been running (0.0 when none is)."""
+        """Seconds the step in progress has been running (0.0 when none is), stopped or not."""
         started = self._step_started
         return 0.0 if started is None else max(0.0, now - started)
 
-    def _run(self, generation: int, wake: threading.Event) -> None:
+    def _run(self) -> None:
         next_at = self._clock()
         while True:
             with self._lock:
-                if generation != self._generation:
+                if not self._running:
+                    self._thread = None
                     return
                 self._step_started = self._clock()
             try:
                 self._step()
             finally:
                 with self._lock:
-                    if generation == self._generation:
-                        self._step_started = None
-                        self.steps += 1
+                    self._step_started = None
+                    self.steps += 1
             next_at = max(next_at + self._period, self._clock())  # a late step does not cause a burst
-            if wake.wait(max(0.0, next_at - self._clock())):
-                return
+            self._wake.wait(max(0.0, next_at - self._clock()))
