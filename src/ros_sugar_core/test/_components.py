@@ -47,3 +47,17 @@ class Caller:
         assert self.client.wait_for_service(timeout_sec=10.0)
         future = self.client.call_async(ExecuteMethod.Request(name=name, kwargs_json=kwargs_json))
         return wait_for(lambda: future.result() if future.done() else None, 10.0, what=f"answer to {name}")
+
+
+def call_service(node: Node, srv_type: Any, name: str, request: Any) -> Any:
+    """Call service `name` from `node` (spun elsewhere) and wait for the answer."""
+    client = node.create_client(srv_type, name)
+    assert client.wait_for_service(timeout_sec=10.0)
+    future = client.call_async(request)
+    return wait_for(lambda: future.result() if future.done() else None, 10.0, what=f"answer of {name}")
+
+
+def heartbeats_pass(status: Recorder, n: int) -> None:
+    """Let `n` heartbeats go by: time observed passing on the component itself, not slept."""
+    seen = len(status.snapshot())
+    wait_for(lambda: len(status.snapshot()) >= seen + n, 10.0, what=f"{n} more heartbeats")

@@ -8,7 +8,7 @@ import time
 from typing import Any
 
 import pytest
-from _components import FAST, Caller, running
+from _components import FAST, Caller, call_service, heartbeats_pass, running
 from lifecycle_msgs.srv import ChangeState, GetState
 from rclpy.context import Context
 from rclpy.lifecycle import LifecycleState, TransitionCallbackReturn
@@ -16,17 +16,11 @@ from rclpy.node import Node
 
 from ros_sugar.core import Action, BaseComponentConfig, ComponentFallbacks, Fallback, StatusLevel
 from ros_sugar.core.base_component import BaseComponent
-from ros_sugar.testing import Recorder, Spinning, wait_for
+from ros_sugar.testing import Spinning, wait_for
 from ros_sugar.utils import component_action
 from ros_sugar_msgs.srv import ExecuteMethod
 
 _FOREVER = threading.Event()  # never set
-
-
-def _heartbeats_pass(status: Recorder, n: int) -> None:
-    """Let `n` heartbeats go by: time observed passing on the component itself, not slept."""
-    seen = len(status.snapshot())
-    wait_for(lambda: len(status.snapshot()) >= seen + n, 10.0, what=f"{n} more heartbeats")
 
 
 class Flapping(BaseComponent):
@@ -97,7 +91,7 @@ def test_a_stop_racing_the_fallback_tick_is_not_undone(ros_context: Context) -> 
         # stop() waits for the chain lock the tick holds; let it in as soon as it asks
         go_on.set()
         stopper.join(5.0)
-        _heartbeats_pass(status, 10)
+        heartbeats_pass(status, 10)
         assert comp.lifecycle_state == "inactive"
 
 
@@ -252,14 +246,7 @@ def test_bogus_change_state_requests_are_answered(ros_context: Context, tid: int
         with Spinning(ros_context, probe):
             request = ChangeState.Request()
             request.transition.id, request.transition.label = tid, label
-            answer = _service(probe, ChangeState, "/bogus/change_state", request)
-            state = _service(probe, GetState, "/bogus/get_state", GetState.Request()).current_state.label
+            answer = call_service(probe, ChangeState, "/bogus/change_state", request)
+            state = call_service(probe, GetState, "/bogus/get_state", GetState.Request()).current_state.label
             assert (answer.success, state) in outcomes
         probe.destroy_node()
-
-
-def _service(node: Node, srv_type: Any, name: str, request: Any) -> Any:
-    client = node.create_client(srv_type, name)
-    assert client.wait_for_service(timeout_sec=10.0)
-    future = client.call_async(request)
-    return wait_for(lambda: future.result() if future.done() else None, 10.0, what=f"answer of {name}")

@@ -8,7 +8,7 @@ import threading
 from typing import Any
 
 import pytest
-from _components import FAST, Caller, levels, running
+from _components import FAST, Caller, call_service, heartbeats_pass, levels, running
 from lifecycle_msgs.srv import ChangeState, GetState
 from rclpy.context import Context
 from rclpy.lifecycle import LifecycleState, TransitionCallbackReturn
@@ -76,19 +76,6 @@ def worker(ros_context: Context) -> Any:
         probe.destroy_node()
 
 
-def _service(node: Node, srv_type: Any, name: str, request: Any) -> Any:
-    client = node.create_client(srv_type, name)
-    assert client.wait_for_service(timeout_sec=10.0)
-    future = client.call_async(request)
-    return wait_for(lambda: future.result() if future.done() else None, 10.0, what=f"answer of {name}")
-
-
-def _heartbeats_pass(status: Recorder, n: int) -> None:
-    """Let `n` heartbeats go by: time observed passing on the component itself, not slept."""
-    seen = len(status.snapshot())
-    wait_for(lambda: len(status.snapshot()) >= seen + n, 10.0, what=f"{n} more heartbeats")
-
-
 def _recorded_verbs(comp: BaseComponent) -> list[str]:
     """The lifecycle verbs `comp` is driven through from now on, in order."""
     verbs: list[str] = []
@@ -154,7 +141,7 @@ def test_a_long_execute_method_call_times_out_and_the_node_keeps_answering(ros_c
             pending = client.call_async(ExecuteMethod.Request(name="hang", kwargs_json=""))
             wait_for(lambda: "hang" in comp.calls, 10.0, what="the hanging call to start")
             assert call("count", '{"n": 1}').success  # answered while 'hang' runs
-            assert _service(probe, GetState, "/slowcall/get_state", GetState.Request()).current_state.label == \
+            assert call_service(probe, GetState, "/slowcall/get_state", GetState.Request()).current_state.label == \
                 "unconfigured"
             response = wait_for(lambda: pending.result() if pending.done() else None, 10.0, what="the time-out")
             assert response.success is False and "timed out after 0.5s" in response.error_msg
@@ -183,7 +170,7 @@ def test_a_component_stopped_during_a_failure_is_not_restarted_by_its_fallbacks(
         wait_for(lambda: comp.lifecycle_state == "active", 10.0, what="the restart to finish")
         assert comp.stop() and comp.lifecycle_state == "inactive"
         count = restarts.count("restart")
-        _heartbeats_pass(status, 10)  # 0.5 s: many fallback ticks and back-offs
+        heartbeats_pass(status, 10)  # 0.5 s: many fallback ticks and back-offs
         assert comp.lifecycle_state == "inactive"
         assert restarts.count("restart") == count
 
@@ -200,7 +187,7 @@ def test_stop_cancels_the_recovery_in_progress_and_its_late_success_is_ignored(r
         wait_for(lambda: comp.calls == ["slow_fix"], 10.0, what="the slow fallback to start")
         assert comp.stop()
         comp.gate.set()  # it now returns True, after the stop
-        _heartbeats_pass(status, 5)
+        heartbeats_pass(status, 5)
         assert comp.health_status.level is StatusLevel.FAILURE_ALGORITHM_LEVEL
         assert comp.calls == ["slow_fix"]  # nothing ran while stopped
         comp.gate.clear()
@@ -225,7 +212,7 @@ def test_a_fallback_restart_of_itself_is_not_cancelled_by_its_own_deactivate(ros
         assert comp.start()
         wait_for(lambda: comp.health_status.is_healthy and "restart" in verbs, 10.0,
                  what="the restart to recover the component")
-        _heartbeats_pass(status, 5)
+        heartbeats_pass(status, 5)
         assert verbs == ["start", "restart"] and comp.lifecycle_state == "active"
         assert comp.health_status.is_healthy
         assert ComponentStatus.STATUS_FAILURE_COMPONENT_LEVEL in levels(status)
@@ -248,7 +235,7 @@ def test_hung_fallbacks_time_out_and_the_next_action_recovers(ros_context: Conte
         assert comp.hung_actions == 2
         comp.gate.set()
         wait_for(lambda: comp.hung_actions == 0, 10.0, what="the hung actions to return")
-        _heartbeats_pass(status, 3)
+        heartbeats_pass(status, 3)
         assert comp.health_status.is_healthy and comp.calls == ["hang", "hang", "reload"]
 
 
@@ -274,12 +261,12 @@ def test_a_hung_step_is_reported_and_the_node_keeps_answering(ros_context: Conte
             wait_for(lambda: any(m.status == ComponentStatus.STATUS_FAILURE_COMPONENT_LEVEL and
                                  "step hung for" in m.msg for m in status.snapshot()), 10.0,
                      what="'step hung' on /stuck/status")
-            _heartbeats_pass(status, 3)
-            state = _service(probe, GetState, "/stuck/get_state", GetState.Request())
+            heartbeats_pass(status, 3)
+            state = call_service(probe, GetState, "/stuck/get_state", GetState.Request())
             assert state.current_state.label == "active"
             request = ChangeState.Request()
             request.transition.label = "deactivate"
-            assert _service(probe, ChangeState, "/stuck/change_state", request).success
+            assert call_service(probe, ChangeState, "/stuck/change_state", request).success
             assert comp.lifecycle_state == "inactive"
             comp.gate.set()
             wait_for(lambda: comp.health_status.is_healthy, 10.0, what="health back once the step returned")
@@ -300,7 +287,7 @@ def test_deactivate_stops_the_steps(ros_context: Context) -> None:
         wait_for(lambda: comp.steps >= 3, 10.0, what="steps while active")
         assert comp.stop()
         steps = comp.steps
-        _heartbeats_pass(status, 5)
+        heartbeats_pass(status, 5)
         assert comp.steps <= steps + 1
 
 
