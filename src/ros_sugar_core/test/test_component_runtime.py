@@ -97,6 +97,7 @@ def _recorded_verbs(comp: BaseComponent) -> list[str]:
     ('{"n": 1', "malformed JSON"),
     ('{"n": 1, "n": 2}', "duplicate key"),
     ('{"n": NaN}', "NaN"),
+    ('{"n": ' + "[" * 40 + "]" * 40 + "}", "nested deeper than 32 levels"),
     ("[1]", "must be a JSON object"),
 ])
 def test_a_hostile_request_is_answered_and_changes_nothing(worker: Any, kwargs_json: str, fragment: str) -> None:

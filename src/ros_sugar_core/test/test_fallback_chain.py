@@ -141,8 +141,8 @@ def test_backoff_delay_values() -> None:
     (lambda: Fallback("restart"), "takes Actions"),
     (lambda: Fallback(reset, max_retries=0), "max_retries must be an int >= 1"),
     (lambda: Fallback(reset, max_retries=2.5), "max_retries"),  # type: ignore[arg-type]
-    (lambda: Backoff(initial=0), "initial must be a number > 0"),
-    (lambda: Backoff(factor=0.5), "factor must be >= 1"),
+    (lambda: Backoff(initial=0), "initial must be a finite number > 0"),
+    (lambda: Backoff(factor=0.5), "factor must be a finite number >= 1"),
 ])
 def test_bad_fallbacks_are_named(build: object, fragment: str) -> None:
     """Invalid fallback definitions fail at construction with what was expected."""

@@ -48,15 +48,20 @@ def test_source_names_must_be_strings() -> None:
 
 
 @pytest.mark.parametrize(("kwargs", "fragment"), [
-    ({"loop_rate": 0}, "loop_rate must be a number > 0"),
-    ({"loop_rate": float("nan")}, "loop_rate must be a number > 0, got nan"),
-    ({"action_timeout": float("nan")}, "action_timeout must be a number > 0"),
-    ({"fallback_backoff": {"initial": float("nan")}}, "initial must be a number > 0"),
+    ({"loop_rate": 0}, "loop_rate must be a finite number > 0"),
+    ({"loop_rate": float("nan")}, "loop_rate must be a finite number > 0 and <= 9223372036, got nan"),
+    ({"action_timeout": float("nan")}, "action_timeout must be a finite number > 0"),
+    ({"fallback_backoff": {"initial": float("nan")}}, "initial must be a finite number > 0"),
     ({"status_rate": -1}, "status_rate"),
     ({"loop_rate": "fast"}, "loop_rate"),
     ({"status_rate": 1.0, "heartbeat_timeout": 1.0}, "shorter than two heartbeats"),
     ({"fallback_backoff": 3}, "fallback_backoff must be a Backoff"),
     ({"fallback_backoff": {"initial": 1, "speed": 2}}, "fallback_backoff"),
+    ({"loop_rate": 10**400}, "loop_rate must be a finite number > 0 and <= 9223372036, got an integer of 401 digits"),
+    ({"loop_rate": float("inf")}, "loop_rate must be a finite number"),
+    ({"step_timeout": float("inf")}, "step_timeout must be a finite number"),
+    ({"action_timeout": 1e13}, "action_timeout must be a finite number > 0 and <= 9223372036, got 10000000000000.0"),
+    ({"fallback_backoff": {"factor": 10**400}}, "factor must be a finite number >= 1"),
 ])
 def test_bad_config_is_named(kwargs: dict[str, object], fragment: str) -> None:
     """Configuration outside its domain is an InvalidConfig naming the field."""
@@ -71,3 +76,15 @@ def test_config_round_trips_through_dict() -> None:
     assert BaseComponentConfig.from_dict(config.to_dict()) == config
     with pytest.raises(InvalidConfig, match="unknown config field"):
         BaseComponentConfig.from_dict({"loop_hz": 3})
+
+
+def test_the_back_off_never_overflows() -> None:
+    """A huge factor caps at max_delay instead of overflowing float arithmetic in the fallback tick."""
+    backoff = Backoff(initial=0.1, factor=1e308, max_delay=5.0)
+    assert [backoff.delay(k) for k in (1, 2, 3, 100)] == [0.1, 5.0, 5.0, 5.0]
+
+
+def test_config_from_a_dict_with_non_string_keys_is_refused() -> None:
+    """Keys that are not strings are a clear InvalidConfig, not a TypeError from deep inside."""
+    with pytest.raises(InvalidConfig, match="an object with string keys"):
+        BaseComponentConfig.from_dict({1: 2, "x": 3})

@@ -148,8 +148,10 @@ def test_a_busy_component_keeps_every_message_of_a_1khz_input(ros_context: Conte
     ("component_class:=faulty_components:Nope", "cannot be imported"),
     ("component_class:=os:path", "is not a BaseComponent subclass"),
     ("component_class:=no_colon", "is not of the form 'module:Class'"),
-    ("config:='{\"loop_rate\": -1}'", "loop_rate must be a number > 0"),
+    ("config:='{\"loop_rate\": -1}'", "loop_rate must be a finite number > 0"),
     ("config:='{\"loop_rat\": 1}'", "unknown config field(s) loop_rat"),
+    ("config:='{\"loop_rate\": 5.0, \"loop_rate\": 0.5}'", "duplicate key"),
+    ("config:='{\"loop_rate\": Infinity}'", "Infinity"),
 ])
 def test_bad_start_up_parameters_end_the_process_with_one_clear_line(processes: ProcessSupervisor, param: str,
                                                                      fragment: str) -> None:

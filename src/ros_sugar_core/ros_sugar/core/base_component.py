@@ -56,6 +56,7 @@ from .. import _json as J
 from ..errors import InvalidAction, InvalidConfig, InvalidState, SerializationError
 from ..io.msg_json import to_json_value
 from ..io.topic import Topic
+from ..limits import MAX_DEPTH, nesting_depth
 from ..utils.component_action import component_action, describe_action, find_component_action
 from .action import Action, ActionContext
 from .action_runner import ActionRunner, Job, RunnerFull, Status
@@ -553,6 +554,8 @@ class BaseComponent(LifecycleNode):
             raise _Refused(str(exc)) from exc
         if not isinstance(kwargs, dict):
             raise _Refused(f"'{name}': kwargs_json must be a JSON object, got {text[:60]}")
+        if nesting_depth(kwargs) > MAX_DEPTH:
+            raise _Refused(f"'{name}': kwargs_json is nested deeper than {MAX_DEPTH} levels")
         method = getattr(self, name)
         return lambda: method(**kwargs)
 

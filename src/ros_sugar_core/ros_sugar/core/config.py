@@ -3,22 +3,40 @@
 from __future__ import annotations
 
 import math
+import threading
 from typing import Any
 
 import attrs
 
 from ..errors import InvalidConfig
 
+_MAX_SECONDS = threading.TIMEOUT_MAX  # the longest wait a thread can be told to do (about 292 years)
+
+
+def _finite(name: str, value: Any, expected: str) -> float:
+    """`value` as a finite float, or InvalidConfig saying what was `expected`."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise InvalidConfig(f"{name} must be {expected}, got {value!r}")
+    try:
+        number = float(value)
+    except OverflowError as exc:  # an int beyond any float
+        raise InvalidConfig(f"{name} must be {expected}, got an integer of {len(str(value))} digits") from exc
+    if not math.isfinite(number):
+        raise InvalidConfig(f"{name} must be {expected}, got {value!r}")
+    return number
+
 
 def _positive(_inst: Any, attribute: attrs.Attribute[float], value: Any) -> None:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or math.isnan(value) or value <= 0:
-        raise InvalidConfig(f"{attribute.name} must be a number > 0, got {value!r}")
+    """A rate in Hz or a duration in seconds: finite, > 0, and a wait a thread can do."""
+    expected = f"a finite number > 0 and <= {_MAX_SECONDS:.0f}"
+    if not 0 < _finite(attribute.name, value, expected) <= _MAX_SECONDS:
+        raise InvalidConfig(f"{attribute.name} must be {expected}, got {value!r}")
 
 
 def _at_least_one(_inst: Any, attribute: attrs.Attribute[float], value: Any) -> None:
-    _positive(_inst, attribute, value)
-    if value < 1:
-        raise InvalidConfig(f"{attribute.name} must be >= 1, got {value!r}")
+    """A growth factor: finite, >= 1."""
+    if _finite(attribute.name, value, "a finite number >= 1") < 1:
+        raise InvalidConfig(f"{attribute.name} must be a finite number >= 1, got {value!r}")
 
 
 @attrs.frozen
@@ -33,7 +51,11 @@ class Backoff:
         """Seconds to wait after `failures` consecutive failed attempts (0 failures: no wait)."""
         if failures <= 0:
             return 0.0
-        return min(self.initial * self.factor ** min(failures - 1, 64), self.max_delay)
+        try:
+            delay = self.initial * self.factor ** min(failures - 1, 64)
+        except OverflowError:  # factor ** k beyond any float: far past max_delay
+            return self.max_delay
+        return min(delay, self.max_delay)
 
 
 def _to_backoff(value: Any) -> Backoff:
@@ -81,8 +103,8 @@ class BaseComponentConfig:
 
     @classmethod
     def from_dict(cls, data: Any) -> BaseComponentConfig:
-        if not isinstance(data, dict):
-            raise InvalidConfig(f"component config must be an object, got {data!r}")
+        if not isinstance(data, dict) or not all(isinstance(k, str) for k in data):
+            raise InvalidConfig(f"component config must be an object with string keys, got {data!r}"[:200])
         known = {a.name for a in attrs.fields(cls)}
         unknown = set(data) - known
         if unknown:

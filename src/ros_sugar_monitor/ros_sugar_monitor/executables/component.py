@@ -10,15 +10,15 @@ parameters are read once at start-up and are read-only.
 from __future__ import annotations
 
 import importlib
-import json
 
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.context import Context
 from rclpy.node import Node
 
+from ros_sugar import _json
 from ros_sugar.core.base_component import BaseComponent
 from ros_sugar.core.config import BaseComponentConfig
-from ros_sugar.errors import InvalidConfig
+from ros_sugar.errors import InvalidConfig, SerializationError
 
 from .._spin import spin_node
 
@@ -53,9 +53,9 @@ def _make_component(context: Context) -> Node:
     cls = component_class(params.get(_CLASS_PARAM) or "ros_sugar.core.base_component:BaseComponent")
     config_json = params.get(_CONFIG_PARAM) or "{}"
     try:
-        config = BaseComponentConfig.from_dict(json.loads(config_json))
-    except ValueError as exc:
-        raise InvalidConfig(f"{_CONFIG_PARAM} {config_json!r}: {exc}") from exc
+        config = BaseComponentConfig.from_dict(_json.loads(config_json, _CONFIG_PARAM))
+    except SerializationError as exc:
+        raise InvalidConfig(str(exc)) from exc
     component = cls(name, config=config)
     component.init_node(context=context)
     for param in (_CLASS_PARAM, _CONFIG_PARAM):
