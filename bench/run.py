@@ -15,6 +15,7 @@ from sensor_msgs.msg import LaserScan as RosLaserScan
 from std_msgs.msg import Float32 as RosFloat32
 
 from ros_sugar.core import Event, EventIndex, TopicCache
+from ros_sugar.core.dispatch import EventDispatcher
 from ros_sugar.io import Topic
 from ros_sugar.io.supported_types import Float32, LaserScan, Odometry
 
@@ -105,6 +106,29 @@ def main() -> int:
     results.append(ok)
     print(f"{'10,000 events, 1 reads the topic, vs 1 event':<52} {many * 1e9:9.0f} ns  1-event {one * 1e9:7.0f} ns"
           f"  {ratio:5.2f}x  (target <= 1.2x) {'ok' if ok else 'MISSED'}")
+
+    print("\nEventDispatcher.on_message (catch-up check + index + cache + evaluate + trigger + firing snapshot)")
+
+    def on_message_cost(total_events: int) -> float:
+        events = [Event(battery.msg.data < 10.0, name="reads_battery")]
+        events += [Event(Topic(name=f"/other_{i}", msg_type=Float32).msg.data > float(i), name=f"other_{i}")
+                   for i in range(total_events - 1)]
+        dispatcher = EventDispatcher(events, clock=lambda: 0.0)
+        msg = cache["/battery_level"]
+        assert len(dispatcher.on_message("/battery_level", msg, 0.0)) == 1
+        return per_call(lambda: dispatcher.on_message("/battery_level", msg, 0.0), n)
+
+    base = on_message_cost(1)
+    for total in (1, 100, 1_000, 10_000):
+        cost = base if total == 1 else on_message_cost(total)
+        ratio = cost / base
+        ok = ratio <= 1.2
+        results.append(ok)
+        print(f"{f'{total:,} events, 1 reads the topic, vs 1 event':<52} {cost * 1e9:9.0f} ns  1-event "
+              f"{base * 1e9:7.0f} ns  {ratio:5.2f}x  (target <= 1.2x) {'ok' if ok else 'MISSED'}")
+    unread = EventDispatcher([Event(battery.msg.data < 10.0)], clock=lambda: 0.0)
+    skip = per_call(lambda: unread.on_message("/nobody_reads_this", cache["/battery_level"], 0.0), n)
+    print(f"{'  ... a message on a topic no event reads':<52} {skip * 1e9:9.0f} ns")
     print(f"\n{sum(results)} of {len(results)} targets met")
     return 0
 
