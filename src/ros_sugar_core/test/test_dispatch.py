@@ -237,7 +237,8 @@ def test_wake_times_are_exact(seed: int) -> None:
     for _ in range(200):
         timeout = rng.uniform(0.01, 3.0)
         topic = Topic(name="/battery", msg_type=Float32, data_timeout=timeout)
-        event = Event(topic.msg.data < 10, on_change=rng.random() < 0.5, hold_for=rng.choice([0.0, rng.uniform(0.01, 2)]),
+        event = Event(topic.msg.data < 10, on_change=rng.random() < 0.5,
+                      hold_for=rng.choice([0.0, rng.uniform(0.01, 2)]),
                       keep_event_delay=rng.choice([0.0, rng.uniform(0.01, 2)]))
         d = EventDispatcher([event])
         now = rng.uniform(0, 1e6)

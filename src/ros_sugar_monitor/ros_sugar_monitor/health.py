@@ -302,9 +302,10 @@ class HealthWatch:
 
     def _settle(self, c: _Watched, now: float) -> None:
         """End the episode after a stable period (module doc, step 6)."""
-        if (c.attempts or c.gave_up) and c.judge_at is None and c.ok_since is not None \
-                and now >= c.ok_since + self.policy.stable_after and self._health(c, now) is Health.ALIVE:
+        if ((c.attempts or c.gave_up) and (c.judge_at is None or now >= c.judge_at) and c.ok_since is not None
+                and now >= c.ok_since + self.policy.stable_after and self._health(c, now) is Health.ALIVE):
             c.attempts, c.gave_up, c.not_before, c.last_kind, c.unhelped = 0, False, -math.inf, None, False
+            c.judge_at = None
 
     def _due(self, c: _Watched, now: float) -> Restart | None:
         health = self._health(c, now)
