@@ -10,6 +10,7 @@ from .action import Action, ActionContext
 from .condition import Condition
 from .condition_builder import MsgConditionBuilder
 from .config import Backoff, BaseComponentConfig
+from .dispatch import EventDispatcher, Firing
 from .event import Event
 from .event_index import EventIndex
 from .event_trigger import EventTrigger
@@ -20,8 +21,8 @@ from .topic_cache import TopicCache
 
 __all__ = [
     "Action", "ActionContext", "Backoff", "BaseComponent", "BaseComponentConfig", "ComponentFallbacks",
-    "Condition", "ConditionLogicOp", "Event", "EventIndex", "EventTrigger", "Fallback", "FallbackChain",
-    "HealthStatus", "MsgConditionBuilder", "StatusLevel", "TopicCache",
+    "Condition", "ConditionLogicOp", "Event", "EventDispatcher", "EventIndex", "EventTrigger", "Fallback",
+    "FallbackChain", "Firing", "HealthStatus", "MsgConditionBuilder", "StatusLevel", "TopicCache",
 ]
 
 
