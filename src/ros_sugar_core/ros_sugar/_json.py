@@ -78,17 +78,30 @@ def loads(text: str | bytes | bytearray, what: str) -> Any:
 
 
 def dumps(data: Any, what: str) -> str:
-    """Strict JSON text (no NaN or Infinity tokens)."""
+    """Strict JSON text (no NaN or Infinity tokens) that `loads` reads back: at most MAX_JSON_CHARS."""
     try:
-        return json.dumps(data, allow_nan=False, separators=(",", ":"))
+        text = json.dumps(data, allow_nan=False, separators=(",", ":"))
     except (TypeError, ValueError) as exc:
         raise SerializationError(f"{what}: cannot be written as JSON ({exc})") from exc
+    if len(text) > MAX_JSON_CHARS:
+        raise SerializationError(f"{what}: JSON text of {len(text)} characters is longer than the "
+                                 f"limit of {MAX_JSON_CHARS} that loading takes")
+    return text
 
 
 def mapping(value: Any, where: str) -> dict[str, Any]:
-    """A JSON object whose keys are data (topic names, keyword arguments, message fields)."""
+    """A JSON object whose keys are data (topic names, keyword arguments, message fields).
+
+    A dict handed to a ``from_dict`` need not come from JSON text: a key that is not a str
+    (which JSON cannot have) is refused, naming it.
+    """
     if not isinstance(value, dict):
         raise SerializationError(f"{where}: expected a JSON object, got {type(value).__name__}")
+    not_str = [k for k in value if not isinstance(k, str)]
+    if not_str:
+        key = not_str[0]
+        raise SerializationError(f"{where}: key {key!r:.60} ({type(key).__name__}) is not a string; "
+                                 "JSON object keys are strings")
     return value
 
 

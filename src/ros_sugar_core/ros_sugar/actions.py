@@ -11,15 +11,21 @@ standard ``lifecycle_msgs`` services; `update_parameter` likewise uses ``<name>/
 
 from __future__ import annotations
 
+import math
 import threading
 from collections.abc import Callable, Mapping
 from types import MappingProxyType
 from typing import Any
 
 from .core.action import Action, ActionContext, Builtin
+from .core.condition_builder import MsgConditionBuilder
 from .errors import InvalidAction, ServiceTimeout, UnknownServiceType
+from .io.fields import Kind
 from .io.msg_json import dict_to_message, message_to_dict
 from .io.msg_types import import_srv_type, is_service_class
+from .io.names import node_name_error, topic_name_error
+from .io.values import text_error
+from .limits import INT64_MAX, INT64_MIN
 from .io.topic import Topic
 
 
@@ -28,6 +34,9 @@ def _component_name(component: Any) -> str:
     name = component if isinstance(component, str) else getattr(component, "component_name", None)
     if not isinstance(name, str):
         raise InvalidAction(f"expected a component (or its name), got {component!r}")
+    problem = node_name_error(name)
+    if problem is not None:
+        raise InvalidAction(f"component name {name!r:.60} is not a ROS node name: {problem}")
     return name
 
 
@@ -226,11 +235,53 @@ def _update_parameter(context: ActionContext, *, component: Any, param_name: str
     return True
 
 
+def parameter_value_error(value: Any) -> str | None:
+    """Why no ROS parameter can hold `value`, or None.
+
+    A parameter is a bool, an int64, a float64 (finite here: JSON has no NaN), a str (UTF-8 text
+    without NUL), or a list of one of those, or of single bytes (byte[], which JSON cannot carry).
+    A ``topic.msg.field`` of such a type is read when the action runs.
+    """
+    if isinstance(value, MsgConditionBuilder):
+        field = value.field_type
+        element = field.element if field.kind is Kind.SEQUENCE else field
+        if element is None or element.kind not in _PARAMETER_KINDS:
+            return f"field {value!r} is no parameter type"
+        return None
+    if not isinstance(value, (list, tuple)):
+        return _parameter_scalar_error(value)
+    if value and all(isinstance(v, bytes) for v in value):
+        return None if all(len(v) == 1 for v in value) else "a byte[] parameter is a list of single bytes"
+    kinds = {type(v) for v in value}
+    if len(kinds) > 1:
+        return f"a list mixing {', '.join(sorted(k.__name__ for k in kinds))}: an array parameter holds one type"
+    return next((f"[{i}]: {e}" for i, e in enumerate(map(_parameter_scalar_error, value)) if e), None)
+
+
+_PARAMETER_KINDS = (Kind.BOOL, Kind.INT, Kind.FLOAT, Kind.STRING)
+
+
+def _parameter_scalar_error(value: Any) -> str | None:
+    if isinstance(value, bool):
+        return None
+    if isinstance(value, int):
+        return None if INT64_MIN <= value <= INT64_MAX else "an integer parameter is an int64"
+    if isinstance(value, float):
+        return None if math.isfinite(value) else "a float parameter is finite (JSON has no NaN or Infinity)"
+    if isinstance(value, str):
+        return text_error(value)
+    return f"{type(value).__name__} is no parameter type"
+
+
 def update_parameter(*, component: Any, param_name: str, new_value: Any) -> Action:
-    """Set ROS parameter `param_name` of `component` to `new_value`."""
+    """Set ROS parameter `param_name` of `component` to `new_value` (see `parameter_value_error`)."""
     _component_name(component)
     if not isinstance(param_name, str) or not param_name:
         raise InvalidAction(f"update_parameter: param_name must be a non-empty str, got {param_name!r}")
+    problem = parameter_value_error(new_value)
+    if problem is not None:
+        raise InvalidAction(f"update_parameter '{param_name}': new_value {new_value!r:.60} is not a value a "
+                            f"ROS parameter can hold: {problem}")
     return Action.builtin_action(BUILTINS["update_parameter"], component=component, param_name=param_name,
                                  new_value=new_value)
 
@@ -250,8 +301,9 @@ def _send_srv(context: ActionContext, *, srv_name: str, srv_type: str, srv_reque
 
 def send_srv_request(*, srv_name: str, srv_type: Any, srv_request_msg: Any = None) -> Action:
     """Call service `srv_name` of `srv_type` with `srv_request_msg` (a Request or a dict of its fields)."""
-    if not isinstance(srv_name, str) or not srv_name:
-        raise InvalidAction(f"send_srv_request: srv_name must be a non-empty str, got {srv_name!r}")
+    problem = topic_name_error(srv_name)
+    if problem is not None:
+        raise InvalidAction(f"send_srv_request: srv_name must be a ROS service name, got {srv_name!r:.60}: {problem}")
     where = f"send_srv_request '{srv_name}'"
     type_name, cls = _srv_type(srv_type, where)
     if srv_request_msg is None:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 MAX_DEPTH = 32
@@ -11,6 +12,21 @@ MAX_JSON_CHARS = 1 << 20
 """Longest JSON text one object (an event, an action, fallbacks) is read from: 1 MiB."""
 
 INT64_MIN, INT64_MAX = -(1 << 63), (1 << 63) - 1
+
+MAX_QOS_DEPTH = (1 << 31) - 1
+"""Deepest QoS history: rclpy hands ``depth`` to rmw through a C int (2**31 is a TypeError there)."""
+
+
+def finite_real(value: Any) -> float | None:
+    """`value` (an int or a float, not a bool) as a finite float, or None: NaN, infinities, an int
+    beyond float64 (a 401-digit JSON integer), a bool or a str are no number of seconds."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        return None
+    try:
+        number = float(value)
+    except OverflowError:
+        return None
+    return number if math.isfinite(number) else None
 
 
 def nesting_depth(value: Any) -> int:

@@ -106,13 +106,15 @@ def test_event_on_any_fires_on_each_fresh_message_and_not_on_stale() -> None:
 @pytest.mark.parametrize(("kwargs", "fragment"), [
     ({"keep_event_delay": -1}, "keep_event_delay must be a number of seconds >= 0"),
     ({"hold_for": float("nan")}, "hold_for"),
+    ({"hold_for": float("inf")}, "hold_for must be a number of seconds >= 0 \\(finite\\)"),  # JSON has no inf
+    ({"keep_event_delay": 10**400}, "keep_event_delay must be"),  # beyond float: no raw OverflowError
     ({"hold_for": "1"}, "hold_for"),
     ({"on_change": 1}, "on_change must be a bool"),
     ({"handle_once": None}, "handle_once must be a bool"),
     ({"name": ""}, "non-empty string"),
 ])
 def test_bad_event_options_are_named(kwargs: dict[str, object], fragment: str) -> None:
-    """An option outside its domain is an InvalidEventOption naming event and option."""
+    """An option outside its domain (NaN, inf, an int beyond float) is an InvalidEventOption naming it."""
     topic = Topic(name="/battery_level", msg_type=Float32)
     with pytest.raises(InvalidEventOption, match=fragment):
         Event(topic.msg.data < 10, **kwargs)  # type: ignore[arg-type]

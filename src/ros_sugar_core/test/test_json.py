@@ -139,10 +139,14 @@ HOSTILE = [
     (_mutate(["version"], True), "version: expected int"),
     (_mutate(["name"], KeyError), "missing field 'name'"),
     (_mutate(["options", "hold_for"], -3), "hold_for must be a number of seconds >= 0"),
+    (_mutate(["options", "keep_event_delay"], 10**400), "event: event 'low': keep_event_delay must be a number"),
     (_mutate(["options", "exec"], "rm -rf /"), "event.options: unknown field(s) 'exec'"),
     (_mutate(["options", "on_change"], "yes"), "on_change: expected bool"),
     (_mutate(["condition", "topics", "/battery_level", "qos", "depth"], -1), "depth must be an int >= 1"),
     (_mutate(["condition", "topics", "/battery_level", "data_timeout"], "1"), "data_timeout: expected"),
+    (_mutate(["condition", "topics", "/battery_level", "data_timeout"], 10**400), "data_timeout must be a number"),
+    (_mutate(["condition", "topics", "/battery_level", "qos", "depth"], 2**31), "depth must be an int >= 1 and at"),
+    (_mutate(["condition", "topics"], {"/b\n": {"msg_type": "std_msgs/msg/Float32"}}), "not a valid ROS topic"),
     (_mutate(["condition", "topics"], {"bad name": {"msg_type": "std_msgs/msg/Float32"}}), "not a valid ROS topic"),
 ]
 
@@ -180,10 +184,28 @@ def test_too_deep_condition_tree_is_refused() -> None:
         Condition.from_json(json.dumps(data))
 
 
-def test_non_json_reference_is_refused_when_writing() -> None:
-    """A condition that cannot be JSON (a bytes reference) fails with a SerializationError naming it."""
-    from std_msgs.msg import Byte  # noqa: F401  (octet field)
+BYTE = Topic(name="/byte", msg_type="std_msgs/msg/Byte")
+BYTES = Topic(name="/bytes", msg_type="std_msgs/msg/ByteMultiArray")
 
-    topic = Topic(name="/byte", msg_type="std_msgs/msg/Byte")
-    with pytest.raises(SerializationError, match="cannot be written as JSON"):
-        (topic.msg.data == b"\x01").to_json()
+
+@pytest.mark.parametrize("cond", [BYTE.msg.data == 1, BYTE.msg.data == b"\x01", BYTE.msg.data.is_in([1, 2]),
+                                  BYTES.msg.data.contains(1), BYTES.msg.data == [1, 2]],
+                         ids=["eq", "eq_bytes", "is_in", "seq_contains", "seq_eq"])
+def test_byte_references_round_trip_as_ints(cond: Condition) -> None:
+    """A reference on an octet field (held as bytes) is written as its int 0..255 and loads back equal."""
+    text = cond.to_json()
+    assert Condition.from_json(text) == cond
+    ref = json.loads(text)["tree"]["ref"]
+    assert all(type(r) is int and 0 <= r <= 255 for r in (ref if isinstance(ref, list) else [ref]))
+
+
+def test_a_byte_condition_loaded_from_json_serializes_again() -> None:
+    """`"ref": 1` on std_msgs/Byte loads, evaluates against a received byte and writes `"ref": 1` again."""
+    from std_msgs.msg import Byte
+
+    text = json.dumps({"schema": "ros_sugar/condition", "version": 1,
+                       "topics": {"/byte": {"msg_type": "std_msgs/msg/Byte"}},
+                       "tree": {"topic": "/byte", "path": ["data"], "op": "eq", "ref": 1}})
+    cond = Condition.from_json(text)
+    assert cond.evaluate({"/byte": Byte(data=b"\x01")}) and not cond.evaluate({"/byte": Byte(data=b"\x02")})
+    assert json.loads(cond.to_json())["tree"]["ref"] == 1

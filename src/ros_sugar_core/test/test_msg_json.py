@@ -82,5 +82,5 @@ def test_service_request_dict_is_checked_when_built() -> None:
     """send_srv_request with a request dict of the wrong types fails when the recipe is written."""
     with pytest.raises(SerializationError, match=r"request.data: field is boolean"):
         actions.send_srv_request(srv_name="/s", srv_type="std_srvs/srv/SetBool", srv_request_msg={"data": "yes"})
-    with pytest.raises(InvalidAction, match="srv_name must be a non-empty str"):
+    with pytest.raises(InvalidAction, match="srv_name must be a ROS service name"):
         actions.send_srv_request(srv_name="", srv_type="std_srvs/srv/SetBool")

@@ -6,7 +6,15 @@ import pytest
 from rclpy.qos import QoSDurabilityPolicy, QoSProfile, QoSReliabilityPolicy
 from std_msgs.msg import Float32 as RosFloat32
 
-from ros_sugar.errors import InvalidQoS, InvalidTopic, InvalidType, SugarError, UnknownField, UnknownMessageType
+from ros_sugar.errors import (
+    InvalidQoS,
+    InvalidTopic,
+    InvalidType,
+    SerializationError,
+    SugarError,
+    UnknownField,
+    UnknownMessageType,
+)
 from ros_sugar.io import QoSConfig, Topic
 from ros_sugar.io.supported_types import ComponentStatus, Float32, LaserScan, Odometry
 
@@ -30,6 +38,7 @@ def test_wrappers_resolve_to_their_ros_types() -> None:
     ("os/msg/System", "no message package 'os'"),
     ("std_msgs.msg.Float32", "not of the form"),
     ("std_msgs/srv/Float32", "not of the form"),
+    ("std_msgs/msg/Float32\n", "not of the form"),  # a pattern ending in `$` would take the newline
     ("collections/msg/OrderedDict", "no message package"),
     (42, "unknown message type 42"),
     (dict, "unknown message type"),
@@ -41,17 +50,25 @@ def test_unknown_message_types_are_named(msg_type: object, fragment: str) -> Non
     assert isinstance(err.value, (SugarError, ValueError))
 
 
-@pytest.mark.parametrize("name", ["", "battery level", "/1abc", "//x", None])
+@pytest.mark.parametrize("name", ["", "battery level", "/1abc", "//x", None, "/battery\n", "/a~b", "/a{b", "/a\0b",
+                                  "{foo}/x", "~x", "/" + "a" * 247])
 def test_invalid_topic_names_are_refused(name: object) -> None:
-    """A name that is not a ROS topic name fails at construction."""
+    """A name that ROS refuses (a trailing newline, `~` not first, an unmatched brace ...) fails at construction."""
     with pytest.raises(InvalidTopic, match="not a valid ROS topic name") as err:
         Topic(name=name, msg_type=Float32)  # type: ignore[arg-type]
     assert isinstance(err.value, ValueError)
 
 
-@pytest.mark.parametrize("timeout", [0, -1.0, float("nan"), "1", True])
+@pytest.mark.parametrize("name", ["/battery", "battery/level", "~", "~/private", "{node}/status", "/{ns}/x",
+                                  "/" + "a" * 246])
+def test_names_ros_takes_are_taken(name: str) -> None:
+    """Relative, private (`~/x`) and substituted (`{node}`) names build, as rclpy takes them."""
+    assert Topic(name=name, msg_type=Float32).name == name
+
+
+@pytest.mark.parametrize("timeout", [0, -1.0, float("nan"), "1", True, float("inf"), 10**400])
 def test_invalid_data_timeout_is_refused(timeout: object) -> None:
-    """data_timeout must be a positive number of seconds (or None)."""
+    """data_timeout must be a finite positive number of seconds (or None): no inf, no int beyond float."""
     with pytest.raises(InvalidTopic, match="data_timeout"):
         Topic(name="/b", msg_type=Float32, data_timeout=timeout)  # type: ignore[arg-type]
 
@@ -85,3 +102,14 @@ def test_path_errors_are_sugar_errors_and_builtin_ones() -> None:
     with pytest.raises(SugarError) as err2:
         topic.msg.pose[0]
     assert isinstance(err2.value, TypeError)
+
+
+def test_qos_depth_is_bounded_by_what_rmw_takes() -> None:
+    """Depth 2**31 - 1 reaches rmw; 2**31 is refused when built and when loaded, naming depth."""
+    QoSConfig(depth=2**31 - 1).to_profile().get_c_qos_profile()  # the limit is real
+    with pytest.raises(TypeError):
+        QoSProfile(depth=2**31).get_c_qos_profile()  # and one more is what rclpy cannot take
+    with pytest.raises(InvalidQoS, match="at most 2147483647"):
+        QoSConfig(depth=2**31)
+    with pytest.raises(SerializationError, match=r"qos: QoS depth must be an int >= 1 and at most"):
+        QoSConfig.from_dict({"depth": 2**31})

@@ -11,7 +11,7 @@ from typing import Any
 
 from ..errors import InvalidCondition, InvalidFieldValue, InvalidReference
 from ..io.fields import FieldType, Kind, field_names
-from ..io.values import scalar_value, to_float32
+from ..io.values import scalar_value, text_error, to_float32
 from .operators import Operator, RefShape
 
 _COLLECTIONS = (list, tuple, set, frozenset)
@@ -76,6 +76,9 @@ def normalize_ref(op: Operator, field: FieldType, ref: Any, where: str) -> Any:
         if field.kind is Kind.STRING:
             if not isinstance(v, str):
                 raise _wrong(where, field, v, "a str (a substring)")
+            problem = text_error(v)
+            if problem is not None:
+                raise _wrong(where, field, v, f"a substring a message can carry ({problem})")
             return v
         assert field.element is not None
         return normalize_value(field.element, v, where)

@@ -22,12 +22,13 @@ import attrs
 from .. import _json as J
 from ..errors import InvalidAction, InvalidType
 from ..io.fields import Kind, field_names
+from ..io.names import node_name_error
 from ..io.topic import Topic
 from ..limits import MAX_DEPTH, nesting_depth
 from .condition_builder import MsgConditionBuilder
 
-_IDENTIFIER = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
-_FUNCTION_REF = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z_][A-Za-z0-9_]*)*:[A-Za-z_][A-Za-z0-9_.]*$")
+_IDENTIFIER = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")  # matched with fullmatch (`$` takes a trailing "\n")
+_FUNCTION_REF = re.compile(r"[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z_][A-Za-z0-9_]*)*:[A-Za-z_][A-Za-z0-9_.]*")
 
 
 @attrs.define
@@ -81,7 +82,7 @@ def allowlist(allowed_functions: Any) -> frozenset[str]:
         raise InvalidType(f"allowed_functions must be a list, tuple or set of 'module:function' names, "
                           f"got {type(allowed_functions).__name__} {allowed_functions!r:.60}")
     for ref in allowed_functions:
-        if not isinstance(ref, str) or not _FUNCTION_REF.match(ref):
+        if not isinstance(ref, str) or not _FUNCTION_REF.fullmatch(ref):
             raise InvalidType(f"allowed_functions: {ref!r:.60} is not a 'module:function' name")
     return frozenset(allowed_functions)
 
@@ -103,7 +104,7 @@ def function_ref(fn: Callable[..., Any]) -> tuple[str, str | None]:
 class Action:
     """``Action(method, args=(), kwargs={})``: see the module docstring."""
 
-    __slots__ = ("args", "builtin", "component", "kind", "kwargs", "method", "name")
+    __slots__ = ("args", "builtin", "component", "imported_by_name", "kind", "kwargs", "method", "name")
 
     def __init__(self, method: Callable[..., Any], args: tuple[Any, ...] | list[Any] = (),
                  kwargs: dict[str, Any] | None = None) -> None:
@@ -114,6 +115,9 @@ class Action:
             raise InvalidAction(f"action {method!r}: args must be a tuple or list, got {args!r}")
         if kwargs is not None and not isinstance(kwargs, dict):
             raise InvalidAction(f"action {method!r}: kwargs must be a dict, got {kwargs!r}")
+        not_str = [k for k in (kwargs or {}) if not isinstance(k, str)]
+        if not_str:
+            raise InvalidAction(f"action {method!r}: kwargs keys are parameter names (str), got {not_str[0]!r:.60}")
         for where, value in [*((f"args[{i}]", a) for i, a in enumerate(args)),
                              *((f"kwargs[{k!r}]", v) for k, v in (kwargs or {}).items())]:
             if nesting_depth(value) > MAX_DEPTH:
@@ -122,6 +126,7 @@ class Action:
         self.args = tuple(args)
         self.kwargs: dict[str, Any] = dict(kwargs or {})
         self.builtin: Builtin | None = None
+        self.imported_by_name = False
         owner = getattr(method, "__self__", None)
         if inspect.ismethod(method) and is_component(owner):
             self.kind = "component"
@@ -146,12 +151,26 @@ class Action:
     def component_method(cls, component: str, method: str, args: tuple[Any, ...] = (),
                          kwargs: dict[str, Any] | None = None) -> Action:
         """A reference to `component`'s method `method`, unbound (bind it where it runs)."""
-        for what, name in (("component", component), ("method", method)):
-            if not isinstance(name, str) or not _IDENTIFIER.match(name):
-                raise InvalidAction(f"a component method reference needs a {what} name (an identifier), "
-                                    f"got {name!r}")
+        problem = node_name_error(component)
+        if problem is not None:
+            raise InvalidAction(f"a component method reference needs a component name (a ROS node name), "
+                                f"got {component!r:.60}: {problem}")
+        if not isinstance(method, str) or not _IDENTIFIER.fullmatch(method):
+            raise InvalidAction(f"a component method reference needs a method name (an identifier), got {method!r:.60}")
         action = cls(_unbound, args, kwargs)
         action.method, action.kind, action.component, action.name = None, "component", component, method
+        return action
+
+    @classmethod
+    def imported(cls, ref: str, function: Callable[..., Any], args: tuple[Any, ...] = (),
+                 kwargs: dict[str, Any] | None = None) -> Action:
+        """`function`, imported by its ``module:function`` name `ref` (from the allowlist), and known by it.
+
+        JSON writes `ref` again, not ``__module__:__qualname__``: ``os.path:join`` stays
+        ``os.path:join`` (not ``posixpath:join``, which the same allowlist would refuse).
+        """
+        action = cls(function, args, kwargs)
+        action.name, action.imported_by_name = ref, True
         return action
 
     # --- description -------------------------------------------------------------------------
@@ -236,6 +255,8 @@ class Action:
         except Exception:  # unresolvable annotation: treated as no annotation
             hint = None
         builder = _conversion(topic, hint, f"action '{self.label}' parameter '{param.name}'")
+        if self.imported_by_name:
+            return Action.imported(self.name, self.method, self.args, {**self.kwargs, param.name: builder})
         return Action(self.method, self.args, {**self.kwargs, param.name: builder})
 
     # --- JSON (schema ``ros_sugar/action``: see `ros_sugar.core.action_json`) --------------------

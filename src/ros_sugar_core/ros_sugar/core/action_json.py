@@ -43,11 +43,11 @@ def to_dict(action: Action) -> dict[str, Any]:
         data["name"] = action.name
     else:
         assert action.method is not None
-        ref, problem = function_ref(action.method)
+        problem = None if action.imported_by_name else function_ref(action.method)[1]
         if problem is not None:
             raise InvalidAction(f"{where} cannot cross a process boundary: {problem}; "
                                 "use a module-level function (referenced as module:function)")
-        data["function"] = ref
+        data["function"] = action.name  # the name it was imported under, if it was: it imports again
     data["args"] = [_encode(a, f"{where} args[{i}]") for i, a in enumerate(action.args)]
     data["kwargs"] = {k: _encode(v, f"{where} kwargs[{k!r}]") for k, v in action.kwargs.items()}
     return data
@@ -95,7 +95,7 @@ def from_dict(data: Any, *, allowed_functions: Any = (), where: str = "action") 
         if ref not in allowed:
             raise SerializationError(f"{where}.function: {ref!r} is not in the allowlist of functions "
                                      "written at start-up")
-        return Action(_import_function(ref, f"{where}.function"), args, kwargs)
+        return Action.imported(ref, _import_function(ref, f"{where}.function"), args, kwargs)
     except SerializationError:
         raise
     except SugarError as exc:
@@ -125,7 +125,7 @@ def _decode(value: Any, where: str, depth: int) -> Any:
         return [_decode(v, f"{where}[{i}]", depth + 1) for i, v in enumerate(value)]
     if not isinstance(value, dict):
         return value
-    special = [k for k in value if k.startswith("$")]
+    special = [k for k in J.mapping(value, where) if k.startswith("$")]
     if not special:
         _check_depth(depth + 1, where)
         return {k: _decode(v, f"{where}.{k}", depth + 1) for k, v in value.items()}

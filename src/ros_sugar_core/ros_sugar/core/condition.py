@@ -57,44 +57,69 @@ class Condition:
     _depth: int = attrs.field(init=False, eq=False, default=1)
 
     def __attrs_post_init__(self) -> None:
+        """Every Condition is checked here, however it is built (``topic.msg.x < 1``, `leaf`, `compose`,
+        JSON, or the attrs constructor itself): what cannot be evaluated or written as JSON never exists."""
         if self.logic is None:
-            return
-        if self.logic is ConditionLogicOp.NONE:
-            raise InvalidCondition("ConditionLogicOp.NONE marks a leaf; a composite is AND, OR or NOT")
-        depth = 1 + max((c._depth for c in self.conditions if isinstance(c, Condition)), default=0)
-        if depth > MAX_DEPTH:
-            raise InvalidCondition(f"condition tree deeper than {MAX_DEPTH} levels ({self.logic.name} at "
-                                   f"level {depth}); flatten it, e.g. (a & b) & c is one AND")
-        object.__setattr__(self, "_depth", depth)
+            self._check_leaf()
+        else:
+            self._check_composite()
 
-    # --- construction ---------------------------------------------------------------------
-    @classmethod
-    def leaf(cls, topic: Topic, path: tuple[PathStep, ...], operator: str, ref: Any = None, *,
-             field: FieldType | None = None) -> Condition:
-        """`field`: the type at `path`, when the caller (the builder) has already resolved it."""
-        op = OPERATORS.get(operator) if isinstance(operator, str) else None
+    def _check_leaf(self) -> None:
+        if self.conditions:
+            raise InvalidCondition("a leaf (no logic) has no sub-conditions; a composite is AND, OR or NOT")
+        if not isinstance(self.topic, Topic):
+            raise InvalidCondition(f"a leaf condition reads a Topic, got {self.topic!r:.60}; build leaves with "
+                                   "topic.msg.field < value")
+        if not isinstance(self.path, (tuple, list)):
+            raise InvalidCondition(f"a leaf's path is a tuple of field names and indices, got {self.path!r:.60}")
+        path = tuple(self.path)
+        op = OPERATORS.get(self.operator) if isinstance(self.operator, str) else None
         if op is None:
-            raise InvalidCondition(f"unknown operator {operator!r}; operators are: {', '.join(OPERATORS)}")
-        field = field or resolve_path(topic, tuple(path))
-        where = f"'{field_label(topic.name, tuple(path))}'"
+            raise InvalidCondition(f"unknown operator {self.operator!r:.60}; operators are: {', '.join(OPERATORS)}")
+        where = f"'{field_label(self.topic.name, path)}'"
+        field = resolve_path(self.topic, path)
         if op.name == "any" and path:
             raise InvalidCondition(f"{where}: operator 'any' reads the whole message, not a field")
-        normal = normalize_ref(op, field, ref, where)
-        cond = cls(topic=topic, path=tuple(path), operator=op.name, ref=normal)
-        object.__setattr__(cond, "_field", field)
-        return cond
+        object.__setattr__(self, "path", path)
+        object.__setattr__(self, "ref", normalize_ref(op, field, self.ref, where))
+        object.__setattr__(self, "_field", field)
 
-    @classmethod
-    def compose(cls, logic: ConditionLogicOp, conditions: tuple[Condition, ...]) -> Condition:
-        if not isinstance(logic, ConditionLogicOp) or logic is ConditionLogicOp.NONE:
-            raise InvalidCondition(f"a composite condition is AND, OR or NOT, got {logic!r}")
+    def _check_composite(self) -> None:
+        logic = self.logic
+        if logic is ConditionLogicOp.NONE:
+            raise InvalidCondition("ConditionLogicOp.NONE marks a leaf; a composite is AND, OR or NOT")
+        if not isinstance(logic, ConditionLogicOp):
+            raise InvalidCondition(f"a composite condition is AND, OR or NOT, got {logic!r:.60}")
+        if self.topic is not None or self.path or self.operator is not None or self.ref is not None:
+            raise InvalidCondition(f"a composite ({logic.name}) has conditions, not a topic, path, operator or ref")
+        if not isinstance(self.conditions, (tuple, list)):
+            raise InvalidCondition(f"{logic.name} takes a tuple of conditions, got {self.conditions!r:.60}")
+        conditions = tuple(self.conditions)
         for c in conditions:
             if not isinstance(c, Condition):
-                raise InvalidType(f"cannot combine a Condition with {c!r} ({type(c).__name__}) using {logic.name}")
+                raise InvalidType(f"cannot combine a Condition with {c!r:.60} ({type(c).__name__}) using {logic.name}")
         if logic is ConditionLogicOp.NOT and len(conditions) != 1:
             raise InvalidCondition(f"NOT takes exactly one condition, got {len(conditions)}")
         if logic is not ConditionLogicOp.NOT and len(conditions) < 2:
             raise InvalidCondition(f"{logic.name} takes at least two conditions, got {len(conditions)}")
+        depth = 1 + max(c._depth for c in conditions)
+        if depth > MAX_DEPTH:
+            raise InvalidCondition(f"condition tree deeper than {MAX_DEPTH} levels ({logic.name} at "
+                                   f"level {depth}); flatten it, e.g. (a & b) & c is one AND")
+        object.__setattr__(self, "conditions", conditions)
+        object.__setattr__(self, "_depth", depth)
+
+    # --- construction ---------------------------------------------------------------------
+    @classmethod
+    def leaf(cls, topic: Topic, path: tuple[PathStep, ...], operator: str, ref: Any = None) -> Condition:
+        """``topic.msg.<path> <operator> ref``, checked against the message definition."""
+        return cls(topic=topic, path=tuple(path), operator=operator, ref=ref)
+
+    @classmethod
+    def compose(cls, logic: ConditionLogicOp, conditions: tuple[Condition, ...]) -> Condition:
+        """AND, OR (two or more conditions) or NOT (exactly one)."""
+        if not isinstance(logic, ConditionLogicOp) or logic is ConditionLogicOp.NONE:
+            raise InvalidCondition(f"a composite condition is AND, OR or NOT, got {logic!r}")
         return cls(logic=logic, conditions=tuple(conditions))
 
     def _combine(self, logic: ConditionLogicOp, other: Any) -> Condition:
@@ -278,8 +303,12 @@ class Condition:
 
 
 def ref_as_json(ref: Any) -> Any:
-    """A normalised reference with its tuples as lists."""
-    return [ref_as_json(r) for r in ref] if isinstance(ref, tuple) else ref
+    """A normalised reference in its JSON form: tuples as lists, a byte (``b"\\x01"``) as its int 0..255."""
+    if isinstance(ref, tuple):
+        return [ref_as_json(r) for r in ref]
+    if isinstance(ref, bytes):  # normalize_value makes every octet bytes of length 1
+        return ref[0]
+    return ref
 
 
 def is_stale(topic: Topic, received: Mapping[str, float] | None, now: float) -> bool:

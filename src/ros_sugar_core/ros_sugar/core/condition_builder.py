@@ -71,7 +71,7 @@ class MsgConditionBuilder:
 
     # --- conditions -----------------------------------------------------------------------
     def _leaf(self, operator: str, ref: Any = None) -> Condition:
-        return Condition.leaf(self._topic, self._path, operator, ref, field=self._field)
+        return Condition.leaf(self._topic, self._path, operator, ref)
 
     def __eq__(self, other: Any) -> Condition:  # type: ignore[override]
         return self._leaf("eq", other)

@@ -7,7 +7,6 @@ owns (one per event); `Event.trigger()` makes one with this event's options.
 
 from __future__ import annotations
 
-import math
 import uuid
 from collections.abc import Mapping, Sequence
 from typing import Any
@@ -15,6 +14,7 @@ from typing import Any
 from .. import _json as J
 from ..errors import InvalidEventOption, InvalidType, SerializationError
 from ..io.topic import Topic
+from ..limits import finite_real
 from .condition import Condition
 from .event_trigger import EventTrigger
 from .operators import ConditionLogicOp
@@ -38,9 +38,11 @@ def on_any(topics: Topic | Sequence[Topic]) -> Condition:
 
 
 def _seconds(name: str, value: Any, event: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or math.isnan(value) or value < 0:
-        raise InvalidEventOption(f"event '{event}': {name} must be a number of seconds >= 0, got {value!r}")
-    return float(value)
+    seconds = finite_real(value)
+    if seconds is None or seconds < 0:
+        raise InvalidEventOption(f"event '{event}': {name} must be a number of seconds >= 0 (finite), "
+                                 f"got {value!r:.60}")
+    return seconds
 
 
 class Event:

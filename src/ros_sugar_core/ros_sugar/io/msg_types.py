@@ -19,7 +19,7 @@ from ament_index_python.resources import get_resource
 from ..errors import UnknownInterfaceType, UnknownMessageType, UnknownServiceType
 
 Kind = Literal["msg", "srv"]
-_TYPE_NAME = re.compile(r"^([a-z][a-z0-9_]*)/(msg|srv)/([A-Z][A-Za-z0-9]*)$")
+_TYPE_NAME = re.compile(r"([a-z][a-z0-9_]*)/(msg|srv)/([A-Z][A-Za-z0-9]*)")  # fullmatch: `$` takes "X\n"
 _ERRORS: dict[str, type[UnknownInterfaceType]] = {"msg": UnknownMessageType, "srv": UnknownServiceType}
 _WHAT = {"msg": "message", "srv": "service"}
 
@@ -56,7 +56,7 @@ def import_interface(name: Any, kind: Kind) -> type:
     error, what = _ERRORS[kind], _WHAT[kind]
     if not isinstance(name, str):
         raise error(f"{what} type name must be a string 'pkg/{kind}/Type', got {name!r}")
-    match = _TYPE_NAME.match(name)
+    match = _TYPE_NAME.fullmatch(name)
     if match is None or match.group(2) != kind:
         raise error(f"{what} type {name!r} is not of the form 'pkg/{kind}/Type'")
     package, _kind, cls_name = match.groups()

@@ -9,6 +9,7 @@ import attrs
 
 from .. import _json as J
 from ..errors import InvalidQoS, InvalidType, SerializationError
+from ..limits import MAX_QOS_DEPTH
 
 _HISTORY = ("keep_last", "keep_all", "system_default")
 _RELIABILITY = ("reliable", "best_effort", "system_default")
@@ -24,8 +25,9 @@ def _one_of(choices: tuple[str, ...]) -> Any:
 
 
 def _positive_depth(_inst: Any, _attribute: Any, value: int) -> None:
-    if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-        raise InvalidQoS(f"QoS depth must be an int >= 1, got {value!r}")
+    if isinstance(value, bool) or not isinstance(value, int) or not 1 <= value <= MAX_QOS_DEPTH:
+        raise InvalidQoS(f"QoS depth must be an int >= 1 and at most {MAX_QOS_DEPTH} (rmw takes a C int), "
+                         f"got {value!r:.60}")
 
 
 @attrs.frozen

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import math
-import re
 from typing import TYPE_CHECKING, Any
 
 import attrs
@@ -11,18 +9,18 @@ import attrs
 from .. import _json as J
 from ..errors import InvalidTopic, SerializationError, SugarError
 from .fields import FieldType, message_field_type
+from ..limits import finite_real
 from .msg_types import resolve_msg_type, type_name
+from .names import topic_name_error
 from .qos import QoSConfig
 
 if TYPE_CHECKING:
     from ..core.condition_builder import MsgConditionBuilder
 
-_TOPIC_NAME = re.compile(r"^~?/?[A-Za-z_{][A-Za-z0-9_{}~]*(/[A-Za-z_{][A-Za-z0-9_{}]*)*$")
-
-
 def _check_name(_inst: Any, _attribute: Any, value: Any) -> None:
-    if not isinstance(value, str) or not _TOPIC_NAME.match(value):
-        raise InvalidTopic(f"topic name {value!r} is not a valid ROS topic name")
+    problem = topic_name_error(value)
+    if problem is not None:
+        raise InvalidTopic(f"topic name {value!r} is not a valid ROS topic name: {problem}")
 
 
 def _to_qos(value: Any) -> QoSConfig:
@@ -36,9 +34,10 @@ def _to_qos(value: Any) -> QoSConfig:
 def _check_timeout(inst: Any, _attribute: Any, value: Any) -> None:
     if value is None:
         return
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not value > 0 or math.isnan(value):
-        raise InvalidTopic(f"topic {inst.name!r}: data_timeout must be a number > 0 (or None: never stale), "
-                         f"got {value!r}")
+    seconds = finite_real(value)
+    if seconds is None or not seconds > 0:
+        raise InvalidTopic(f"topic {inst.name!r}: data_timeout must be a number of seconds > 0 (finite), "
+                           f"or None (never stale), got {value!r:.60}")
 
 
 @attrs.frozen

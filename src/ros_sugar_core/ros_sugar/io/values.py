@@ -2,7 +2,8 @@
 
 Booleans are bools; integers are ints (or integral floats) within the range of the field's
 IDL type; floats are finite numbers, within float32's range on a float32 field; strings are
-strs within the field's bound; a byte is ``bytes`` of length 1 or an int 0..255.
+strs within the field's bound that a message can carry (`text_error`: UTF-8 encodable, no NUL);
+a byte is ``bytes`` of length 1 or an int 0..255.
 """
 
 from __future__ import annotations
@@ -30,6 +31,9 @@ def scalar_value(field: FieldType, value: Any) -> Any:
     if kind is Kind.STRING:
         if not isinstance(value, str):
             raise InvalidFieldValue(value, "a str")
+        problem = text_error(value)
+        if problem is not None:
+            raise InvalidFieldValue(value, f"a str a message can carry ({problem})")
         if field.max_size is not None and len(value) > field.max_size:
             raise InvalidFieldValue(value, f"a str of at most {field.max_size} characters ({field.ros_name})")
         return value
@@ -40,6 +44,21 @@ def scalar_value(field: FieldType, value: Any) -> Any:
             return bytes([value])
         raise InvalidFieldValue(value, "a single byte (bytes of length 1, or an int 0..255)")
     raise InvalidFieldValue(value, f"a single value: {field.ros_name} is not a scalar field")
+
+
+def text_error(text: str) -> str | None:
+    """Why a ROS string cannot carry `text` as it is, or None.
+
+    A lone surrogate (``"\\ud800"``, a valid JSON escape) has no UTF-8 encoding: publishing it
+    raises every time. rosidl strings are C strings: a NUL would cut the text short on the wire.
+    """
+    try:
+        text.encode("utf-8")
+    except UnicodeEncodeError as exc:
+        return f"{text[exc.start]!r} at [{exc.start}] is a lone surrogate: not UTF-8 text"
+    if "\0" in text:
+        return f"NUL at [{text.index(chr(0))}]: a ROS string ends at the first NUL"
+    return None
 
 
 def _integer(field: FieldType, value: Any) -> int:
