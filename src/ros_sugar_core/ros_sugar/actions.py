@@ -24,9 +24,9 @@ from .io.fields import Kind
 from .io.msg_json import dict_to_message, message_to_dict
 from .io.msg_types import import_srv_type, is_service_class
 from .io.names import node_name_error, topic_name_error
+from .io.topic import Topic
 from .io.values import text_error
 from .limits import INT64_MAX, INT64_MIN
-from .io.topic import Topic
 
 
 # --- helpers --------------------------------------------------------------------------------------

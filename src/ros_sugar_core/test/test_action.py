@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import asyncio
 import json
+import os
+from collections.abc import Callable
 from typing import Any
 
 import pytest
@@ -143,6 +145,42 @@ def test_function_action_round_trips_through_the_allowlist() -> None:
     assert calls == [(1.0, "low")]
 
 
+def test_an_allowlisted_function_reserializes_under_the_name_it_was_loaded_by() -> None:
+    """`os.path:join` loads and is written as `os.path:join` again (not `posixpath:join`, which the
+    allowlist refuses), also once converted for a topic: load, dump, load is stable."""
+    allowed = ["os.path:join"]
+    data = {"schema": "ros_sugar/action", "version": 1, "kind": "function", "function": "os.path:join",
+            "args": ["a", "b"], "kwargs": {}}
+    action = Action.from_dict(data, allowed_functions=allowed)
+    assert action.to_dict() == data and action.label == "os.path:join"
+    again = Action.from_json(action.to_json(), allowed_functions=allowed)
+    assert again.to_dict() == data and again.execute() == os.path.join("a", "b")
+
+
+def _factory() -> Callable[[float], float]:
+    def made(level: float) -> float:
+        return level
+
+    return made
+
+
+made_by_factory = _factory()  # importable as test_action:made_by_factory; its __qualname__ is _factory.<locals>.made
+
+
+def test_a_function_keeps_its_allowlisted_name_where_its_qualname_would_not_import() -> None:
+    """Loaded by name, a factory-made function is written by that name (not refused as a closure),
+    also after converted_for fills its parameter from a topic."""
+    allowed = ["test_action:made_by_factory"]
+    data = {"schema": "ros_sugar/action", "version": 1, "kind": "function", "function": "test_action:made_by_factory",
+            "args": [], "kwargs": {}}
+    action = Action.from_dict(data, allowed_functions=allowed)
+    assert Action.from_json(action.to_json(), allowed_functions=allowed).to_dict() == data
+    converted = action.converted_for(battery)
+    assert converted is not action and converted.to_dict()["function"] == "test_action:made_by_factory"
+    with pytest.raises(InvalidAction, match="closure"):
+        Action(made_by_factory).to_dict()  # built in Python from the object alone, it has no importable name
+
+
 def test_lambda_and_closure_cannot_cross_a_process_boundary() -> None:
     """Serializing a lambda or a closure is a clear InvalidAction."""
     with pytest.raises(InvalidAction, match="cannot cross a process boundary: it is a lambda"):
@@ -207,6 +245,10 @@ def _retype(data: dict[str, Any], **fields: str) -> None:
     (lambda d: d.update(args="x"), "args: expected list"),
     (lambda d: d.update(version=9), "reads version 1"),
     (lambda d: d.update(args=[{"$msg": "os/msg/system"}]), "not of the form"),
+    (lambda d: d.update(args=[{"$msg": "std_msgs/msg/Float32\n", "fields": {}}]), "not of the form"),
+    (lambda d: d.update(component="navigator\n"), "needs a component name (a ROS node name)"),
+    (lambda d: d.update(component=""), "needs a component name (a ROS node name), got '': it is empty"),
+    (lambda d: d.update(method="stop\n"), "needs a method name (an identifier)"),
     (lambda d: d.update(args=[{"$field": {"topic": {"name": "/b", "msg_type": "std_msgs/msg/Float32"},
                                           "path": ["__class__"]}}]), "no field '__class__'"),
 ])
@@ -228,6 +270,13 @@ def test_builtins_validate_their_arguments_when_built() -> None:
             build()
     with pytest.raises(InvalidAction, match="param_name must be a non-empty str"):
         actions.update_parameter(component="nav", param_name="", new_value=1)
+    for build in (lambda: actions.stop(component=""), lambda: actions.restart(component="a b/../~x"),
+                  lambda: actions.broadcast_status(component="nav\n"),
+                  lambda: actions.update_parameter(component="1nav", param_name="x", new_value=1)):
+        with pytest.raises(InvalidAction, match="is not a ROS node name"):
+            build()
+    with pytest.raises(InvalidAction, match="srv_name must be a ROS service name"):
+        actions.send_srv_request(srv_name="/s\n", srv_type="std_srvs/srv/Trigger")
     with pytest.raises(InvalidAction, match="log: msg must be a str"):
         actions.log(msg=3)  # type: ignore[arg-type]
 
@@ -254,6 +303,14 @@ _FLOAT_TOPIC = {"$topic": battery.to_dict()}
     (_builtin_json("publish_message", topic=_FLOAT_TOPIC, msg=5), "msg must be a std_msgs/msg/Float32, got int"),
     (_builtin_json("publish_message", topic="/b", msg=5), "topic must be a Topic"),
     (_builtin_json("update_parameter", component="nav", param_name="", new_value=1), "param_name must be"),
+    (_builtin_json("stop", component=""), "action: component name '' is not a ROS node name: it is empty"),
+    (_builtin_json("restart", component="a b/../~x"), "is not a ROS node name: character ' ' at [1]"),
+    (_builtin_json("broadcast_status", component=""), "is not a ROS node name"),
+    (_builtin_json("send_srv_request", srv_name="not a service name!", srv_type="std_srvs/srv/Trigger"),
+     "srv_name must be a ROS service name, got 'not a service name!'"),
+    (_builtin_json("publish_message", topic={"$topic": {**battery.to_dict(), "name": "/cmd\n"}},
+                   msg={"$msg": "std_msgs/msg/Float32", "fields": {"data": 1.0}}),
+     "action.kwargs.topic.$topic: topic name '/cmd\\n' is not a valid ROS topic name"),
     (_builtin_json("send_srv_request", srv_name="/s", srv_type="std_srvs/srv/Nope"), "has no service 'Nope'"),
     ({**_builtin_json("log", msg="x"), "args": ["positional"]}, "takes keyword arguments only"),
 ])
@@ -262,6 +319,40 @@ def test_builtins_from_json_run_the_constructors_checks(data: dict[str, Any], fr
     with pytest.raises(SerializationError) as err:
         Action.from_json(json.dumps(data))
     assert fragment in str(err.value)
+
+
+@pytest.mark.parametrize("value", [{"a": 1}, None, [1, "a"], [True, 1], [1, 2.5], 2**64, -(2**63) - 1, [[1]],
+                                   float("nan"), "\ud800", "a\0b", b"\x01", [b"ab"], object()],
+                         ids=["dict", "null", "mixed_list", "bool_int", "int_float", "2**64", "below_int64",
+                              "nested_list", "nan", "surrogate", "nul", "bytes", "long_byte", "object"])
+def test_update_parameter_refuses_values_no_parameter_can_hold(value: Any) -> None:
+    """new_value must fit a ROS parameter type (bool, int64, float64, str, or a list of one): refused when
+    built and when loaded, naming new_value."""
+    with pytest.raises(InvalidAction, match=r"new_value .* is not a value a ROS parameter can hold"):
+        actions.update_parameter(component="nav", param_name="speed", new_value=value)
+    try:
+        data = _builtin_json("update_parameter", component="nav", param_name="speed", new_value=value)
+        text = json.dumps(data, allow_nan=False)
+    except (TypeError, ValueError):
+        return  # not a JSON value at all
+    with pytest.raises(SerializationError, match="action: update_parameter 'speed': new_value"):
+        Action.from_json(text)
+
+
+@pytest.mark.parametrize("value", [True, -(2**63), 2**63 - 1, 0.5, "fast", [], [True, False], [1, 2], [0.5, 1.5],
+                                   ["a", "b"]])
+def test_update_parameter_values_a_parameter_holds_round_trip(value: Any) -> None:
+    """Every ROS parameter type JSON can carry builds, and loads back with the same value."""
+    action = actions.update_parameter(component="nav", param_name="speed", new_value=value)
+    assert Action.from_json(action.to_json()).kwargs["new_value"] == value
+
+
+def test_update_parameter_takes_bytes_and_topic_fields_in_python() -> None:
+    """byte[] (a list of single bytes) and a topic field of a parameter type build; a message field does not."""
+    assert actions.update_parameter(component="nav", param_name="p", new_value=[b"\x01"]).kwargs["new_value"]
+    actions.update_parameter(component="nav", param_name="speed", new_value=battery.msg.data)
+    with pytest.raises(InvalidAction, match="is no parameter type"):
+        actions.update_parameter(component="nav", param_name="pose", new_value=odom.msg.pose)
 
 
 def test_builtins_are_a_static_table_kept_with_the_builtins() -> None:

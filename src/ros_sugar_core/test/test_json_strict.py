@@ -11,7 +11,7 @@ import pytest
 from std_msgs.msg import Float32 as RosFloat32
 
 from ros_sugar import actions
-from ros_sugar.core import Action, ComponentFallbacks, Condition, Event, Fallback
+from ros_sugar.core import Action, ComponentFallbacks, Condition, ConditionLogicOp, Event, Fallback
 from ros_sugar.errors import InvalidAction, InvalidCondition, InvalidType, SerializationError, SugarError
 from ros_sugar.io import QoSConfig, Topic
 from ros_sugar.io.supported_types import Float32
@@ -132,7 +132,7 @@ def test_qos_and_topic_from_dict_sit_next_to_to_dict_and_round_trip() -> None:
 
 @pytest.mark.parametrize("allowlist", ["xx test_json_strict:notify xx", "test_json_strict:notify", None, 3,
                                        {"test_json_strict:notify": True}, [b"test_json_strict:notify"],
-                                       ["not a name"]])
+                                       ["not a name"], ["test_json_strict:notify\n"]])
 def test_allowlist_must_be_a_collection_of_exact_names(allowlist: Any) -> None:
     """A str (substring match!), a dict, None or non-names as allowlist are a TypeError, before any import."""
     text = Action(notify).to_json()
@@ -207,6 +207,16 @@ def test_json_text_size_is_bounded() -> None:
         Event.from_json("[" + " " * MAX_JSON_CHARS + "]")
 
 
+def test_what_to_json_writes_from_json_reads() -> None:
+    """One size limit both ways: to_json writes up to MAX_JSON_CHARS, which loads; one more is refused on writing."""
+    overhead = len(actions.log(msg="").to_json())
+    largest = actions.log(msg="x" * (MAX_JSON_CHARS - overhead))
+    assert len(largest.to_json()) == MAX_JSON_CHARS
+    assert Action.from_json(largest.to_json()).kwargs["msg"] == largest.kwargs["msg"]
+    with pytest.raises(SerializationError, match=f"longer than the limit of {MAX_JSON_CHARS} that loading takes"):
+        actions.log(msg="x" * (MAX_JSON_CHARS - overhead + 1)).to_json()
+
+
 def test_to_json_writes_strict_json() -> None:
     """A NaN in an argument cannot be written: no NaN/Infinity token ever leaves to_json."""
     action = actions.publish_message(topic=battery, msg=RosFloat32(data=float("nan")))
@@ -223,3 +233,51 @@ def test_loader_errors_keep_their_cause() -> None:
     with pytest.raises(SerializationError) as err:
         Event.from_dict(data)
     assert isinstance(err.value.__cause__, SugarError)
+
+
+def _component_action(**fields: Any) -> dict[str, Any]:
+    return {"schema": "ros_sugar/action", "version": 1, "kind": "component", "component": "nav", "method": "go",
+            "args": [], "kwargs": {}, **fields}
+
+
+@pytest.mark.parametrize(("data", "fragment"), [
+    (_component_action(args=[{1: 2}]), "action.args[0]: key 1 (int) is not a string"),
+    (_component_action(args=[{"a": [{None: 2}]}]), "action.args[0].a[0]: key None (NoneType) is not a string"),
+    (_component_action(kwargs={1: 2}), "action.kwargs: key 1 (int) is not a string"),
+    ({**EVENT, "condition": {**EVENT["condition"], "topics": {1: {}}}}, "event.condition.topics: key 1 (int)"),
+], ids=["nested_arg", "deeper_arg", "kwargs", "topics"])
+def test_dicts_with_keys_json_cannot_have_are_refused(data: dict[str, Any], fragment: str) -> None:
+    """from_dict takes Python dicts: a non-str key is a SerializationError naming it, never an AttributeError
+    nor silently stringified."""
+    load = Event.from_dict if data.get("schema") == "ros_sugar/event" else Action.from_dict
+    with pytest.raises(SerializationError) as err:
+        load(data)
+    assert fragment in str(err.value)
+
+
+def test_action_kwargs_keys_are_parameter_names() -> None:
+    """Action(fn, kwargs={1: 2}) is refused when built (the call would be a TypeError, its JSON {"1": 2})."""
+    with pytest.raises(InvalidAction, match="kwargs keys are parameter names"):
+        Action(notify, kwargs={1: 2})  # type: ignore[dict-item]
+
+
+def test_the_condition_constructor_checks_what_loading_checks() -> None:
+    """Condition(...) directly is validated as topic.msg.x < v and JSON are: no Condition that to_json cannot
+    write, or that from_json would refuse, is ever built."""
+    leaf = battery.msg.data < 1.0
+    for build, fragment in [
+        (lambda: Condition(), "a leaf condition reads a Topic, got None"),
+        (lambda: Condition(logic=ConditionLogicOp.AND, conditions=(leaf,)), "AND takes at least two conditions"),
+        (lambda: Condition(logic=ConditionLogicOp.NOT, conditions=(leaf, leaf)), "NOT takes exactly one"),
+        (lambda: Condition(logic=ConditionLogicOp.OR, conditions=(leaf, leaf), topic=battery), "not a topic"),
+        (lambda: Condition(topic=battery, path=("data",), operator="lt", ref=1.0, conditions=(leaf,)), "a leaf"),
+        (lambda: Condition(topic=battery, path=("data",), operator="__import__", ref=1), "unknown operator"),
+        (lambda: Condition(topic=battery, path=("datum",), operator="lt", ref=1), "no field 'datum'"),
+        (lambda: Condition(topic=battery, path=("data",), operator="lt", ref="ten"), "is not a number"),
+    ]:
+        with pytest.raises(SugarError, match=fragment):
+            build()
+    direct = Condition(topic=battery, path=("data",), operator="lt", ref=1)
+    assert direct == (battery.msg.data < 1) and Condition.from_json(direct.to_json()) == direct
+    both = Condition(logic=ConditionLogicOp.AND, conditions=[leaf, direct])  # type: ignore[arg-type]
+    assert Condition.from_json(both.to_json()) == both

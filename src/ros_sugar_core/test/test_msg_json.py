@@ -29,6 +29,9 @@ BAD: list[tuple[type, dict[str, Any], str]] = [
     (Time, {"sec": 2**70}, "m.sec: field is int32; 1180591620717411303424 (int) is not within the range of int32"),
     (Time, {"nanosec": -1}, "m.nanosec: field is uint32"),
     (String, {"data": 5}, "m.data: field is string; 5 (int) is not a str"),
+    (String, {"data": "ok \ud800"}, "m.data: field is string; 'ok \\ud800' (str) is not a str a message can carry "
+                                     "('\\ud800' at [3] is a lone surrogate: not UTF-8 text)"),
+    (String, {"data": "a\0b"}, "is not a str a message can carry (NUL at [1]: a ROS string ends at the first NUL)"),
     (Bool, {"data": 1}, "m.data: field is boolean; 1 (int) is not a bool"),
     (Byte, {"data": 256}, "not a single byte"),
     (Float64MultiArray, {"data": "abc"}, "m.data: sequence<double> takes a list"),
@@ -76,6 +79,20 @@ def test_bad_message_in_action_json_is_refused_at_load() -> None:
     data["kwargs"]["msg"]["fields"]["data"] = "x"
     with pytest.raises(SerializationError, match=r"action.kwargs.msg.fields.data: field is float; 'x'"):
         Action.from_dict(data)
+
+
+def test_strings_a_message_cannot_carry_are_refused_in_action_json() -> None:
+    """A lone surrogate (a valid JSON escape) could never be published; a NUL would arrive cut short."""
+    from rclpy.serialization import deserialize_message, serialize_message
+
+    with pytest.raises(UnicodeEncodeError):
+        serialize_message(String(data="\ud800"))  # what publishing it would do, every time
+    assert deserialize_message(serialize_message(String(data="a\0b")), String).data == "a"
+    for text in ("\ud800", "a\0b"):
+        data = {"schema": "ros_sugar/action", "version": 1, "kind": "component", "component": "nav",
+                "method": "say", "args": [{"$msg": "std_msgs/msg/String", "fields": {"data": text}}], "kwargs": {}}
+        with pytest.raises(SerializationError, match=r"action.args\[0\].fields.data: field is string"):
+            Action.from_json(json.dumps(data))
 
 
 def test_service_request_dict_is_checked_when_built() -> None:

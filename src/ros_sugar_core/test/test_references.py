@@ -20,6 +20,7 @@ f32 = Topic(name="/f32", msg_type=Float32)
 f64 = Topic(name="/f64", msg_type=Float64)
 i32 = Topic(name="/i32", msg_type="std_msgs/msg/Int32")
 scan = Topic(name="/scan", msg_type=LaserScan)
+text = Topic(name="/text", msg_type="std_msgs/msg/String")
 
 
 @pytest.mark.parametrize(("type_name", "low", "high"), INT_TYPES, ids=[t[0] for t in INT_TYPES])
@@ -46,9 +47,13 @@ def test_integer_references_must_lie_in_the_fields_idl_range(type_name: str, low
     (lambda: f64.msg.data < 10**400, "is not within the range of a float64"),
     (lambda: scan.msg.ranges.contains(3.5e38), "within the range of a float32"),
     (lambda: scan.msg.ranges == [1.0, math.nan], "NaN"),
+    (lambda: text.msg.data == "\ud800", "is a lone surrogate: not UTF-8 text"),  # a received str never is
+    (lambda: text.msg.data.is_in(["a", "b\0"]), "a ROS string ends at the first NUL"),
+    (lambda: text.msg.data.contains("\udfff"), "is not a substring a message can carry"),
 ])
 def test_references_that_can_never_match_are_refused(build: Any, fragment: str) -> None:
-    """NaN, out-of-range ints, non-integral floats on int fields, beyond float32/float64: InvalidReference."""
+    """NaN, out-of-range ints, non-integral floats on int fields, beyond float32/float64, strings no message
+    carries: InvalidReference."""
     with pytest.raises(InvalidReference, match=fragment.replace("(", r"\(").replace(")", r"\)")):
         build()
 

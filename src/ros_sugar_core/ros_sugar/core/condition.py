@@ -196,7 +196,7 @@ class Condition:
 
     @property
     def ref_value(self) -> Any:
-        """The leaf's reference value (lists where the JSON has lists)."""
+        """The leaf's reference value in its JSON form (lists for sequences, an int 0..255 for a byte)."""
         return ref_as_json(self.ref)
 
     @property

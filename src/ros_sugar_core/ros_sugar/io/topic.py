@@ -8,8 +8,8 @@ import attrs
 
 from .. import _json as J
 from ..errors import InvalidTopic, SerializationError, SugarError
-from .fields import FieldType, message_field_type
 from ..limits import finite_real
+from .fields import FieldType, message_field_type
 from .msg_types import resolve_msg_type, type_name
 from .names import topic_name_error
 from .qos import QoSConfig
