@@ -198,8 +198,9 @@ def test_fallbacks_are_read_only_once_the_node_started(ros_context: Context) -> 
             planner.fallbacks = ComponentFallbacks()
     finally:
         planner.destroy_node()
-    with pytest.raises(InvalidConfig, match="not a valid ROS node name"):
-        Planner("bad name")
+    for bad in ("bad name", "nav\n", "", "9lives", "a" * 256):
+        with pytest.raises(InvalidConfig, match="not a valid ROS node name"):
+            Planner(bad)
     with pytest.raises(InvalidConfig, match="config must be a BaseComponentConfig"):
         Planner("x", config={"loop_rate": 3})
 

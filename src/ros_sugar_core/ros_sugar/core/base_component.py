@@ -36,7 +36,6 @@ from __future__ import annotations
 
 import json
 import math
-import re
 import threading
 import time
 import traceback
@@ -55,6 +54,7 @@ from ros_sugar_msgs.srv import ExecuteMethod
 from .. import _json as J
 from ..errors import InvalidAction, InvalidConfig, InvalidState, SerializationError
 from ..io.msg_json import to_json_value
+from ..io.names import node_name_error
 from ..io.topic import Topic
 from ..limits import MAX_DEPTH, nesting_depth
 from ..utils.component_action import component_action, describe_action, find_component_action
@@ -67,7 +67,6 @@ from .status import HealthStatus, StatusSnapshot
 from .step_loop import StepLoop
 from .topic_cache import TopicCache
 
-_NODE_NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 _FALLBACK_TICK = 0.02  # seconds between checks of the fallback chain (cheap: a lock and a compare)
 MAX_KWARGS_JSON = 65536  # bytes of an execute_method request's kwargs_json
 LIFECYCLE_VERBS = ("start", "stop", "restart", "shutdown")
@@ -92,8 +91,9 @@ class BaseComponent(LifecycleNode):
         inputs: list[Topic] | None = None,
         outputs: list[Topic] | None = None,
     ) -> None:
-        if not isinstance(component_name, str) or not _NODE_NAME.match(component_name):
-            raise InvalidConfig(f"component name {component_name!r} is not a valid ROS node name")
+        problem = node_name_error(component_name)
+        if problem is not None:
+            raise InvalidConfig(f"component name {component_name!r} is not a valid ROS node name: {problem}")
         self.component_name = component_name
         if config is not None and not isinstance(config, BaseComponentConfig):
             raise InvalidConfig(f"component '{component_name}': config must be a BaseComponentConfig, "

@@ -2,27 +2,22 @@
 
 from __future__ import annotations
 
-import math
 import threading
 from typing import Any
 
 import attrs
 
 from ..errors import InvalidConfig
+from ..limits import finite_real
 
 _MAX_SECONDS = threading.TIMEOUT_MAX  # the longest wait a thread can be told to do (about 292 years)
 
 
 def _finite(name: str, value: Any, expected: str) -> float:
     """`value` as a finite float, or InvalidConfig saying what was `expected`."""
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise InvalidConfig(f"{name} must be {expected}, got {value!r}")
-    try:
-        number = float(value)
-    except OverflowError as exc:  # an int beyond any float
-        raise InvalidConfig(f"{name} must be {expected}, got an integer of {len(str(value))} digits") from exc
-    if not math.isfinite(number):
-        raise InvalidConfig(f"{name} must be {expected}, got {value!r}")
+    number = finite_real(value)
+    if number is None:
+        raise InvalidConfig(f"{name} must be {expected}, got {str(value)[:40]}")
     return number
 
 
