@@ -101,6 +101,9 @@ def log(*, msg: str, logger_name: str | None = None) -> Action:
     """Log `msg` at INFO (on `logger_name`, or the running node's logger)."""
     if not isinstance(msg, str):
         raise InvalidAction(f"log: msg must be a str, got {msg!r}")
+    problem = text_error(msg)
+    if problem is not None:
+        raise InvalidAction(f"log: msg cannot be logged: {problem}")
     if logger_name is not None and (not isinstance(logger_name, str) or not logger_name):
         raise InvalidAction(f"log: logger_name must be a non-empty str or None, got {logger_name!r}")
     return Action.builtin_action(BUILTINS["log"], msg=msg, logger_name=logger_name)

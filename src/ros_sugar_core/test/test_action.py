@@ -297,6 +297,8 @@ _FLOAT_TOPIC = {"$topic": battery.to_dict()}
 @pytest.mark.parametrize(("data", "fragment"), [
     (_builtin_json("log"), "action.kwargs: built-in 'log': missing argument(s) msg; it takes: msg, logger_name"),
     (_builtin_json("log", msg=3), "action: log: msg must be a str, got 3"),
+    (_builtin_json("log", msg="bad \ud800"), "log: msg cannot be logged: '\\ud800' at [4] is a lone surrogate"),
+    (_builtin_json("log", msg="cut\u0000here"), "log: msg cannot be logged"),
     (_builtin_json("log", msg="x", level="evil"), "unknown argument(s) level"),
     (_builtin_json("stop", component=3), "action: expected a component (or its name), got 3"),
     (_builtin_json("shutdown"), "missing argument(s) component"),
