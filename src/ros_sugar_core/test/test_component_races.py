@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import threading
 import time
+from collections.abc import Iterator
 from typing import Any
 
 import pytest
@@ -20,7 +21,15 @@ from ros_sugar.testing import Spinning, wait_for
 from ros_sugar.utils import component_action
 from ros_sugar_msgs.srv import ExecuteMethod
 
-_FOREVER = threading.Event()  # never set
+_FOREVER = threading.Event()  # set only to release the threads a test left hanging
+
+
+@pytest.fixture(autouse=True)
+def _release_hung_threads() -> Iterator[None]:
+    """After each test, its hung steps and actions return, so that no thread outlives it for long."""
+    yield
+    _FOREVER.set()
+    _FOREVER.clear()
 
 
 class Flapping(BaseComponent):

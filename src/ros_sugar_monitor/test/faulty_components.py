@@ -46,8 +46,10 @@ class BusyListener(HangingFallback):
     """Counts the messages of /fast while its steps take 0.3 s and its fallback hangs forever."""
 
     def __init__(self, name: str, **kwargs: Any) -> None:
-        super().__init__(name, inputs=[Topic(name="/fast", msg_type="std_msgs/msg/Header",
-                                             qos_profile=QoSConfig(depth=100), data_timeout=None)], **kwargs)
+        if not kwargs.get("inputs"):
+            kwargs["inputs"] = [Topic(name="/fast", msg_type="std_msgs/msg/Header", qos_profile=QoSConfig(depth=100),
+                                      data_timeout=None)]
+        super().__init__(name, **kwargs)
         self.received = 0
 
     def _cache_input(self, name: str) -> Callable[[Any], None]:
@@ -79,3 +81,20 @@ class SlowConfigure(BaseComponent):
     def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
         time.sleep(1.5)
         return super().on_configure(state)
+
+
+class Recovering(BaseComponent):
+    """Fails its algorithm once, on its first step; `recover` (for fallbacks given as parameters) fixes it."""
+
+    def __init__(self, name: str, **kwargs: Any) -> None:
+        super().__init__(name, **kwargs)
+        self.failed = False
+
+    def _execution_step(self) -> None:
+        if not self.failed:
+            self.failed = True
+            self.health_status.set_fail_algorithm(algorithm_names=["scan_filter"])
+
+    @component_action
+    def recover(self) -> bool:
+        return True

@@ -17,6 +17,8 @@ from rclpy.context import Context
 from rclpy.node import Node
 from std_msgs.msg import Header
 
+from ros_sugar.core import Action, ComponentFallbacks, Fallback
+from ros_sugar.io import Topic
 from ros_sugar.testing import Recorder, Spinning, wait_for
 from ros_sugar_monitor.processes import ManagedProcess, ProcessSupervisor
 from ros_sugar_msgs.msg import ComponentStatus
@@ -216,3 +218,56 @@ def test_spin_returns_when_the_context_is_shut_down_behind_its_back(processes: P
     proc = processes.start([sys.executable, "-c", _SHUT_DOWN_UNDER_SPIN])
     code = proc.wait(timeout=1.0 + SIGNAL_DEADLINE)
     assert code == 0 and "context shut down" in proc.output(), proc.output()
+
+
+def _params_file(path: Path, params: dict[str, str]) -> Path:
+    """A ROS params file for every node (``/**``); each value a single-quoted YAML scalar."""
+    lines = ["/**:", "  ros__parameters:"]
+    lines += [f"    {name}: '{value.replace(chr(39), chr(39) * 2)}'" for name, value in params.items()]
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def test_a_params_file_gives_the_component_its_class_inputs_outputs_and_fallbacks(
+        ros_context: Context, processes: ProcessSupervisor, tmp_path: Path) -> None:
+    """docs/parameters.md: inputs get subscriptions, outputs publishers, and fallbacks referencing the
+    component's own method (as JSON) recover it from the failure its first step reports."""
+    fallbacks = ComponentFallbacks(on_algorithm_fail=Fallback(Action.component_method("recovering", "recover")))
+    params = _params_file(tmp_path / "recovering.yaml", {
+        "component_class": "faulty_components:Recovering",
+        "config": json.dumps({"status_rate": 20.0, "heartbeat_timeout": 0.5}),
+        "inputs": json.dumps([Topic(name="/scan_in", msg_type="std_msgs/msg/Float32").to_dict()]),
+        "outputs": json.dumps([Topic(name="/scan_out", msg_type="std_msgs/msg/Float32").to_dict()]),
+        "fallbacks": json.dumps(fallbacks.to_dict()),
+    })
+    env = {**os.environ, "PYTHONPATH": f"{_HERE}{os.pathsep}{os.environ.get('PYTHONPATH', '')}"}
+    proc = processes.run_ros("ros_sugar_monitor", "component", "--ros-args", "-r", "__node:=recovering",
+                             "--params-file", str(params), env=env)
+    node = Node("manager", context=ros_context)
+    status = Recorder(node, ComponentStatus, "/recovering/status")
+    with Spinning(ros_context, node):
+        _activate(node, "recovering")
+        wait_for(lambda: node.count_subscribers("/scan_in") == 1 and node.count_publishers("/scan_out") == 1,
+                 10.0, what="the input subscription and the output publisher")
+        wait_for(lambda: ComponentStatus.STATUS_FAILURE_ALGORITHM_LEVEL in [m.status for m in status.snapshot()]
+                 and status.snapshot()[-1].status == ComponentStatus.STATUS_HEALTHY, 10.0,
+                 what="the failure, then HEALTHY through the fallback")
+    node.destroy_node()
+    code, _, output = _stopped_in_time(proc, signal.SIGTERM)
+    assert code == 0, output
+
+
+@pytest.mark.parametrize(("params", "fragment"), [
+    ({"inputs": '{"name": "/x"}'}, "inputs: expected a JSON list of topics"),
+    ({"inputs": '[{"name": "/x", "msg_type": "std_msgs/msg/Nope"}]'}, "Nope"),
+    ({"fallbacks": '{"schema": "ros_sugar/fallbacks", "version": 1, "on_any_fail": 3}'}, "on_any_fail"),
+    ({"config": "3"}, "component config must be an object"),
+])
+def test_bad_parameters_in_a_params_file_are_refused_with_one_line(processes: ProcessSupervisor, tmp_path: Path,
+                                                                   params: dict[str, str], fragment: str) -> None:
+    """Each parameter of a params file is checked: exit 1 naming it, no traceback."""
+    proc = processes.run_ros("ros_sugar_monitor", "component", "--ros-args", "-r", "__node:=bad",
+                             "--params-file", str(_params_file(tmp_path / "bad.yaml", params)))
+    code = proc.wait(timeout=30.0)
+    output = proc.output()
+    assert code == 1 and fragment in output and "Traceback" not in output, output

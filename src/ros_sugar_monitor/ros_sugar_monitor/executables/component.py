@@ -1,15 +1,16 @@
 """`component` executable: one Sugar component in its own process.
 
-``component --ros-args -r __node:=<name> [-p component_class:=<module>:<Class>]
-[-p config:='<json>']``: a `BaseComponent` (or the named subclass, imported from start-up
-configuration, which is trusted like a launch file) named `<name>`, with its status heartbeat,
-``execute_method`` service and lifecycle services, driven by any lifecycle manager. The
-parameters are read once at start-up and are read-only.
+``component --ros-args -r __node:=<name> [--params-file f.yaml | -p component_class:=<module>:<Class>
+-p config:='<json>' ...]``: a `BaseComponent` (or the named subclass, imported from start-up
+configuration, which is trusted like a launch file) named `<name>`, with its inputs, outputs,
+fallbacks, status heartbeat, ``execute_method`` service and lifecycle services, driven by any
+lifecycle manager. The parameters (docs/parameters.md) are read once at start-up and are read-only.
 """
 
 from __future__ import annotations
 
 import importlib
+from typing import Any
 
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.context import Context
@@ -18,12 +19,15 @@ from rclpy.node import Node
 from ros_sugar import _json
 from ros_sugar.core.base_component import BaseComponent
 from ros_sugar.core.config import BaseComponentConfig
+from ros_sugar.core.fallbacks import ComponentFallbacks
 from ros_sugar.errors import InvalidConfig, SerializationError
+from ros_sugar.io import Topic
 
 from .._spin import spin_node
 
 _CLASS_PARAM = "component_class"
-_CONFIG_PARAM = "config"
+_JSON_PARAMS = ("config", "inputs", "outputs", "fallbacks", "allowed_functions")
+_DEFAULT_CLASS = "ros_sugar.core.base_component:BaseComponent"
 
 
 def component_class(ref: str) -> type[BaseComponent]:
@@ -40,25 +44,67 @@ def component_class(ref: str) -> type[BaseComponent]:
     return cls
 
 
-def _make_component(context: Context) -> Node:
-    # a throwaway node reads the start-up parameters (the component's own node needs its name first)
+def _startup_parameters(context: Context) -> tuple[str, dict[str, str]]:
+    """The node name and the start-up parameters given on the command line or in a params file.
+
+    A throwaway node reads them: the component's own node can only be made once its class is known.
+    """
     reader = Node("component", context=context, allow_undeclared_parameters=True, start_parameter_services=False,
                   enable_rosout=False, automatically_declare_parameters_from_overrides=True)
     try:
-        params = {name: reader.get_parameter(name).value for name in (_CLASS_PARAM, _CONFIG_PARAM)
-                  if reader.has_parameter(name)}
-        name = reader.get_name()
+        params = {}
+        for name in (_CLASS_PARAM, *_JSON_PARAMS):
+            if reader.has_parameter(name):
+                value = reader.get_parameter(name).value
+                if not isinstance(value, str):
+                    raise InvalidConfig(f"parameter '{name}' must be a string (JSON for all but {_CLASS_PARAM}), "
+                                        f"got {value!r}"[:200])
+                params[name] = value
+        return reader.get_name(), params
     finally:
         reader.destroy_node()
-    cls = component_class(params.get(_CLASS_PARAM) or "ros_sugar.core.base_component:BaseComponent")
-    config_json = params.get(_CONFIG_PARAM) or "{}"
+
+
+def _json_parameter(params: dict[str, str], name: str, default: Any) -> Any:
+    text = params.get(name, "")
+    if not text.strip():
+        return default
     try:
-        config = BaseComponentConfig.from_dict(_json.loads(config_json, _CONFIG_PARAM))
+        return _json.loads(text, name)
     except SerializationError as exc:
         raise InvalidConfig(str(exc)) from exc
-    component = cls(name, config=config)
+
+
+def _topics(params: dict[str, str], name: str) -> list[Topic]:
+    data = _json_parameter(params, name, [])
+    if not isinstance(data, list):
+        raise InvalidConfig(f"{name}: expected a JSON list of topics, got {type(data).__name__}")
+    try:
+        return [Topic.from_dict(t, f"{name}[{i}]") for i, t in enumerate(data)]
+    except SerializationError as exc:
+        raise InvalidConfig(str(exc)) from exc
+
+
+def build_component(name: str, params: dict[str, str]) -> BaseComponent:
+    """The component the parameters describe (docs/parameters.md), not yet a node."""
+    cls = component_class(params.get(_CLASS_PARAM) or _DEFAULT_CLASS)
+    try:
+        config = BaseComponentConfig.from_dict(_json_parameter(params, "config", {}))
+        allowed = _json_parameter(params, "allowed_functions", [])
+        fallbacks = _json_parameter(params, "fallbacks", None)
+        component = cls(name, config=config, inputs=_topics(params, "inputs"), outputs=_topics(params, "outputs"))
+        if fallbacks is not None:
+            component.fallbacks = ComponentFallbacks.from_dict(fallbacks, allowed_functions=allowed)
+    except SerializationError as exc:
+        raise InvalidConfig(str(exc)) from exc
+    return component
+
+
+def _make_component(context: Context) -> Node:
+    name, params = _startup_parameters(context)
+    component = build_component(name, params)
     component.init_node(context=context)
-    for param in (_CLASS_PARAM, _CONFIG_PARAM):
+    for param in (_CLASS_PARAM, *_JSON_PARAMS):
         component.declare_parameter(param, params.get(param, ""), ParameterDescriptor(read_only=True))
     return component
 
