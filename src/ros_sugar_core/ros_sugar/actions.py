@@ -70,6 +70,12 @@ def _client(context: ActionContext, srv_type: Any, srv_name: str) -> Any:
     return context.resources[key]
 
 
+def service_client(context: ActionContext, srv_type: Any, srv_name: str) -> Any:
+    """The context's client of `srv_name`, made once (`call_service` uses it): make it early, so that
+    it has discovered the service before the first call."""
+    return _client(context, srv_type, srv_name)
+
+
 def call_service(context: ActionContext, srv_type: Any, srv_name: str, request: Any) -> Any:
     """Call `srv_name` and wait up to ``context.timeout`` (the node must be spinning elsewhere)."""
     if context.node is None:
@@ -358,4 +364,4 @@ BUILTINS: Mapping[str, Builtin] = MappingProxyType({b.name: b for b in (
 )})
 
 __all__ = ["BUILTINS", "broadcast_status", "call_service", "log", "publish_message", "restart", "send_srv_request",
-           "shutdown", "start", "stop", "update_parameter"]
+           "service_client", "shutdown", "start", "stop", "update_parameter"]

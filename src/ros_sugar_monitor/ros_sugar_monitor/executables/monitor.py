@@ -1,5 +1,11 @@
-"""`monitor` executable. Until the Monitor issue lands: a node named `monitor` that runs
-until SIGINT/SIGTERM and exits 0."""
+"""`monitor` executable: the Sugar Monitor in its own process.
+
+``monitor --ros-args [-r __node:=<name>] --params-file <file.yaml>``: evaluates the events of
+the parameters ``events``, ``actions``, ``allowed_functions``, ``components`` and
+``health_policy`` (docs/parameters.md; start-up configuration, trusted like a launch file,
+read once and read-only), until SIGINT/SIGTERM (exit 0). Parameters that cannot be used end
+it with one line naming the problem and exit code 1.
+"""
 
 from __future__ import annotations
 
@@ -7,12 +13,11 @@ from rclpy.context import Context
 from rclpy.node import Node
 
 from .._spin import spin_node
+from ..monitor import Monitor
 
 
 def _make_monitor(context: Context) -> Node:
-    node = Node("monitor", context=context)
-    node.get_logger().info("monitor 'monitor' ready")
-    return node
+    return Monitor.from_parameters(context)
 
 
 def main() -> int:

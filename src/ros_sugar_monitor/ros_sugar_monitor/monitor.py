@@ -1,0 +1,430 @@
+"""`Monitor`: the node that evaluates every event and runs what fired; it also watches the components.
+
+Built in two steps, like `BaseComponent`: ``Monitor(...)`` needs no rclpy (it validates the
+recipe and decides where each action runs), ``monitor.init_node(context=...)`` makes the
+rclpy node. Spin it on a single-threaded executor (`ros_sugar_monitor._spin.spin_node`):
+its callbacks are a few lines each and hand over to the engines.
+
+- **Events.** One subscription per topic some event reads, with the topic's QoS; each message
+  goes to the `EventDispatcher` with its reception time, which evaluates the events of that
+  topic only. A one-shot wake timer follows `EventDispatcher.wake_at` (``hold_for``,
+  ``keep_event_delay``, staleness).
+- **Actions.** A firing's actions run in order on an `ActionRunner` (never on the executor
+  thread), each with a deadline (``action_timeout``), with an `ActionContext` whose ``topics``
+  is the firing's snapshot. Where each action runs: `ros_sugar_monitor._routing`.
+  Every outcome is logged with the event's name and published as one
+  ``ros_sugar_msgs/EventTrace`` on ``/sugar/events``.
+- **Health.** The Monitor subscribes to ``<name>/status`` of every watched component and feeds
+  a `HealthWatch`; its restarts run on a runner of their own: a ``LIFECYCLE`` restart is the
+  ``restart`` built-in (``lifecycle_msgs`` services, or the local instance's lifecycle in
+  threaded mode); a ``RESPAWN`` is asked of the Launcher as a ``std_msgs/String`` holding the
+  component's name on ``/sugar/respawn`` (reliable, depth 10). It counts as done when
+  something subscribes there; the watch then judges it by the component's heartbeat.
+- **Diagnostics.** ``/diagnostics`` (``diagnostic_msgs/DiagnosticArray``) at 1 Hz: one status
+  per component (``sugar/<name>``: level from its verdict, heartbeat age, restarts) and one
+  for the Monitor itself (``sugar/<monitor name>``: events, firings, actions, failures).
+
+Parameters (`from_parameters`, docs/parameters.md): ``events``, ``actions``,
+``allowed_functions``, ``components``, ``health_policy``, read once and declared read-only.
+"""
+
+from __future__ import annotations
+
+import json
+import threading
+import time
+from collections.abc import Callable, Mapping, Sequence
+from typing import Any
+
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.node import Node
+
+from ros_sugar import actions as builtins
+from ros_sugar.core import Action, ActionContext, Event, EventDispatcher, Firing
+from ros_sugar.core.action import allowlist
+from ros_sugar.core.action_runner import ActionRunner, Job, RunnerFull, Status
+from ros_sugar.errors import InvalidAction, InvalidConfig, InvalidState
+from ros_sugar.io.msg_json import to_json_value
+
+from ._monitor_params import PARAMETERS, monitor_arguments
+from ._routing import Route, route
+from .health import Health, HealthWatch, Restart, RestartKind, RestartPolicy, Verdict
+
+__all__ = ["EVENTS_TOPIC", "RESPAWN_TOPIC", "Monitor"]
+
+EVENTS_TOPIC = "/sugar/events"
+RESPAWN_TOPIC = "/sugar/respawn"
+DIAGNOSTICS_TOPIC = "/diagnostics"
+DIAGNOSTICS_PERIOD = 1.0  # seconds
+_NS = 1_000_000_000
+
+
+class _WakeTimer:
+    """A one-shot timer at a monotonic time: `at(t)` moves it, `at(None)` cancels it."""
+
+    def __init__(self, node: Node, callback: Callable[[], None]) -> None:
+        self._callback = callback
+        self._when: float | None = None
+        self._timer = node.create_timer(1.0, self._fire, autostart=False)
+
+    def at(self, when: float | None) -> None:
+        if when == self._when:
+            return
+        self._when = when
+        if when is None:
+            self._timer.cancel()
+            return
+        self._timer.timer_period_ns = max(1000, int((when - time.monotonic()) * _NS))
+        self._timer.reset()
+
+    def _fire(self) -> None:
+        self._timer.cancel()
+        self._when = None
+        self._callback()
+
+
+def _actions_of(event: Any, value: Any) -> list[Action]:
+    if not isinstance(event, Event):
+        raise InvalidAction(f"events_actions keys must be Events, got {event!r:.60} ({type(event).__name__})")
+    items = value if isinstance(value, (list, tuple)) else [value]
+    for item in items:
+        if not isinstance(item, Action):
+            raise InvalidAction(f"event '{event.name}': expected an Action or a list of Actions, "
+                                f"got {item!r:.60} ({type(item).__name__})")
+    return list(items)
+
+
+def _one_line(text: str) -> str:
+    return " ".join(text.split())
+
+
+class Monitor(Node):
+    """``Monitor("monitor", events_actions={event: action | [actions]}, components={name: heartbeat_timeout})``.
+
+    ``component_instances`` (threaded mode): components in this process, by name; their
+    methods are called directly. ``allowed_functions`` is the allowlist the parameters were
+    loaded with (kept as the read-only parameter). ``action_timeout``: seconds each action has.
+    """
+
+    def __init__(
+        self,
+        node_name: str = "monitor",
+        *,
+        events_actions: Mapping[Event, Action | Sequence[Action]] | None = None,
+        components: Mapping[str, float] | None = None,
+        allowed_functions: Sequence[str] = (),
+        health_policy: RestartPolicy | None = None,
+        component_instances: Mapping[str, Any] | None = None,
+        action_timeout: float = 5.0,
+    ) -> None:
+        if not isinstance(node_name, str) or not node_name:
+            raise InvalidConfig(f"monitor name must be a non-empty string, got {node_name!r}")
+        self.monitor_name = node_name
+        events_actions = dict(events_actions or {})
+        instances = dict(component_instances or {})
+        self.allowed_functions = tuple(sorted(allowlist(list(allowed_functions))))
+        self._dispatcher = EventDispatcher(events_actions)  # refuses an event twice, a topic of two types
+        self._routes: dict[str, tuple[Route, ...]] = {
+            event.id: tuple(route(event, action, instances) for action in _actions_of(event, value))
+            for event, value in events_actions.items()}
+        self._components = dict(components or {})
+        self._policy = health_policy or RestartPolicy()
+        HealthWatch(self._components, started_at=0.0, policy=self._policy)  # validates now
+        self._instances = instances
+        if isinstance(action_timeout, bool) or not isinstance(action_timeout, (int, float)) or action_timeout <= 0:
+            raise InvalidConfig(f"monitor '{node_name}': action_timeout must be seconds > 0, got {action_timeout!r}")
+        self.action_timeout = float(action_timeout)
+        self._node_started = False
+        self._parameter_values: dict[str, str] = {}
+
+    # --- read-only views -----------------------------------------------------------------------------
+    @property
+    def events(self) -> tuple[Event, ...]:
+        return self._dispatcher.events
+
+    def routes(self, event: Event) -> tuple[Route, ...]:
+        """Where each action of `event` runs (a description: nothing runs)."""
+        return self._routes[event.id]
+
+    # --- from the parameters ---------------------------------------------------------------------------
+    @classmethod
+    def from_parameters(cls, context: Any = None, **node_kwargs: Any) -> Monitor:
+        """The Monitor its ROS parameters describe (docs/parameters.md), with its node made in `context`."""
+        reader = Node("monitor", context=context, allow_undeclared_parameters=True, start_parameter_services=False,
+                      enable_rosout=False, automatically_declare_parameters_from_overrides=True)
+        try:
+            values = {name: reader.get_parameter(name).value for name in PARAMETERS if reader.has_parameter(name)}
+            name = reader.get_name()
+        finally:
+            reader.destroy_node()
+        monitor = cls(name, **monitor_arguments(values))
+        monitor._parameter_values = {k: v for k, v in values.items() if isinstance(v, str)}
+        monitor.init_node(context=context, **node_kwargs)
+        return monitor
+
+    # --- node set-up --------------------------------------------------------------------------------------
+    def init_node(self, *, context: Any = None, **node_kwargs: Any) -> None:
+        """Create the node: publishers, subscriptions, timers; actions prepared before any message is read."""
+        if self._node_started:
+            raise InvalidState(f"monitor '{self.monitor_name}' already has a node")
+        from diagnostic_msgs.msg import DiagnosticArray
+        from std_msgs.msg import String
+
+        from ros_sugar_msgs.msg import ComponentStatus, EventTrace
+
+        Node.__init__(self, self.monitor_name, context=context, **node_kwargs)
+        self._node_started = True
+        self.monitor_name = self.get_name()
+        logger = self.get_logger()
+        self._alive = True
+        self._publish_lock = threading.Lock()
+        self._counts_lock = threading.Lock()
+        self.actions_run = 0
+        self.action_failures = 0
+        self._runner = ActionRunner(f"{self.monitor_name}-actions", workers=4, queue_size=256, logger=logger)
+        self._restart_runner = ActionRunner(f"{self.monitor_name}-restarts", workers=1,
+                                            queue_size=max(8, len(self._components)), logger=logger)
+        self.action_context = ActionContext(node=self, topics=self._dispatcher.cache, timeout=self.action_timeout)
+        # each lifecycle service call gets a third of the restart's deadline: a dead component's
+        # missing service is a clean failure before the deadline, not a hung restart
+        self._restart_context = ActionContext(node=self, timeout=self._policy.lifecycle_deadline / 3,
+                                              resources=self.action_context.resources)
+        for name in self._parameter_values:
+            self.declare_parameter(name, self._parameter_values[name], ParameterDescriptor(read_only=True))
+        for routes in self._routes.values():
+            for r in routes:
+                r.action.prepare(self.action_context)
+                if r.service is not None:
+                    from ros_sugar_msgs.srv import ExecuteMethod
+
+                    builtins.service_client(self.action_context, ExecuteMethod, r.service)
+        self._trace_pub = self.create_publisher(EventTrace, EVENTS_TOPIC, 100)
+        self._respawn_pub = self.create_publisher(String, RESPAWN_TOPIC, 10)
+        self._diagnostics_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, 10)
+        self._health_lock = threading.Lock()
+        self._health = HealthWatch(self._components, started_at=time.monotonic(), policy=self._policy)
+        self._event_wake = _WakeTimer(self, self._on_event_wake)
+        self._health_wake = _WakeTimer(self, self._check_health)
+        for topic in self._dispatcher.topics.values():
+            self.create_subscription(topic.msg_type, topic.name, self._on_message_of(topic.name),
+                                     topic.qos_profile.to_profile())
+        for name in self._components:
+            self.create_subscription(ComponentStatus, f"{name}/status", self._on_status_of(name), 10)
+        self.create_timer(DIAGNOSTICS_PERIOD, self._on_diagnostics_tick)
+        self._check_health()
+        logger.info(f"monitor '{self.monitor_name}' ready: {len(self.events)} event(s) on "
+                    f"{len(self._dispatcher.topics)} topic(s), {len(self._components)} component(s) watched")
+
+    def destroy_node(self) -> None:
+        if not self._node_started:
+            return
+        with self._publish_lock:
+            self._alive = False
+        self._runner.shutdown()
+        self._restart_runner.shutdown()
+        super().destroy_node()
+
+    # --- events: callbacks hand over to the dispatcher -------------------------------------------------
+    def _on_message_of(self, topic_name: str) -> Callable[[Any], None]:
+        def on_message(msg: Any) -> None:
+            now = time.monotonic()
+            for firing in self._dispatcher.on_message(topic_name, msg, now):
+                self._fired(firing)
+            self._event_wake.at(self._dispatcher.wake_at())
+
+        return on_message
+
+    def _on_event_wake(self) -> None:
+        for firing in self._dispatcher.on_tick(time.monotonic()):
+            self._fired(firing)
+        self._event_wake.at(self._dispatcher.wake_at())
+
+    def _fired(self, firing: Firing) -> None:
+        event = firing.event
+        values = ", ".join(f"{k}={_json_text(v)}" for k, v in firing.values.items())
+        self.get_logger().info(f"event '{event.name}' fired" + (f": {values}" if values else ""))
+        routes = self._routes[event.id]
+        if routes:
+            context = ActionContext(node=self, topics=firing.data, timeout=self.action_timeout,
+                                    resources=self.action_context.resources)
+            self._run_from(firing, routes, 0, context, self._trigger_stamp(firing))
+
+    def _run_from(self, firing: Firing, routes: tuple[Route, ...], i: int, context: ActionContext,
+                  stamp: Any) -> None:
+        """Run action `i` of the firing, then (when it is done) the next: in order, each with its own deadline."""
+        r = routes[i]
+        try:
+            job = self._runner.submit(lambda: r.run(context), label=f"{firing.event.name}: {r.label}",
+                                      timeout=self.action_timeout)
+        except RunnerFull as exc:
+            self._outcome(firing, r, stamp, None, str(exc))
+        else:
+            job.add_done_callback(lambda done: self._action_done(firing, routes, i, context, stamp, done))
+            return
+        if i + 1 < len(routes):
+            self._run_from(firing, routes, i + 1, context, stamp)
+
+    def _action_done(self, firing: Firing, routes: tuple[Route, ...], i: int, context: ActionContext,
+                     stamp: Any, job: Job) -> None:
+        if job.status is Status.CANCELLED:
+            return  # shutting down
+        self._outcome(firing, routes[i], stamp, job, _one_line(job.describe()))
+        if i + 1 < len(routes):
+            self._run_from(firing, routes, i + 1, context, stamp)
+
+    def _outcome(self, firing: Firing, r: Route, stamp: Any, job: Job | None, outcome: str) -> None:
+        from ros_sugar_msgs.msg import EventTrace
+
+        event = firing.event
+        success = job is not None and job.status is Status.SUCCEEDED
+        latency = time.monotonic() - firing.now
+        with self._counts_lock:
+            self.actions_run += 1
+            self.action_failures += 0 if success else 1
+        line = f"event '{event.name}': action {outcome}" if job is not None else \
+            f"event '{event.name}': action '{r.label}' not run: {outcome}"
+        if success:
+            self.get_logger().info(f"{line} ({latency * 1e3:.1f} ms after the trigger)")
+        else:
+            self.get_logger().error(line)
+        trace = EventTrace(event_name=event.name, event_id=event.id, values_json=_values_json(firing.values),
+                           action_name=r.label, success=success, outcome=outcome, latency_s=latency)
+        trace.trigger_stamp = stamp
+        with self._publish_lock:
+            if self._alive and self.context.ok():
+                trace.header.stamp = self.get_clock().now().to_msg()
+                self._trace_pub.publish(trace)
+
+    def _trigger_stamp(self, firing: Firing) -> Any:
+        """The triggering message's header stamp, else when it was received (on the node's clock)."""
+        msg = firing.data.get(firing.topic) if firing.topic is not None else None
+        header = getattr(msg, "header", None)
+        stamp = getattr(header, "stamp", None)
+        if stamp is not None and (stamp.sec or stamp.nanosec):
+            return stamp
+        from rclpy.duration import Duration
+
+        ago = max(0.0, time.monotonic() - firing.now)
+        return (self.get_clock().now() - Duration(nanoseconds=int(ago * _NS))).to_msg()
+
+    # --- health ---------------------------------------------------------------------------------------------
+    def _on_status_of(self, name: str) -> Callable[[Any], None]:
+        def on_status(msg: Any) -> None:
+            with self._health_lock:
+                self._health.heard(name, msg.status, msg.msg, time.monotonic())
+            self._check_health()
+
+        return on_status
+
+    def _check_health(self) -> None:
+        now = time.monotonic()
+        with self._health_lock:
+            due = self._health.due_restarts(now)
+            wake = self._health.wake_at(now)
+        for restart in due:
+            self._restart(restart)
+        self._health_wake.at(wake)
+
+    def _restart(self, restart: Restart) -> None:
+        name = restart.component
+        self.get_logger().warning(f"component '{name}': {restart.kind.value} restart {restart.attempt} "
+                                  f"({restart.reason})")
+        if restart.kind is RestartKind.RESPAWN:
+            from std_msgs.msg import String
+
+            self._respawn_pub.publish(String(data=name))
+            heard = self._respawn_pub.get_subscription_count() > 0
+            if not heard:
+                self.get_logger().error(f"component '{name}': respawn asked on '{RESPAWN_TOPIC}', but nothing "
+                                        "listens there (no Launcher)")
+            self._restart_done(restart, heard)
+            return
+        local = self._instances.get(name)
+        run: Callable[[], Any] = ((lambda: local.drive_lifecycle("restart")) if local is not None else
+                                  (lambda: builtins.restart(component=name).execute(self._restart_context)))
+        try:
+            job = self._restart_runner.submit(run, label=f"restart {name}", timeout=self._policy.lifecycle_deadline)
+        except RunnerFull as exc:
+            self.get_logger().error(f"component '{name}': lifecycle restart not run: {exc}")
+            self._restart_done(restart, False)
+            return
+        job.add_done_callback(lambda done: self._lifecycle_restart_done(restart, done))
+
+    def _lifecycle_restart_done(self, restart: Restart, job: Job) -> None:
+        if job.status is Status.CANCELLED:
+            return
+        ok = job.status is Status.SUCCEEDED and job.value is True
+        log = self.get_logger().info if ok else self.get_logger().error
+        log(f"component '{restart.component}': lifecycle restart {_one_line(job.describe())}")
+        self._restart_done(restart, ok)
+
+    def _restart_done(self, restart: Restart, success: bool) -> None:
+        with self._health_lock:
+            self._health.restart_done(restart, success, time.monotonic())
+
+    def verdicts(self) -> list[Verdict]:
+        """The health of every watched component now."""
+        with self._health_lock:
+            return self._health.verdicts(time.monotonic())
+
+    # --- diagnostics -----------------------------------------------------------------------------------------
+    def _on_diagnostics_tick(self) -> None:
+        self._check_health()
+        from diagnostic_msgs.msg import DiagnosticArray
+
+        array = DiagnosticArray(status=[*map(_component_status, self.verdicts()), self._own_status()])
+        with self._publish_lock:
+            if self._alive and self.context.ok():
+                array.header.stamp = self.get_clock().now().to_msg()
+                self._diagnostics_pub.publish(array)
+
+    def _own_status(self) -> Any:
+        from diagnostic_msgs.msg import DiagnosticStatus
+
+        d = self._dispatcher
+        with self._counts_lock:
+            run, failed = self.actions_run, self.action_failures
+        hung = self._runner.hung
+        level = DiagnosticStatus.WARN if hung else DiagnosticStatus.OK
+        message = f"{len(d.events)} events, {d.firings} firings, {failed} of {run} actions failed"
+        return DiagnosticStatus(level=level, name=f"sugar/{self.monitor_name}", hardware_id=self.monitor_name,
+                                message=message, values=_key_values(
+                                    events=len(d.events), topics=len(d.topics), messages=d.messages,
+                                    evaluations=d.evaluations, firings=d.firings, actions_run=run,
+                                    action_failures=failed, actions_hung=hung, actions_queued=self._runner.queued))
+
+
+_LEVELS = {Health.ALIVE: "OK", Health.STARTING: "OK", Health.STOPPED: "OK", Health.FAILED: "WARN",
+           Health.SILENT: "STALE", Health.NEVER_HEARD: "STALE"}
+
+
+def _component_status(verdict: Verdict) -> Any:
+    from diagnostic_msgs.msg import DiagnosticStatus
+
+    level = DiagnosticStatus.ERROR if verdict.gave_up else getattr(DiagnosticStatus, _LEVELS[verdict.health])
+    age = "" if verdict.age is None else f"{verdict.age:.3f}"
+    return DiagnosticStatus(level=level, name=f"sugar/{verdict.component}", hardware_id=verdict.component,
+                            message=f"{verdict.health.name}: {verdict.detail}", values=_key_values(
+                                health=verdict.health.name, status_level=verdict.level.name,
+                                heartbeat_age_s=age, restarts=verdict.restarts, attempts=verdict.attempts,
+                                gave_up=verdict.gave_up))
+
+
+def _key_values(**values: Any) -> list[Any]:
+    from diagnostic_msgs.msg import KeyValue
+
+    return [KeyValue(key=k, value=str(v)) for k, v in values.items()]
+
+
+def _json_text(value: Any) -> str:
+    try:
+        return json.dumps(to_json_value(value), allow_nan=False)
+    except (TypeError, ValueError):
+        return repr(value)
+
+
+def _values_json(values: Mapping[str, Any]) -> str:
+    try:
+        return json.dumps({k: to_json_value(v) for k, v in values.items()})
+    except (TypeError, ValueError):
+        return json.dumps({k: repr(v) for k, v in values.items()})
