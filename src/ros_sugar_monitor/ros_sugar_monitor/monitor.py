@@ -254,7 +254,7 @@ class Monitor(Node):
         """Run action `i` of the firing, then (when it is done) the next: in order, each with its own deadline."""
         r = routes[i]
         try:
-            job = self._runner.submit(lambda: r.run(context), label=f"{firing.event.name}: {r.label}",
+            job = self._runner.submit(lambda: r.run(context), label=r.label,
                                       timeout=self.action_timeout)
         except RunnerFull as exc:
             self._outcome(firing, r, stamp, None, str(exc))
