@@ -123,11 +123,13 @@ class Monitor(Node):
         events_actions = dict(events_actions or {})
         instances = dict(component_instances or {})
         self.allowed_functions = tuple(sorted(allowlist(list(allowed_functions))))
-        self._dispatcher = EventDispatcher(events_actions)  # refuses an event twice, a topic of two types
+        recipe = {event: _actions_of(event, value) for event, value in events_actions.items()}
+        self._dispatcher = EventDispatcher(recipe)  # refuses an event twice, a topic of two types
         self._routes: dict[str, tuple[Route, ...]] = {
-            event.id: tuple(route(event, action, instances) for action in _actions_of(event, value))
-            for event, value in events_actions.items()}
+            event.id: tuple(route(event, action, instances) for action in acts) for event, acts in recipe.items()}
         self._components = dict(components or {})
+        if health_policy is not None and not isinstance(health_policy, RestartPolicy):
+            raise InvalidConfig(f"monitor '{node_name}': health_policy must be a RestartPolicy, got {health_policy!r}")
         self._policy = health_policy or RestartPolicy()
         HealthWatch(self._components, started_at=0.0, policy=self._policy)  # validates now
         self._instances = instances

@@ -96,7 +96,7 @@ def test_events_run_component_methods_in_their_process_and_are_traced(
     trigger_pub = node.create_publisher(Int32, "/trigger", 10)
     with Spinning(ros_context, node):
         assert _call(node, "target", "pid") == component.pid
-        wait_for(lambda: level_pub.get_subscription_count() and trigger_pub.get_subscription_count()
+        wait_for(lambda: (level_pub.get_subscription_count() and trigger_pub.get_subscription_count())
                  or monitor.poll() is not None, WAIT, what="the monitor's subscriptions")
         assert monitor.poll() is None, monitor.output()
         trigger_pub.publish(Int32(data=2))  # hangs for ever on a worker
