@@ -160,3 +160,24 @@ def test_a_timed_out_action_is_traced_and_the_next_one_runs(ros_context: Context
     finally:
         release.set()
         monitor.destroy_node()
+
+
+def test_hold_for_fires_from_the_wake_timer_without_another_message(ros_context: Context, source: Node) -> None:
+    """One message TRUE, held 0.3 s: the Monitor's wake timer fires the event then, with no new message."""
+    calls = Calls()
+    level = Topic(name="/level_h", msg_type="std_msgs/msg/Float32", data_timeout=None)
+
+    def held(value: float) -> bool:
+        return calls.add(value)
+
+    monitor = Monitor(events_actions={Event(level.msg.data > 0.0, hold_for=0.3, name="held"): Action(held)})
+    monitor.init_node(context=ros_context)
+    traces = Recorder(source, EventTrace, "/sugar/events")
+    try:
+        with Spinning(ros_context, monitor, source):
+            _publish(source, "/level_h", [2.0], monitor)
+            trace = wait_for(lambda: traces.snapshot(), WAIT, what="the held firing")[0]
+        assert calls.snapshot() == [2.0] and monitor._dispatcher.messages == 1
+        assert trace.success and trace.latency_s < 0.1  # measured from the wake, not from the message
+    finally:
+        monitor.destroy_node()
