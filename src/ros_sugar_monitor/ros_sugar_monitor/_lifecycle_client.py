@@ -1,0 +1,94 @@
+"""The Launcher's side of a remote lifecycle node: readiness, get_state and change_state with deadlines.
+
+A node's services are "ready" in the graph before its process answers, and after a kill -9
+the dead process's endpoints linger in discovery for a while; so readiness is a `get_state`
+that gets an answer (retried with short attempts until the deadline), not only a graph look-up.
+Calls wait on their future's done callback (the launcher's node spins on an executor thread
+of its own): no executor per call.
+"""
+
+# mypy: disallow-untyped-calls=False
+
+from __future__ import annotations
+
+import threading
+import time
+from collections.abc import Callable
+from typing import Any
+
+from lifecycle_msgs.srv import ChangeState, GetState
+from rclpy.node import Node
+
+_GRAPH_POLL = 0.01  # seconds between looks at the local graph cache while a service is not there yet
+_PROBE_ATTEMPT = 0.5  # seconds one get_state probe waits for an answer before it is sent again
+
+
+class LifecycleClient:
+    """get_state / change_state of the lifecycle node `fqn` (``/ns/name``), through `node`."""
+
+    def __init__(self, node: Node, fqn: str) -> None:
+        self.fqn = fqn
+        self._node = node
+        self._get = node.create_client(GetState, f"{fqn}/get_state")
+        self._change = node.create_client(ChangeState, f"{fqn}/change_state")
+
+    def destroy(self) -> None:
+        self._node.destroy_client(self._get)
+        self._node.destroy_client(self._change)
+
+    @staticmethod
+    def _call(client: Any, request: Any, deadline: float) -> Any:
+        future = client.call_async(request)
+        done = threading.Event()
+        future.add_done_callback(lambda _f: done.set())
+        if not done.wait(max(0.0, deadline - time.monotonic())):
+            client.remove_pending_request(future)
+            return None
+        return future.result()
+
+    def wait_ready(self, deadline: float, alive: Callable[[], bool]) -> bool:
+        """True once the node answers get_state; False at `deadline`, or as soon as `alive()` is False."""
+        while not self._change.service_is_ready():
+            if time.monotonic() >= deadline or not alive():
+                return False
+            time.sleep(_GRAPH_POLL)
+        while alive() and time.monotonic() < deadline:
+            if self.state(min(deadline, time.monotonic() + _PROBE_ATTEMPT)) is not None:
+                return True
+        return False
+
+    def state(self, deadline: float) -> str | None:
+        """The node's lifecycle state label (``active``...), None without an answer by `deadline`."""
+        response = self._call(self._get, GetState.Request(), deadline)
+        return None if response is None else str(response.current_state.label)
+
+    def change(self, label: str, deadline: float) -> bool:
+        """Request the transition `label` (configure, activate, deactivate, shutdown...); True on success."""
+        request = ChangeState.Request()
+        request.transition.label = label
+        response = self._call(self._change, request, deadline)
+        return bool(response is not None and response.success)
+
+    def bring_to(self, target: str, deadline: float) -> bool:
+        """Configure and/or activate until the node is `target` (``inactive`` or ``active``)."""
+        steps = {"unconfigured": "configure", "inactive": "activate"}
+        while True:
+            state = self.state(deadline)
+            if state is None:
+                return False
+            if state == target:
+                return True
+            label = steps.get(state)
+            if label is None or (target == "inactive" and state == "inactive"):
+                return False
+            if not self.change(label, deadline):
+                return False
+
+    def wind_down(self, deadline: float) -> bool:
+        """Deactivate if active, then the shutdown transition; True once finalized."""
+        state = self.state(deadline)
+        if state == "active" and not self.change("deactivate", deadline):
+            return False
+        if state in ("active", "inactive", "unconfigured"):
+            return self.change("shutdown", deadline)
+        return state == "finalized"

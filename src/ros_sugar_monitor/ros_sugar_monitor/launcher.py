@@ -1,0 +1,576 @@
+"""`Launcher`: runs a recipe as a ROS 2 system, in this process (threaded) or one process per component.
+
+``launcher.add_pkg(components=[...], events_actions={event: action | [actions]}, multiprocessing=...)``
+collects a recipe; `bringup()` starts it, blocks until SIGINT/SIGTERM, shuts it down in order and
+returns. `start()` / `stop()` are the two halves, for a caller (a test) that drives the wait itself.
+
+Multi-process mode (``multiprocessing=True``, what the flagship uses): the recipe is checked and
+written as ``--params-file`` YAML files (`recipe_params`, docs/parameters.md) before anything
+starts; then the `monitor` executable and one `component` executable per component (or the
+``package_name``/``executable_entry_point`` given) are started under a `ProcessSupervisor`, their
+log lines echoed as ``[name] line``. Each component is brought to ACTIVE through its standard
+``lifecycle_msgs`` services (readiness: its services in the graph, then an answered get_state;
+``activation_timeout`` seconds for each). A component process that crashes is started again after
+the `RespawnPolicy` back-off, up to ``on_process_fail(max_retries)`` crashes in a row, then
+configured and activated again; one that crashes more often is given up (logged). The Monitor
+process is supervised the same way (no lifecycle). A ``std_msgs/String`` with a component's name on
+``/sugar/respawn`` (the Monitor's request for a hung component) restarts that process at once.
+
+Threaded mode: each component on a Context and single-threaded executor thread of its own in this
+process, brought up with `BaseComponent.drive_lifecycle`; the Monitor likewise, when
+``ros_sugar_monitor.Monitor`` exists (until then, events are not evaluated in threaded mode, and
+the launcher says so).
+
+Shutdown (both modes): each component is deactivated and shut down (lifecycle), then every
+process gets SIGINT, what is left after a deadline SIGTERM, then SIGKILL; everything is reaped.
+"""
+
+# mypy: disallow-untyped-calls=False
+
+from __future__ import annotations
+
+import logging
+import math
+import os
+import select
+import shutil
+import signal
+import sys
+import tempfile
+import threading
+import time
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from types import FrameType
+from typing import Any
+
+import rclpy
+from rclpy.context import Context
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
+from rclpy.utilities import try_shutdown
+from std_msgs.msg import String
+
+from ros_sugar.core.action import Action
+from ros_sugar.core.base_component import BaseComponent
+from ros_sugar.core.config import Backoff
+from ros_sugar.core.event import Event
+from ros_sugar.errors import SugarError
+
+from ._lifecycle_client import LifecycleClient
+from .processes import ManagedProcess, ProcessSupervisor, Respawn, RespawnPolicy, resolve_executable
+from .recipe_params import (
+    CHILD_ENV,
+    MONITOR_NODE,
+    InvalidRecipe,
+    check_components,
+    guard_against_child_bringup,
+    merge_events_actions,
+    node_key,
+    normalize_events_actions,
+    recipe_params,
+    write_params_file,
+)
+
+__all__ = ["LaunchError", "Launcher"]
+
+_log = logging.getLogger(__name__)
+RESPAWN_TOPIC = "/sugar/respawn"
+DEFAULT_ACTIVATION_TIMEOUT = 30.0  # seconds for a component to become ACTIVE when activation_timeout is None
+WIND_DOWN_TIMEOUT = 5.0  # seconds for the lifecycle deactivate + shutdown of all components at stop
+SIGINT_TIMEOUT = 5.0  # seconds a process has after SIGINT, then after SIGTERM, before SIGKILL
+_DEFAULT_PACKAGE, _COMPONENT_EXE, _MONITOR_EXE = "ros_sugar_monitor", "component", "monitor"
+
+
+class LaunchError(SugarError, RuntimeError):
+    """The system could not be brought up (a component did not become ACTIVE in time, ...)."""
+
+
+class _Package:
+    """One `add_pkg` call: its components and how to run them."""
+
+    def __init__(self, components: list[BaseComponent], *, multiprocessing: bool, package: str, executable: str,
+                 activate: set[str], log_level: str | None) -> None:
+        self.components, self.multiprocessing = components, multiprocessing
+        self.package, self.executable, self.activate, self.log_level = package, executable, activate, log_level
+
+
+class _Process:
+    """A supervised child of the launcher: how to start it, its current process, its respawn state."""
+
+    def __init__(self, name: str, argv: list[str], env: dict[str, str], policy: RespawnPolicy,
+                 lifecycle: LifecycleClient | None, activate: bool) -> None:
+        self.name, self.argv, self.env = name, argv, env
+        self.respawn = Respawn(policy)
+        self.lifecycle, self.activate = lifecycle, activate
+        self.proc: ManagedProcess | None = None
+        self.replacing = False  # stopped on purpose to be started again (a respawn request)
+
+
+class Launcher:
+    """``Launcher(namespace="", config_file=None, activation_timeout=None)``; see the module docstring.
+
+    `config_file`: a ROS params file given to every process as well (``--params-file``, after the
+    generated one). `activation_timeout`: seconds each component has to become ACTIVE at bring-up
+    and after a respawn (None: `DEFAULT_ACTIVATION_TIMEOUT`).
+    """
+
+    def __init__(self, namespace: str = "", config_file: str | None = None,
+                 activation_timeout: float | None = None) -> None:
+        if activation_timeout is not None and not (isinstance(activation_timeout, (int, float))
+                                                   and math.isfinite(activation_timeout) and activation_timeout > 0):
+            raise InvalidRecipe(f"Launcher: activation_timeout must be seconds > 0 or None, got {activation_timeout!r}")
+        if config_file is not None and not Path(config_file).is_file():
+            raise InvalidRecipe(f"Launcher: config_file {config_file!r} is not a file")
+        self.namespace = namespace.strip("/")
+        self.config_file = config_file
+        self.activation_timeout = float(activation_timeout or DEFAULT_ACTIVATION_TIMEOUT)
+        self._packages: list[_Package] = []
+        self._pairs: list[tuple[Event, list[Action]]] = []
+        self._policy = RespawnPolicy()
+        self._fallback_rate: float | None = None
+        self._started = False
+        self._stopping = threading.Event()
+        self._lock = threading.Lock()
+        # multi-process state
+        self._supervisor: ProcessSupervisor | None = None
+        self._tmp: Path | None = None
+        self._processes: dict[str, _Process] = {}
+        self._requests: list[str] = []
+        self._wake_r, self._wake_w = -1, -1
+        self._watch: threading.Thread | None = None
+        self._workers: list[threading.Thread] = []
+        # ROS state (the launcher's own node, and the threaded mode's components)
+        self._contexts: list[tuple[Context, SingleThreadedExecutor, threading.Thread]] = []
+        self._node: Node | None = None
+        self._local: list[BaseComponent] = []
+        self._monitor_node: Node | None = None
+
+    # --- the recipe ------------------------------------------------------------------------------
+    def add_pkg(self, components: Sequence[BaseComponent], *, events_actions: dict[Event, Any] | None = None,
+                multiprocessing: bool = False, package_name: str | None = None,
+                executable_entry_point: str | None = None, activate_all_components_on_start: bool = True,
+                components_to_activate_on_start: Sequence[BaseComponent | str] | None = None,
+                ros_log_level: str | None = None) -> None:
+        """Add components (and the events that drive them). All packages of a launcher run in one mode."""
+        if self._started:
+            raise InvalidRecipe("Launcher.add_pkg: the system is already up")
+        components = list(components)
+        check_components([c for p in self._packages for c in p.components] + components)
+        if self._packages and self._packages[0].multiprocessing != bool(multiprocessing):
+            raise InvalidRecipe("Launcher.add_pkg: every package of a launcher runs in the same mode "
+                                f"(multiprocessing={self._packages[0].multiprocessing} so far)")
+        if (package_name is None) != (executable_entry_point is None):
+            raise InvalidRecipe("Launcher.add_pkg: package_name and executable_entry_point go together")
+        names = {c.component_name for c in components}
+        if activate_all_components_on_start and components_to_activate_on_start is None:
+            activate = names
+        else:
+            activate = {c if isinstance(c, str) else c.component_name for c in components_to_activate_on_start or []}
+            unknown = sorted(activate - names)
+            if unknown:
+                raise InvalidRecipe(f"Launcher.add_pkg: components_to_activate_on_start names "
+                                    f"{', '.join(repr(u) for u in unknown)}, not among this package's components")
+        if ros_log_level is not None and ros_log_level.lower() not in ("debug", "info", "warn", "error", "fatal"):
+            raise InvalidRecipe(f"Launcher.add_pkg: ros_log_level {ros_log_level!r} is not one of "
+                                "debug, info, warn, error, fatal")
+        self._pairs.extend(normalize_events_actions(events_actions))
+        self._packages.append(_Package(components, multiprocessing=bool(multiprocessing),
+                                       package=package_name or _DEFAULT_PACKAGE,
+                                       executable=executable_entry_point or _COMPONENT_EXE,
+                                       activate=activate, log_level=ros_log_level))
+
+    def on(self, event: Event, action: Action | Sequence[Action]) -> None:
+        """Run `action` (or each of a list) when `event` fires, after the actions already given for it."""
+        self._pairs.extend(normalize_events_actions({event: action}, "Launcher.on"))
+
+    def on_process_fail(self, max_retries: int | None = 3, *, backoff: Backoff | None = None,
+                        stable_after: float = 10.0) -> None:
+        """Respawn a crashed process up to `max_retries` times in a row (None: forever), `backoff` apart."""
+        try:
+            self._policy = RespawnPolicy(max_retries=max_retries, stable_after=stable_after,
+                                         **({"backoff": backoff} if backoff is not None else {}))
+        except ValueError as exc:
+            raise InvalidRecipe(f"Launcher.on_process_fail: {exc}") from exc
+
+    @property
+    def fallback_rate(self) -> float | None:
+        """Sugarcoat's rate (Hz) of every component's fallback checks; None: the components' own (50 Hz).
+
+        Recorded and validated; not applied yet: `BaseComponentConfig` has no such field (the fallback
+        tick is a constant of BaseComponent)."""
+        return self._fallback_rate
+
+    @fallback_rate.setter
+    def fallback_rate(self, value: float) -> None:
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not (math.isfinite(value) and value > 0):
+            raise InvalidRecipe(f"Launcher.fallback_rate must be a rate in Hz > 0, got {value!r}")
+        self._fallback_rate = float(value)
+        _log.warning("launcher: fallback_rate %.3g Hz recorded; components check their fallbacks at their own "
+                     "fixed rate for now", value)
+
+    @property
+    def components(self) -> list[BaseComponent]:
+        return [c for p in self._packages for c in p.components]
+
+    @property
+    def multiprocessing(self) -> bool:
+        return bool(self._packages and self._packages[0].multiprocessing)
+
+    def process(self, name: str) -> ManagedProcess | None:
+        """The current process of component `name` (or ``monitor``), multi-process mode."""
+        entry = self._processes.get(name)
+        return entry.proc if entry is not None else None
+
+    def respawn_state(self, name: str) -> Respawn:
+        return self._processes[name].respawn
+
+    # --- bring-up ----------------------------------------------------------------------------------
+    def bringup(self) -> None:
+        """Start the system, block until SIGINT/SIGTERM, then shut it down in order and return."""
+        if not logging.getLogger().handlers:
+            logging.basicConfig(level=logging.INFO, format="[launcher] %(message)s", stream=sys.stdout)
+        signalled = threading.Event()
+        previous: dict[int, Any] = {}
+        if threading.current_thread() is threading.main_thread():
+            def handler(signum: int, _frame: FrameType | None) -> None:
+                signalled.set()
+
+            for sig in (signal.SIGINT, signal.SIGTERM):
+                previous[sig] = signal.signal(sig, handler)
+        try:
+            self.start()
+            if not signalled.is_set():
+                _log.info("launcher: up; SIGINT or SIGTERM shuts it down")
+            signalled.wait()
+            _log.info("launcher: shutting down")
+        finally:
+            self.stop()
+            for sig, old in previous.items():
+                signal.signal(sig, old)
+
+    def start(self) -> None:
+        """Check the recipe, start every process (or thread), bring each component to ACTIVE; return."""
+        guard_against_child_bringup()
+        if self._started:
+            raise InvalidRecipe("Launcher.start: already started")
+        if not self.components:
+            raise InvalidRecipe("Launcher: no components to bring up (add_pkg(components=[...]) first)")
+        pairs = merge_events_actions(self._pairs)
+        began = time.monotonic()
+        if self.multiprocessing:
+            recipe = recipe_params(self.components, pairs)  # every refusal before anything starts
+            self._started = True
+            try:
+                self._start_processes(recipe)
+            except BaseException:
+                self.stop()
+                raise
+        else:
+            self._started = True
+            try:
+                self._start_threads()
+            except BaseException:
+                self.stop()
+                raise
+        _log.info("launcher: %d component(s) up in %.2f s (%s)", len(self.components), time.monotonic() - began,
+                  "one process each" if self.multiprocessing else "threaded")
+
+    def _ros_args(self, log_level: str | None = None) -> list[str]:
+        args = ["--ros-args"]
+        if self.namespace:
+            args += ["-r", f"__ns:=/{self.namespace}"]
+        if log_level is not None:
+            args += ["--log-level", log_level.lower()]
+        return args
+
+    def _init_context(self, extra: Sequence[str] = ()) -> Context:
+        context = Context()
+        rclpy.init(args=["sugar_launcher", *self._ros_args(), *extra], context=context,
+                   signal_handler_options=SignalHandlerOptions.NO)
+        return context
+
+    def _spin(self, context: Context, node: Node, name: str) -> None:
+        executor = SingleThreadedExecutor(context=context)
+        executor.add_node(node)
+
+        def spin() -> None:
+            try:
+                executor.spin()
+            except ExternalShutdownException:
+                pass
+
+        thread = threading.Thread(target=spin, name=f"sugar-spin-{name}", daemon=True)
+        thread.start()
+        self._contexts.append((context, executor, thread))
+
+    # --- multi-process mode ----------------------------------------------------------------------------
+    def _start_processes(self, recipe: Any) -> None:
+        self._tmp = Path(tempfile.mkdtemp(prefix="sugar-launch-"))
+        self._supervisor = ProcessSupervisor()
+        context = self._init_context()
+        self._node = Node("sugar_launcher", context=context)
+        self._node.create_subscription(String, RESPAWN_TOPIC, self._on_respawn_request, 10)
+        self._spin(context, self._node, "launcher")
+        self._wake_r, self._wake_w = os.pipe()
+        extra = ["--params-file", self.config_file] if self.config_file else []
+        monitor_file = write_params_file(self._tmp / "monitor.yaml", MONITOR_NODE, recipe.monitor.params,
+                                         self.namespace)
+        monitor_argv = [str(resolve_executable(_DEFAULT_PACKAGE, _MONITOR_EXE)), *self._ros_args(),
+                        "--params-file", str(monitor_file), *extra]
+        entries = [_Process(MONITOR_NODE, monitor_argv, dict(os.environ), self._policy, None, False)]
+        for package in self._packages:
+            exe = str(resolve_executable(package.package, package.executable))
+            for component in package.components:
+                name = component.component_name
+                params = recipe.component(name)
+                path = write_params_file(self._tmp / f"{name}.yaml", name, params.params, self.namespace)
+                argv = [exe, *self._ros_args(package.log_level), "-r", f"__node:={name}",
+                        "--params-file", str(path), *extra]
+                env = dict(os.environ)
+                if params.python_path:
+                    env["PYTHONPATH"] = os.pathsep.join([*params.python_path, env.get("PYTHONPATH", "")])
+                    env[CHILD_ENV] = "1"
+                client = LifecycleClient(self._node, node_key(name, self.namespace))
+                entries.append(_Process(name, argv, env, self._policy, client, name in package.activate))
+        for entry in entries:
+            self._processes[entry.name] = entry
+            self._launch(entry)
+        failures: list[str] = []
+        threads = [threading.Thread(target=lambda e=e: failures.extend(self._bring_up(e)), name=f"sugar-up-{e.name}")
+                   for e in entries if e.lifecycle is not None]
+        for t in threads:
+            t.start()
+        for t in threads:
+            t.join()
+        if failures:
+            raise LaunchError("; ".join(failures))
+        self._watch = threading.Thread(target=self._watch_loop, name="sugar-launcher-watch", daemon=True)
+        self._watch.start()
+
+    def _launch(self, entry: _Process) -> None:
+        assert self._supervisor is not None
+        entry.proc = self._supervisor.start(entry.argv, name=entry.name, echo=True, env=entry.env)
+        entry.respawn.started(time.monotonic())
+
+    def _bring_up(self, entry: _Process) -> list[str]:
+        """Bring `entry`'s component to ACTIVE (or INACTIVE if not activated on start); [] or [why not]."""
+        assert entry.lifecycle is not None and entry.proc is not None
+        proc = entry.proc
+        deadline = time.monotonic() + self.activation_timeout
+        target = "active" if entry.activate else "inactive"
+        if not entry.lifecycle.wait_ready(deadline, lambda: proc.poll() is None and not self._stopping.is_set()):
+            if self._stopping.is_set():
+                return []
+            code = proc.poll()
+            why = (f"its process exited with {code}" if code is not None
+                   else f"it did not answer within {self.activation_timeout:g} s")
+            tail = " | ".join(proc.output().strip().splitlines()[-3:])
+            return [f"component '{entry.name}' did not come up: {why}" + (f" (last output: {tail})" if tail else "")]
+        if not entry.lifecycle.bring_to(target, deadline):
+            return [f"component '{entry.name}' did not become {target.upper()} within {self.activation_timeout:g} s"]
+        _log.info("launcher: component '%s' %s (pid %d)", entry.name, target, proc.pid)
+        return []
+
+    def _on_respawn_request(self, msg: String) -> None:
+        with self._lock:
+            self._requests.append(str(msg.data))
+        self._wake()
+
+    def _wake(self) -> None:
+        if self._wake_w >= 0:
+            try:
+                os.write(self._wake_w, b"x")
+            except OSError:
+                pass
+
+    def _watch_loop(self) -> None:
+        """Wait for a process to exit, a respawn to be due, a respawn request, or stop; act on it."""
+        while not self._stopping.is_set():
+            fds: list[int] = []
+            try:
+                for entry in self._processes.values():
+                    if entry.proc is not None and entry.proc.poll() is None and not entry.replacing:
+                        fds.append(os.pidfd_open(entry.proc.pid))
+                due = [e.respawn.respawn_at for e in self._processes.values() if e.respawn.respawn_at is not None]
+                timeout = max(0.0, min(due) - time.monotonic()) if due else None
+                ready, _, _ = select.select([self._wake_r, *fds], [], [], timeout)
+            finally:
+                for fd in fds:
+                    os.close(fd)
+            if self._wake_r in ready:
+                os.read(self._wake_r, 4096)
+            if self._stopping.is_set():
+                return
+            self._handle_requests()
+            self._handle_exits()
+
+    def _handle_requests(self) -> None:
+        with self._lock:
+            requests, self._requests = self._requests, []
+        for name in requests:
+            entry = self._processes.get(name)
+            if entry is None or entry.lifecycle is None or entry.proc is None:
+                _log.warning("launcher: respawn request for %r, which is not a component process of this launcher",
+                             name)
+                continue
+            _log.warning("launcher: respawn of component '%s' requested (pid %d)", name, entry.proc.pid)
+            entry.replacing = True
+            entry.proc.stop(signal.SIGTERM, timeout=2.0, kill_timeout=2.0)
+            entry.replacing = False
+            self._respawn(entry)
+
+    def _handle_exits(self) -> None:
+        now = time.monotonic()
+        for entry in self._processes.values():
+            proc = entry.proc
+            if proc is not None and entry.respawn.state.value == "running":
+                code = proc.poll()
+                if code is None:
+                    continue
+                proc.stop()  # reap it (and whatever it left in its group)
+                at = entry.respawn.exited(code, now)
+                what = "component" if entry.lifecycle is not None else "process"
+                if at is not None:
+                    _log.warning("launcher: %s '%s' exited with %d: respawn %d of %s in %.2f s", what, entry.name,
+                                 code, entry.respawn.crashes, self._policy.max_retries, at - now)
+                elif entry.respawn.gave_up:
+                    _log.error("launcher: %s '%s' exited with %d, crash %d in a row: giving up "
+                               "(on_process_fail max_retries=%s)", what, entry.name, code, entry.respawn.crashes,
+                               self._policy.max_retries)
+                else:
+                    _log.info("launcher: %s '%s' exited with 0: not respawned", what, entry.name)
+            elif entry.respawn.due(now):
+                self._respawn(entry)
+
+    def _respawn(self, entry: _Process) -> None:
+        self._launch(entry)
+        _log.info("launcher: respawned '%s' (pid %d)", entry.name, entry.proc.pid if entry.proc else -1)
+        if entry.lifecycle is not None:
+            worker = threading.Thread(target=self._bring_up_logged, args=(entry,), name=f"sugar-up-{entry.name}",
+                                      daemon=True)
+            self._workers.append(worker)
+            worker.start()
+
+    def _bring_up_logged(self, entry: _Process) -> None:
+        for problem in self._bring_up(entry):
+            _log.error("launcher: %s", problem)
+
+    # --- threaded mode -------------------------------------------------------------------------------
+    def _start_threads(self) -> None:
+        for package in self._packages:
+            for component in package.components:
+                context = self._init_context(self._ros_args(package.log_level)[1:])
+                component.init_node(context=context)
+                self._local.append(component)
+                self._spin(context, component, component.component_name)
+        self._start_local_monitor()
+        failures: list[str] = []
+        threads = [threading.Thread(target=lambda c=c, p=p: failures.extend(self._activate_local(c, p)),
+                                    name=f"sugar-up-{c.component_name}")
+                   for p in self._packages for c in p.components]
+        for t in threads:
+            t.start()
+        for t in threads:
+            t.join()
+        if failures:
+            raise LaunchError("; ".join(failures))
+
+    def _activate_local(self, component: BaseComponent, package: _Package) -> list[str]:
+        verb = "start" if component.component_name in package.activate else None
+        if verb is None:
+            return []
+        done: list[bool] = []
+        worker = threading.Thread(target=lambda: done.append(component.drive_lifecycle(verb)), daemon=True)
+        worker.start()
+        worker.join(self.activation_timeout)
+        if not done:
+            return [f"component '{component.component_name}' did not become ACTIVE within "
+                    f"{self.activation_timeout:g} s"]
+        if not done[0]:
+            return [f"component '{component.component_name}' did not become ACTIVE: "
+                    f"{component.last_transition_error}"]
+        return []
+
+    def _start_local_monitor(self) -> None:
+        try:
+            from ros_sugar_monitor import Monitor  # type: ignore[attr-defined]  # lands with the Monitor issue
+        except ImportError:
+            _log.warning("launcher: ros_sugar_monitor.Monitor is not available yet: in threaded mode events are "
+                         "not evaluated")
+            return
+        # the Monitor reads its start-up parameters like the executable: a params file on its context
+        recipe = recipe_params(self.components, merge_events_actions(self._pairs))
+        self._tmp = Path(tempfile.mkdtemp(prefix="sugar-launch-"))
+        path = write_params_file(self._tmp / "monitor.yaml", MONITOR_NODE, recipe.monitor.params, self.namespace)
+        context = self._init_context(["--params-file", str(path)])
+        self._monitor_node = Monitor(context=context)
+        self._spin(context, self._monitor_node, MONITOR_NODE)
+
+    # --- shutdown --------------------------------------------------------------------------------------
+    def stop(self) -> None:
+        """Deactivate and shut down every component, stop every process (SIGINT, SIGTERM, SIGKILL), reap."""
+        if not self._started or self._stopping.is_set():
+            return
+        self._stopping.set()
+        self._wake()
+        if self._watch is not None:
+            self._watch.join(timeout=10.0)
+        for worker in self._workers:
+            worker.join(timeout=self.activation_timeout)
+        for entry in self._processes.values():
+            entry.respawn.stopped()
+        self._wind_down()
+        self._stop_processes()
+        for context, executor, thread in reversed(self._contexts):
+            executor.shutdown(timeout_sec=2.0)
+            thread.join(timeout=5.0)
+        for component in self._local:
+            component.destroy_node()
+        if self._monitor_node is not None:
+            self._monitor_node.destroy_node()
+        if self._node is not None:
+            self._node.destroy_node()
+        for context, _, _ in self._contexts:
+            try_shutdown(context=context)
+        for fd in (self._wake_r, self._wake_w):
+            if fd >= 0:
+                os.close(fd)
+        self._wake_r = self._wake_w = -1
+        if self._tmp is not None:
+            shutil.rmtree(self._tmp, ignore_errors=True)
+        _log.info("launcher: stopped")
+
+    def _wind_down(self) -> None:
+        """The lifecycle part of the shutdown: deactivate, then shutdown, all components at once."""
+        deadline = time.monotonic() + WIND_DOWN_TIMEOUT
+        jobs: list[Callable[[], Any]] = []
+        for entry in self._processes.values():
+            if entry.lifecycle is not None and entry.proc is not None and entry.proc.poll() is None:
+                jobs.append(lambda e=entry: e.lifecycle.wind_down(deadline) or _log.warning(
+                    "launcher: component '%s' did not shut down cleanly (lifecycle)", e.name))
+        for component in self._local:
+            jobs.append(lambda c=component: c.drive_lifecycle("shutdown"))
+        threads = [threading.Thread(target=job, daemon=True) for job in jobs]
+        for t in threads:
+            t.start()
+        for t in threads:
+            t.join(max(0.0, deadline - time.monotonic()))
+
+    def _stop_processes(self) -> None:
+        if self._supervisor is None:
+            return
+        procs = [e.proc for e in self._processes.values() if e.proc is not None]
+        for proc in procs:
+            if proc.poll() is None:
+                proc.send_signal(signal.SIGINT)
+        deadline = time.monotonic() + SIGINT_TIMEOUT
+        for proc in procs:
+            proc.wait(max(0.0, deadline - time.monotonic()))
+        for proc in procs:
+            if proc.poll() is None:
+                _log.warning("launcher: '%s' (pid %d) still running %.0f s after SIGINT: SIGTERM", proc.name,
+                             proc.pid, SIGINT_TIMEOUT)
+            proc.stop(signal.SIGTERM, timeout=SIGINT_TIMEOUT)  # SIGKILL after that; reaps the group
+        self._supervisor.stop_all()

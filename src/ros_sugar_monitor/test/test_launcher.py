@@ -1,0 +1,184 @@
+"""The Launcher with real child processes and real DDS: multi-process bring-up, respawn, give-up,
+respawn requests, shutdown without leftovers, refusals; and threaded mode."""
+
+from __future__ import annotations
+
+import json
+import logging
+import os
+import signal
+import sys
+import time
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import pytest
+from lifecycle_msgs.srv import GetState
+from rcl_interfaces.srv import GetParameters
+from rclpy.context import Context
+from rclpy.node import Node
+from std_msgs.msg import Float32, String
+
+from ros_sugar.core import Action, Event
+from ros_sugar.core.config import Backoff, BaseComponentConfig
+from ros_sugar.io import Topic
+from ros_sugar.testing import Spinning, wait_for
+from ros_sugar_examples.components import Navigator
+from ros_sugar_monitor import Launcher
+from ros_sugar_monitor.processes import ProcessSupervisor, group_members
+from ros_sugar_monitor.recipe_params import InvalidRecipe
+
+_HERE = Path(__file__).resolve().parent
+FAST = Backoff(initial=0.2, factor=2.0, max_delay=1.0)
+
+
+def _call(node: Node, srv_type: Any, name: str, request: Any, timeout: float = 5.0) -> Any:
+    client = node.create_client(srv_type, name)
+    try:
+        assert client.wait_for_service(timeout_sec=10.0), f"{name} not available"
+        future = client.call_async(request)
+        return wait_for(lambda: future.result() if future.done() else None, timeout, what=f"answer of {name}")
+    finally:
+        node.destroy_client(client)
+
+
+def _state(node: Node, name: str, timeout: float = 10.0) -> str:
+    """The lifecycle state of `name`; asked again (1 s attempts) while the request finds no live server
+    (after a respawn, the dead process's service lingers in discovery and the new one matches late)."""
+    client = node.create_client(GetState, f"/{name}/get_state")
+    try:
+        assert client.wait_for_service(timeout_sec=timeout), f"/{name}/get_state not available"
+        deadline = time.monotonic() + timeout
+        while True:
+            future = client.call_async(GetState.Request())
+            try:
+                answer = wait_for(lambda: future.result() if future.done() else None, 1.0, what="get_state")
+                return str(answer.current_state.label)
+            except TimeoutError:
+                client.remove_pending_request(future)
+                if time.monotonic() >= deadline:
+                    raise
+    finally:
+        node.destroy_client(client)
+
+
+def _alive(pid: int) -> bool:
+    return any(state not in ("Z", "X") for _, _, state in group_members(pid))
+
+
+@pytest.fixture
+def probe(ros_context: Context) -> Iterator[Node]:
+    node = Node("launcher_probe", context=ros_context)
+    with Spinning(ros_context, node):
+        yield node
+    node.destroy_node()
+
+
+@pytest.fixture
+def launcher() -> Iterator[Launcher]:
+    launcher = Launcher(activation_timeout=20.0)
+    yield launcher
+    launcher.stop()
+
+
+def test_multiprocess_bringup_respawn_request_and_stop(launcher: Launcher, probe: Node) -> None:
+    """Two component processes come up ACTIVE with their params file's config; a request on /sugar/respawn
+    replaces one, ACTIVE again; stop() ends every process group."""
+    launcher.add_pkg(components=[Navigator("nav_a", config=BaseComponentConfig(loop_rate=25.0)),
+                                 Navigator("nav_b")], multiprocessing=True)
+    began = time.monotonic()
+    launcher.start()
+    took = time.monotonic() - began
+    assert _state(probe, "nav_a") == "active" and _state(probe, "nav_b") == "active", f"after {took:.2f}s"
+    request = GetParameters.Request(names=["component_class", "config"])
+    values = _call(probe, GetParameters, "/nav_a/get_parameters", request).values
+    assert values[0].string_value == "ros_sugar_examples.components:Navigator"
+    assert json.loads(values[1].string_value)["loop_rate"] == 25.0
+    old = launcher.process("nav_a")
+    assert old is not None
+    pub = probe.create_publisher(String, "/sugar/respawn", 10)
+    wait_for(lambda: pub.get_subscription_count() > 0, 10.0, what="the launcher's respawn subscription")
+    pub.publish(String(data="nav_a"))
+    wait_for(lambda: (p := launcher.process("nav_a")) is not None and p.pid != old.pid, 10.0, what="a new process")
+    wait_for(lambda: _state(probe, "nav_a") == "active", 20.0, what="nav_a ACTIVE after the requested respawn")
+    assert not _alive(old.pid)
+    pids = [p.pid for p in (launcher.process(n) for n in ("nav_a", "nav_b", "monitor")) if p is not None]
+    launcher.stop()
+    assert len(pids) == 3 and not any(_alive(pid) for pid in pids)
+
+
+def test_a_killed_component_is_respawned_then_given_up(launcher: Launcher, probe: Node,
+                                                       caplog: pytest.LogCaptureFixture) -> None:
+    """kill -9: respawned and ACTIVE again within the back-off; killed again past max_retries=1: given up, logged."""
+    caplog.set_level(logging.INFO, logger="ros_sugar_monitor.launcher")
+    launcher.add_pkg(components=[Navigator("victim"), Navigator("bystander")], multiprocessing=True)
+    launcher.on_process_fail(max_retries=1, backoff=FAST)
+    launcher.start()
+    first = launcher.process("victim")
+    assert first is not None
+    os.kill(first.pid, signal.SIGKILL)
+    wait_for(lambda: (p := launcher.process("victim")) is not None and p.pid != first.pid, 5.0,
+             what="the respawn (back-off 0.2 s)")
+    wait_for(lambda: _state(probe, "victim") == "active", 20.0, what="victim ACTIVE after the respawn")
+    second = launcher.process("victim")
+    assert second is not None
+    os.kill(second.pid, signal.SIGKILL)
+    wait_for(lambda: launcher.respawn_state("victim").gave_up, 5.0, what="the launcher to give up")
+    assert any("'victim' exited with -9, crash 2 in a row: giving up" in r.getMessage() for r in caplog.records)
+    assert launcher.process("victim") is second and second.poll() == -9
+    assert _state(probe, "bystander") == "active"
+
+
+def test_a_refused_recipe_starts_nothing(processes: ProcessSupervisor) -> None:
+    """A lambda action in multi-process mode: one line naming the event, raised by start(), no process started."""
+    battery = Topic(name="/battery_level", msg_type=Float32)
+    low = Event(battery.msg.data < 10.0, name="low_battery")
+    launcher = Launcher()
+    launcher.add_pkg(components=[Navigator("nav")], events_actions={low: Action(lambda: None)},
+                     multiprocessing=True)
+    before = {pid for pid, ppid, _ in group_members(os.getpgid(0))}
+    with pytest.raises(InvalidRecipe, match=r"^event 'low_battery': .*lambda[^\n]*$"):
+        launcher.start()
+    assert launcher.process("nav") is None and launcher.process("monitor") is None
+    assert {pid for pid, ppid, _ in group_members(os.getpgid(0))} <= before
+    with pytest.raises(ValueError, match="no components"):
+        Launcher().bringup()
+
+
+def test_sigint_to_a_launcher_process_exits_0_and_leaves_no_process(processes: ProcessSupervisor,
+                                                                    probe: Node) -> None:
+    """A recipe script (one class defined in it, loaded by path): both ACTIVE; SIGINT -> exit 0, nothing left."""
+    proc = processes.start([sys.executable, str(_HERE / "launcher_recipe.py")], name="recipe")
+    wait_for(lambda: "component(s) up" in proc.output() or proc.poll() is not None, 30.0, what="the recipe up")
+    assert proc.poll() is None, proc.output()
+    assert _state(probe, "beacon") == "active" and _state(probe, "navigator") == "active"
+    children = [int(e.name) for e in os.scandir("/proc") if e.name.isdigit() and _ppid(int(e.name)) == proc.pid]
+    assert len(children) == 3, proc.output()
+    proc.send_signal(signal.SIGINT)
+    assert proc.wait(20.0) == 0, proc.output()
+    assert not any(_alive(pid) for pid in children), proc.output()
+    assert "Traceback" not in proc.output(), proc.output()
+
+
+def _ppid(pid: int) -> int | None:
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            stat = f.read()
+    except OSError:
+        return None
+    return int(stat[stat.rfind(")") + 2:].split()[1])
+
+
+def test_threaded_mode_brings_components_up_and_down() -> None:
+    """Threaded: each component on its own context in this process, ACTIVE after start(), FINALIZED after stop()."""
+    a, b = Navigator("thr_a"), Navigator("thr_b")
+    launcher = Launcher()
+    launcher.add_pkg(components=[a, b], components_to_activate_on_start=[a], activate_all_components_on_start=False)
+    try:
+        launcher.start()
+        assert (a.lifecycle_state, b.lifecycle_state) == ("active", "unconfigured")
+        assert a.context is not b.context
+    finally:
+        launcher.stop()
+    assert a.lifecycle_state == "finalized"
