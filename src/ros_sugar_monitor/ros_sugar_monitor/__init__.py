@@ -1,5 +1,5 @@
 """Sugar's ROS edge: the Monitor node, the Launcher and their executables."""
 
-from .launcher import LaunchError, Launcher
+from .launcher import Launcher, LaunchError
 
 __all__ = ["LaunchError", "Launcher"]

@@ -39,7 +39,7 @@ import sys
 import tempfile
 import threading
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from pathlib import Path
 from types import FrameType
 from typing import Any
@@ -232,7 +232,7 @@ class Launcher:
         if not logging.getLogger().handlers:
             logging.basicConfig(level=logging.INFO, format="[launcher] %(message)s", stream=sys.stdout)
         signalled = threading.Event()
-        previous: dict[int, Any] = {}
+        previous: dict[signal.Signals, Any] = {}
         if threading.current_thread() is threading.main_thread():
             def handler(signum: int, _frame: FrameType | None) -> None:
                 signalled.set()
@@ -523,7 +523,7 @@ class Launcher:
             entry.respawn.stopped()
         self._wind_down()
         self._stop_processes()
-        for context, executor, thread in reversed(self._contexts):
+        for _context, executor, thread in reversed(self._contexts):
             executor.shutdown(timeout_sec=2.0)
             thread.join(timeout=5.0)
         for component in self._local:
@@ -545,14 +545,19 @@ class Launcher:
     def _wind_down(self) -> None:
         """The lifecycle part of the shutdown: deactivate, then shutdown, all components at once."""
         deadline = time.monotonic() + WIND_DOWN_TIMEOUT
-        jobs: list[Callable[[], Any]] = []
-        for entry in self._processes.values():
-            if entry.lifecycle is not None and entry.proc is not None and entry.proc.poll() is None:
-                jobs.append(lambda e=entry: e.lifecycle.wind_down(deadline) or _log.warning(
-                    "launcher: component '%s' did not shut down cleanly (lifecycle)", e.name))
-        for component in self._local:
-            jobs.append(lambda c=component: c.drive_lifecycle("shutdown"))
-        threads = [threading.Thread(target=job, daemon=True) for job in jobs]
+        def remote(entry: _Process) -> None:
+            assert entry.lifecycle is not None
+            if not entry.lifecycle.wind_down(deadline):
+                _log.warning("launcher: component '%s' did not shut down cleanly (lifecycle)", entry.name)
+
+        def local(component: BaseComponent) -> None:
+            if not component.drive_lifecycle("shutdown"):
+                _log.warning("launcher: component '%s' did not shut down cleanly: %s", component.component_name,
+                             component.last_transition_error)
+
+        threads = [threading.Thread(target=remote, args=(e,), daemon=True) for e in self._processes.values()
+                   if e.lifecycle is not None and e.proc is not None and e.proc.poll() is None]
+        threads += [threading.Thread(target=local, args=(c,), daemon=True) for c in self._local]
         for t in threads:
             t.start()
         for t in threads:

@@ -90,10 +90,11 @@ def normalize_events_actions(events_actions: EventsActions | None, where: str = 
     for event, value in events_actions.items():
         if not isinstance(event, Event):
             raise InvalidRecipe(f"{where}: keys must be Events, got {event!r:.80}")
-        actions = list(value) if isinstance(value, (list, tuple)) else [value]
-        for action in actions:
+        actions: list[Action] = []
+        for action in value if isinstance(value, (list, tuple)) else [value]:
             if not isinstance(action, Action):
                 raise InvalidRecipe(f"event '{event.name}': expected an Action, got {action!r:.80}")
+            actions.append(action)
         if not actions:
             raise InvalidRecipe(f"event '{event.name}': no action given")
         pairs.append((event, actions))

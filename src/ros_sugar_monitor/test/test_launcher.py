@@ -53,7 +53,7 @@ def _state(node: Node, name: str, timeout: float = 10.0) -> str:
         while True:
             future = client.call_async(GetState.Request())
             try:
-                answer = wait_for(lambda: future.result() if future.done() else None, 1.0, what="get_state")
+                answer = wait_for(future.done, 1.0, what="get_state") and future.result()
                 return str(answer.current_state.label)
             except TimeoutError:
                 client.remove_pending_request(future)
