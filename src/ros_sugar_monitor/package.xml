@@ -13,7 +13,8 @@
   <exec_depend>ament_index_python</exec_depend>
   <exec_depend>python3-attrs</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
-  <test_depend>std_msgs</test_depend>
+  <exec_depend>std_msgs</exec_depend>
+  <test_depend>python3-yaml</test_depend>
   <test_depend>python3-pytest</test_depend>
 
   <export>

@@ -15,6 +15,10 @@ the `RespawnPolicy` back-off, up to ``on_process_fail(max_retries)`` crashes in 
 configured and activated again; one that crashes more often is given up (logged). The Monitor
 process is supervised the same way (no lifecycle). A ``std_msgs/String`` with a component's name on
 ``/sugar/respawn`` (the Monitor's request for a hung component) restarts that process at once.
+A component class must be importable by its process: a class of a module (``pkg.mod:Class``), or
+one defined in the recipe file itself, which the process then imports *by path* (the file's
+directory on its ``PYTHONPATH``); such a recipe must guard its bring-up under
+``if __name__ == "__main__":``, and one that does not is refused before anything starts.
 
 Threaded mode: each component on a Context and single-threaded executor thread of its own in this
 process, brought up with `BaseComponent.drive_lifecycle`; the Monitor likewise, when

@@ -4,7 +4,6 @@ them of a class defined here (its process imports this file by path), bring-up g
 from __future__ import annotations
 
 from ros_sugar.core.base_component import BaseComponent
-from ros_sugar_examples.components import Navigator
 from ros_sugar_monitor import Launcher
 
 
@@ -17,7 +16,7 @@ class Beacon(BaseComponent):
 
 def main() -> None:
     launcher = Launcher()
-    launcher.add_pkg(components=[Beacon("beacon"), Navigator("navigator")], multiprocessing=True)
+    launcher.add_pkg(components=[Beacon("beacon"), BaseComponent("navigator")], multiprocessing=True)
     launcher.on_process_fail(max_retries=3)
     launcher.bringup()
 

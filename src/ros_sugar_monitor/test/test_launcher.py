@@ -21,10 +21,10 @@ from rclpy.node import Node
 from std_msgs.msg import Float32, String
 
 from ros_sugar.core import Action, Event
+from ros_sugar.core.base_component import BaseComponent
 from ros_sugar.core.config import Backoff, BaseComponentConfig
 from ros_sugar.io import Topic
 from ros_sugar.testing import Spinning, wait_for
-from ros_sugar_examples.components import Navigator
 from ros_sugar_monitor import Launcher
 from ros_sugar_monitor.processes import ProcessSupervisor, group_members
 from ros_sugar_monitor.recipe_params import InvalidRecipe
@@ -85,15 +85,15 @@ def launcher() -> Iterator[Launcher]:
 def test_multiprocess_bringup_respawn_request_and_stop(launcher: Launcher, probe: Node) -> None:
     """Two component processes come up ACTIVE with their params file's config; a request on /sugar/respawn
     replaces one, ACTIVE again; stop() ends every process group."""
-    launcher.add_pkg(components=[Navigator("nav_a", config=BaseComponentConfig(loop_rate=25.0)),
-                                 Navigator("nav_b")], multiprocessing=True)
+    launcher.add_pkg(components=[BaseComponent("nav_a", config=BaseComponentConfig(loop_rate=25.0)),
+                                 BaseComponent("nav_b")], multiprocessing=True)
     began = time.monotonic()
     launcher.start()
     took = time.monotonic() - began
     assert _state(probe, "nav_a") == "active" and _state(probe, "nav_b") == "active", f"after {took:.2f}s"
     request = GetParameters.Request(names=["component_class", "config"])
     values = _call(probe, GetParameters, "/nav_a/get_parameters", request).values
-    assert values[0].string_value == "ros_sugar_examples.components:Navigator"
+    assert values[0].string_value == "ros_sugar.core.base_component:BaseComponent"
     assert json.loads(values[1].string_value)["loop_rate"] == 25.0
     old = launcher.process("nav_a")
     assert old is not None
@@ -112,7 +112,7 @@ def test_a_killed_component_is_respawned_then_given_up(launcher: Launcher, probe
                                                        caplog: pytest.LogCaptureFixture) -> None:
     """kill -9: respawned and ACTIVE again within the back-off; killed again past max_retries=1: given up, logged."""
     caplog.set_level(logging.INFO, logger="ros_sugar_monitor.launcher")
-    launcher.add_pkg(components=[Navigator("victim"), Navigator("bystander")], multiprocessing=True)
+    launcher.add_pkg(components=[BaseComponent("victim"), BaseComponent("bystander")], multiprocessing=True)
     launcher.on_process_fail(max_retries=1, backoff=FAST)
     launcher.start()
     first = launcher.process("victim")
@@ -135,7 +135,7 @@ def test_a_refused_recipe_starts_nothing(processes: ProcessSupervisor) -> None:
     battery = Topic(name="/battery_level", msg_type=Float32)
     low = Event(battery.msg.data < 10.0, name="low_battery")
     launcher = Launcher()
-    launcher.add_pkg(components=[Navigator("nav")], events_actions={low: Action(lambda: None)},
+    launcher.add_pkg(components=[BaseComponent("nav")], events_actions={low: Action(lambda: None)},
                      multiprocessing=True)
     before = {pid for pid, ppid, _ in group_members(os.getpgid(0))}
     with pytest.raises(InvalidRecipe, match=r"^event 'low_battery': .*lambda[^\n]*$"):
@@ -172,7 +172,7 @@ def _ppid(pid: int) -> int | None:
 
 def test_threaded_mode_brings_components_up_and_down() -> None:
     """Threaded: each component on its own context in this process, ACTIVE after start(), FINALIZED after stop()."""
-    a, b = Navigator("thr_a"), Navigator("thr_b")
+    a, b = BaseComponent("thr_a"), BaseComponent("thr_b")
     launcher = Launcher()
     launcher.add_pkg(components=[a, b], components_to_activate_on_start=[a], activate_all_components_on_start=False)
     try:

@@ -19,7 +19,6 @@ from ros_sugar.core.base_component import BaseComponent
 from ros_sugar.core.config import BaseComponentConfig
 from ros_sugar.core.fallbacks import ComponentFallbacks as CF
 from ros_sugar.io import Topic
-from ros_sugar_examples.components import LidarDriver, Navigator
 from ros_sugar_monitor.recipe_params import (
     InvalidRecipe,
     class_ref,
@@ -37,10 +36,10 @@ def alarm(level: float) -> None:
 
 
 def _recipe() -> tuple[list[BaseComponent], list[tuple[Event, list[Action]]], Event]:
-    lidar = LidarDriver("lidar_driver", config=BaseComponentConfig(loop_rate=20.0))
+    lidar = BaseComponent("lidar_driver", config=BaseComponentConfig(loop_rate=20.0))
     lidar.fallbacks = ComponentFallbacks(on_algorithm_fail=Fallback(
-        [Action(lidar.reset_algorithm), Action(lidar.restart)], max_retries=3))
-    navigator = Navigator("navigator", inputs=[BATTERY])
+        [Action(lidar.broadcast_status), Action(lidar.restart)], max_retries=3))
+    navigator = BaseComponent("navigator", inputs=[BATTERY])
     low = Event(BATTERY.msg.data < 10.0, on_change=True, name="low_battery")
     pairs = normalize_events_actions({low: [Action(alarm, args=(BATTERY.msg.data,)), Action(navigator.stop),
                                             actions.stop(component=navigator)]})
@@ -67,11 +66,11 @@ def test_component_params_carry_class_config_topics_and_fallbacks() -> None:
     components, pairs, _ = _recipe()
     recipe = recipe_params(components, pairs)
     lidar = recipe.component("lidar_driver").params
-    assert lidar["component_class"] == "ros_sugar_examples.components:LidarDriver"
+    assert lidar["component_class"] == "ros_sugar.core.base_component:BaseComponent"
     assert BaseComponentConfig.from_dict(json.loads(lidar["config"])).loop_rate == 20.0
     fallbacks = CF.from_dict(json.loads(lidar["fallbacks"]), allowed_functions=json.loads(lidar["allowed_functions"]))
     assert fallbacks.on_algorithm_fail is not None
-    assert [a.label for a in fallbacks.on_algorithm_fail.action] == ["lidar_driver.reset_algorithm",
+    assert [a.label for a in fallbacks.on_algorithm_fail.action] == ["lidar_driver.broadcast_status",
                                                                       "lidar_driver.restart"]
     navigator = recipe.component("navigator").params
     assert [Topic.from_dict(t).name for t in json.loads(navigator["inputs"])] == ["/battery_level"]
@@ -104,7 +103,7 @@ def test_a_closure_fallback_is_refused_naming_the_component() -> None:
     def local() -> bool:
         return True
 
-    nav = Navigator("navigator", fallbacks=ComponentFallbacks(on_any_fail=Fallback(Action(local))))
+    nav = BaseComponent("navigator", fallbacks=ComponentFallbacks(on_any_fail=Fallback(Action(local))))
     with pytest.raises(InvalidRecipe, match=r"^component 'navigator' fallbacks: .*closure"):
         recipe_params([nav], [])
 
@@ -112,17 +111,17 @@ def test_a_closure_fallback_is_refused_naming_the_component() -> None:
 def test_duplicate_names_and_the_monitors_name_are_refused() -> None:
     """Two components of one name, or one named 'monitor': refused, naming it."""
     with pytest.raises(InvalidRecipe, match="component 'nav' is added twice"):
-        recipe_params([Navigator("nav"), Navigator("nav")], [])
+        recipe_params([BaseComponent("nav"), BaseComponent("nav")], [])
     with pytest.raises(InvalidRecipe, match="component 'monitor' has the name of the Monitor node"):
-        recipe_params([Navigator("monitor")], [])
+        recipe_params([BaseComponent("monitor")], [])
 
 
 def test_a_method_of_a_component_not_added_is_refused() -> None:
     """An event action on a component that is not in the recipe: refused, naming event and component."""
-    ghost = Navigator("ghost")
+    ghost = BaseComponent("ghost")
     low = Event(BATTERY.msg.data < 10.0, name="low_battery")
     with pytest.raises(InvalidRecipe, match=r"^event 'low_battery': action 'ghost.stop' .*not added"):
-        recipe_params([Navigator("navigator")], normalize_events_actions({low: Action(ghost.stop)}))
+        recipe_params([BaseComponent("navigator")], normalize_events_actions({low: Action(ghost.stop)}))
 
 
 def test_a_class_defined_in_a_function_is_refused() -> None:
