@@ -33,6 +33,7 @@ process gets SIGINT, what is left after a deadline SIGTERM, then SIGKILL; everyt
 
 from __future__ import annotations
 
+import functools
 import logging
 import math
 import os
@@ -43,7 +44,7 @@ import sys
 import tempfile
 import threading
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from types import FrameType
 from typing import Any
@@ -89,6 +90,19 @@ _DEFAULT_PACKAGE, _COMPONENT_EXE, _MONITOR_EXE = "ros_sugar_monitor", "component
 
 class LaunchError(SugarError, RuntimeError):
     """The system could not be brought up (a component did not become ACTIVE in time, ...)."""
+
+
+def _all_up(jobs: Sequence[tuple[str, Callable[[], list[str]]]]) -> None:
+    """Run the bring-up `jobs` (name, job returning its problems) in parallel; LaunchError naming every problem."""
+    failures: list[str] = []
+    threads = [threading.Thread(target=lambda job=job: failures.extend(job()), name=f"sugar-up-{name}")
+               for name, job in jobs]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    if failures:
+        raise LaunchError("; ".join(failures))
 
 
 class _Package:
@@ -341,15 +355,7 @@ class Launcher:
         for entry in entries:
             self._processes[entry.name] = entry
             self._launch(entry)
-        failures: list[str] = []
-        threads = [threading.Thread(target=lambda e=e: failures.extend(self._bring_up(e)), name=f"sugar-up-{e.name}")
-                   for e in entries if e.lifecycle is not None]
-        for t in threads:
-            t.start()
-        for t in threads:
-            t.join()
-        if failures:
-            raise LaunchError("; ".join(failures))
+        _all_up([(e.name, functools.partial(self._bring_up, e)) for e in entries if e.lifecycle is not None])
         self._watch = threading.Thread(target=self._watch_loop, name="sugar-launcher-watch", daemon=True)
         self._watch.start()
 
@@ -470,16 +476,8 @@ class Launcher:
                 self._local.append(component)
                 self._spin(context, component, component.component_name)
         self._start_local_monitor()
-        failures: list[str] = []
-        threads = [threading.Thread(target=lambda c=c, p=p: failures.extend(self._activate_local(c, p)),
-                                    name=f"sugar-up-{c.component_name}")
-                   for p in self._packages for c in p.components]
-        for t in threads:
-            t.start()
-        for t in threads:
-            t.join()
-        if failures:
-            raise LaunchError("; ".join(failures))
+        _all_up([(c.component_name, functools.partial(self._activate_local, c, p))
+                 for p in self._packages for c in p.components])
 
     def _activate_local(self, component: BaseComponent, package: _Package) -> list[str]:
         verb = "start" if component.component_name in package.activate else None
