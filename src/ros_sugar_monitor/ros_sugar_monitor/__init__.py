@@ -2,12 +2,17 @@
 
 from typing import Any
 
-__all__ = ["Monitor"]
+__all__ = ["LaunchError", "Launcher", "Monitor"]
 
 
 def __getattr__(name: str) -> Any:
-    if name == "Monitor":  # imported on first use: the package's pure parts need no rclpy
+    # imported on first use: the package's pure parts (health, processes) need no rclpy
+    if name == "Monitor":
         from .monitor import Monitor
 
         return Monitor
+    if name in ("Launcher", "LaunchError"):
+        from . import launcher
+
+        return getattr(launcher, name)
     raise AttributeError(f"module 'ros_sugar_monitor' has no attribute {name!r}")
