@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import sys
 import threading
 import time
@@ -17,21 +18,34 @@ from rclpy.utilities import try_shutdown
 
 from ros_sugar.errors import SugarError
 
+from .processes import PARENT_PID_ENV
+
 SHUTDOWN_TIMEOUT = 2.0  # seconds to wait for callbacks in progress once a signal came
 _SHUTDOWN_POLL = 0.1  # seconds between checks that the context is still valid
 
 
-def _wake_when_shut_down(context: Context, executor: SingleThreadedExecutor) -> None:
-    """Wake `executor` once `context` is shut down.
+def _wake_when_shut_down(context: Context, executor: SingleThreadedExecutor, parent: int | None) -> None:
+    """Wake `executor` once `context` is shut down; shut it down when the supervising `parent` died.
 
     rclpy's signal thread wakes the executor and then shuts the context down; when the wake-up
     wins that race, the executor sees a valid context, waits again, and a node with nothing
     else to wake it (no timer) never returns from spin() (seen: 1 SIGTERM in 30). Nothing tells
-    Python that the rcl context went down, so a daemon thread checks.
+    Python that the rcl context went down, so a daemon thread checks. The same thread notices
+    that the process that started us (`SUGAR_PARENT_PID`, set by `ProcessSupervisor`) is no longer
+    our parent: it was killed, and we must not run on as an orphan.
     """
     while context.ok():
+        if parent is not None and os.getppid() != parent:
+            print(f"{Path(sys.argv[0]).name}: parent process {parent} is gone: shutting down", file=sys.stderr)
+            context.try_shutdown()
+            break
         time.sleep(_SHUTDOWN_POLL)
     executor.wake()
+
+
+def _supervisor_pid() -> int | None:
+    value = os.environ.get(PARENT_PID_ENV, "")
+    return int(value) if value.isdigit() else None
 
 
 def spin_node(make_node: Callable[[Context], Node], args: Sequence[str] | None = None) -> int:
@@ -47,7 +61,7 @@ def spin_node(make_node: Callable[[Context], Node], args: Sequence[str] | None =
     rclpy.init(args=list(sys.argv if args is None else args), context=context,
                signal_handler_options=SignalHandlerOptions.ALL)
     executor = SingleThreadedExecutor(context=context)
-    threading.Thread(target=_wake_when_shut_down, args=(context, executor), daemon=True,
+    threading.Thread(target=_wake_when_shut_down, args=(context, executor, _supervisor_pid()), daemon=True,
                      name="wake-on-shutdown").start()
     node: Node | None = None
     try:

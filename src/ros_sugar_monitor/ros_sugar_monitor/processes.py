@@ -137,6 +137,11 @@ class _Echo:
         self._thread.join(timeout)
 
 
+PARENT_PID_ENV = "SUGAR_PARENT_PID"
+"""Set in every child's environment to the supervisor's pid; Sugar's executables exit once that
+process is no longer their parent (it died: a kill -9 leaves no orphans running)."""
+
+
 class ManagedProcess:
     """One child started by a `ProcessSupervisor`: its own session and process group, output to a file.
 
@@ -153,9 +158,11 @@ class ManagedProcess:
         self._lock = threading.Lock()
         self._reaped: int | None = None
         self._sent: set[int] = set()  # signals the group was sent (stop() does not repeat one)
+        # the child learns who supervises it, so that it can exit when its supervisor is killed -9
+        child_env = {**(os.environ if env is None else env), PARENT_PID_ENV: str(os.getpid())}
         with open(log_path, "ab") as log:  # O_APPEND: readers have offsets of their own
             self._popen = subprocess.Popen(self.argv, stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT,
-                                           start_new_session=True, env=None if env is None else dict(env), cwd=cwd)
+                                           start_new_session=True, env=child_env, cwd=cwd)
         self.pid = self._popen.pid
         self.pgid = self.pid  # start_new_session: the child leads a group of its own
         self.started_at = time.monotonic()

@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import os
 import signal
+import subprocess
+import sys
 
 import pytest
 from rclpy.context import Context
@@ -57,3 +60,44 @@ def test_executable_joins_graph_and_exits_zero_on_signal(
     output = proc.output()
     assert code == 0, output
     assert "Traceback" not in output and "context is not valid" not in output, output
+
+
+_SUPERVISOR = """
+import sys
+from ros_sugar_monitor.processes import ProcessSupervisor
+supervisor = ProcessSupervisor()
+child = supervisor.run_ros("ros_sugar_monitor", sys.argv[1], "--ros-args", "-r", "__node:=orphan_" + sys.argv[1])
+print(child.pid, flush=True)
+sys.stdin.read()  # until killed
+"""
+
+
+def _gone_or_zombie(pid: int) -> bool:
+    try:
+        with open(f"/proc/{pid}/stat") as stat:
+            return stat.read().rsplit(")", 1)[1].split()[0] == "Z"
+    except FileNotFoundError:
+        return True
+
+
+@pytest.mark.parametrize("executable", ["monitor", "component"])
+def test_a_child_exits_when_its_supervisor_is_killed_9(executable: str, processes: ProcessSupervisor) -> None:
+    """kill -9 of the process that supervises an executable (the launcher's case): the child notices
+    that its parent is gone and exits by itself, instead of running on as an orphan."""
+    supervisor = subprocess.Popen([sys.executable, "-c", _SUPERVISOR, executable], stdin=subprocess.PIPE,
+                                  stdout=subprocess.PIPE, text=True)
+    try:
+        assert supervisor.stdout is not None
+        child = int(supervisor.stdout.readline())
+        wait_for(lambda: os.path.exists(f"/proc/{child}"), 10.0, what="the child to start")
+        supervisor.kill()
+        supervisor.wait(10.0)
+        wait_for(lambda: _gone_or_zombie(child), 10.0, what=f"the orphaned {executable} to exit")
+    finally:
+        if supervisor.poll() is None:
+            supervisor.kill()
+        supervisor.wait(10.0)
+        try:
+            os.killpg(child, signal.SIGKILL)  # only if the test failed: never leave it running
+        except (ProcessLookupError, UnboundLocalError):
+            pass
