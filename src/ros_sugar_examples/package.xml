@@ -9,6 +9,8 @@
   <depend>ros_sugar_core</depend>
   <depend>ros_sugar_monitor</depend>
   <exec_depend>rclpy</exec_depend>
+  <exec_depend>lifecycle_msgs</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>ros_sugar_msgs</exec_depend>
   <test_depend>python3-pytest</test_depend>

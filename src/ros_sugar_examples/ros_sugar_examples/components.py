@@ -1,4 +1,10 @@
-"""Example components of the flagship recipe: a lidar driver whose filter fails, and a navigator."""
+"""Example components of the flagship recipe: a lidar driver whose filter fails, a draining battery, a navigator.
+
+Each is a `BaseComponent` subclass of an importable module, so that the Launcher can run it in a
+process of its own (``component_class: ros_sugar_examples.components:<Class>``). Their knobs are
+class attributes, not constructor arguments: a component process is built from the recipe's
+config, inputs and outputs only (docs/parameters.md).
+"""
 
 from __future__ import annotations
 
@@ -9,7 +15,9 @@ from ros_sugar.utils import component_action
 
 
 class LidarDriver(BaseComponent):
-    """Its filter fails on the first step after every (re)start; only a restart clears the fault."""
+    """Its scan filter fails after `FAULT_AFTER` steps of running; a reset does not clear the fault, a restart does."""
+
+    FAULT_AFTER = 20  # steps (1 s at 20 Hz): long enough for a watcher started with it to see it HEALTHY first
 
     def __init__(self, component_name: str, **kwargs: Any) -> None:
         super().__init__(component_name, **kwargs)
@@ -19,7 +27,7 @@ class LidarDriver(BaseComponent):
 
     def _execution_step(self) -> None:
         self.steps_since_start += 1
-        if self.faulty and self.steps_since_start == 1:
+        if self.faulty and self.steps_since_start == self.FAULT_AFTER:
             self.health_status.set_fail_algorithm(algorithm_names=["scan_filter"])
 
     @component_action
@@ -35,6 +43,32 @@ class LidarDriver(BaseComponent):
         self.faulty = False
         self.steps_since_start = 0
         return super().restart()
+
+
+class BatterySimulator(BaseComponent):
+    """A battery draining while ACTIVE: publishes its level (std_msgs/Float32) on its first output.
+
+    From `START` it loses `DRAIN` per step (at ``config.loop_rate``) down to `FLOOR`, where it stays.
+    """
+
+    START = 20.0
+    DRAIN = 0.5
+    FLOOR = 5.0
+
+    def __init__(self, component_name: str, **kwargs: Any) -> None:
+        super().__init__(component_name, **kwargs)
+        self.level = self.START
+
+    def _execution_step(self) -> None:
+        if not self.outputs:
+            self.health_status.set_fail_component(component_names=[self.component_name])
+            return
+        topic = self.outputs[0]
+        publisher = self.publishers_dict.get(topic.name)
+        if publisher is None:
+            return  # not configured (yet)
+        publisher.publish(topic.msg_type(data=self.level))
+        self.level = max(self.FLOOR, self.level - self.DRAIN)
 
 
 class Navigator(BaseComponent):

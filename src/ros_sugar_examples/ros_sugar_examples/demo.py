@@ -1,207 +1,174 @@
-"""`make demo`: the flagship recipe, end to end; exits 0 when the robot behaved as written.
+"""`make demo`: the flagship recipe on the real Launcher, one process per component; exits 0 when the
+robot behaved as written.
 
-    battery = Topic(name="/battery_level", msg_type=Float32)
-    low_battery = Event(battery.msg.data < 10.0, on_change=True, name="low_battery")
-    lidar.fallbacks = ComponentFallbacks(on_algorithm_fail=Fallback(
-        [Action(lidar.reset_algorithm), Action(lidar.restart)], max_retries=3))
-    events_actions = {low_battery: [actions.log(msg="battery low: stopping the navigator"),
-                                    actions.stop(component=navigator)]}
+The recipe is `recipe()`: a lidar driver whose scan filter fails (its fallbacks reset it three
+times, backing off, then restart it), a battery draining on ``/battery_level``, a navigator, and
+one event, ``low_battery``, whose actions log and stop the navigator. The Launcher runs the
+Monitor and each component in a process of its own (their log lines echoed as ``[name] ...``).
 
-The Monitor executable runs in its own process, supervised by `ros_sugar_monitor.processes`
-(its log lines are echoed as ``[monitor] ...``; until its issue lands it only joins the graph).
-Until the Launcher and the Monitor's event dispatch land, this script does their part itself,
-in a few lines: it brings the components up, each node on a single-threaded executor of its
-own, and evaluates the events on each battery message (topic index, trigger state, actions on
-a worker thread).
+`main()` is the demo around it: it brings the recipe up with ``launcher.start()`` (the first half
+of ``launcher.bringup()``), watches it from outside through a `Probe` (status topics, the Monitor's
+``/sugar/events`` traces, ``/rosout``, ``get_state``), shuts it down with ``launcher.stop()``, prints
+the timeline and checks it against the recipe. Exit code 0 when every expectation held, 1 naming
+each that did not; SIGINT or SIGTERM (128 + the signal) shuts the Launcher down first.
 """
 
 from __future__ import annotations
 
+import io
+import logging
 import signal
 import sys
-import threading
 import time
-from collections.abc import Callable
-from concurrent.futures import ThreadPoolExecutor
 from types import FrameType
-from typing import Any
+from typing import TextIO
 
-import rclpy
-from rclpy.context import Context
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
-from rclpy.node import Node
-from rclpy.signals import SignalHandlerOptions
-from rclpy.utilities import try_shutdown
 from std_msgs.msg import Float32 as RosFloat32
 
 from ros_sugar import actions
-from ros_sugar.core import (
-    Action,
-    ActionContext,
-    Backoff,
-    BaseComponentConfig,
-    ComponentFallbacks,
-    Event,
-    EventIndex,
-    Fallback,
-    TopicCache,
-)
+from ros_sugar.core import Action, Backoff, BaseComponentConfig, ComponentFallbacks, Event, Fallback
 from ros_sugar.io import Topic
 from ros_sugar.io.supported_types import Float32
-from ros_sugar_monitor.processes import ProcessSupervisor
-from ros_sugar_msgs.msg import ComponentStatus
+from ros_sugar_monitor import Launcher
 
-from .components import LidarDriver, Navigator
+from .components import BatterySimulator, LidarDriver, Navigator
+from .probe import Probe
 
-LEVELS = {0: "HEALTHY", 1: "ALGORITHM FAILURE", 2: "COMPONENT FAILURE", 3: "SYSTEM FAILURE", 4: "FAILURE"}
+COMPONENTS = ("lidar_driver", "battery", "navigator")
+DEADLINE = 20.0  # seconds, from start, for everything the recipe says to have happened
 
 
-def recipe() -> tuple[list[Any], dict[Event, list[Action]]]:
+def recipe() -> Launcher:
+    """The flagship recipe, as a user writes it."""
     config = BaseComponentConfig(loop_rate=20, status_rate=4, fallback_backoff=Backoff(initial=0.2, max_delay=1.0))
-    lidar = LidarDriver("lidar_driver", config=config)
+    battery_level = Topic(name="/battery_level", msg_type=Float32)
+    battery = BatterySimulator("battery", config=BaseComponentConfig(loop_rate=5), outputs=[battery_level])
     navigator = Navigator("navigator", config=config)
+    lidar = LidarDriver("lidar_driver", config=config)
     lidar.fallbacks = ComponentFallbacks(on_algorithm_fail=Fallback(
         [Action(lidar.reset_algorithm), Action(lidar.restart)], max_retries=3))
-    battery = Topic(name="/battery_level", msg_type=Float32)
-    low_battery = Event(battery.msg.data < 10.0, on_change=True, name="low_battery")
-    events_actions = {low_battery: [actions.log(msg="battery low: stopping the navigator"),
-                                    actions.stop(component=navigator)]}
-    return [lidar, navigator], events_actions
+
+    low_battery = Event(battery_level.msg.data < 10.0, on_change=True, name="low_battery")
+    launcher = Launcher()
+    launcher.add_pkg(components=[lidar, battery, navigator], multiprocessing=True,
+                     events_actions={low_battery: [actions.log(msg="battery low: stopping the navigator"),
+                                                   actions.stop(component=navigator)]})
+    launcher.on_process_fail(max_retries=3)
+    return launcher
 
 
-def _wait(predicate: Callable[[], bool], timeout: float, what: str) -> None:
-    """Wait until `predicate()` holds; after `timeout` seconds fail, naming `what`."""
-    deadline = time.monotonic() + timeout
-    while not predicate():
-        if time.monotonic() > deadline:
-            raise TimeoutError(f"demo: timed out after {timeout:.0f} s waiting for {what}")
-        time.sleep(0.01)
+# --- the demo around the recipe: watch it, then check it ---------------------------------------------
+def _resets(probe: Probe) -> int:
+    return sum(1 for name, line in probe.logs if name == "lidar_driver" and "reset #" in line)
 
 
-def _spin(context: Context, node: Node) -> tuple[SingleThreadedExecutor, threading.Thread]:
-    """Spin `node` on a single-threaded executor of its own, on a thread (as the Launcher will)."""
-    executor = SingleThreadedExecutor(context=context)
-    executor.add_node(node)
-
-    def run() -> None:
-        try:
-            executor.spin()
-        except ExternalShutdownException:
-            pass
-
-    thread = threading.Thread(target=run, name=f"spin-{node.get_name()}", daemon=True)
-    thread.start()
-    return executor, thread
+def _lidar_recovered(probe: Probe) -> bool:
+    return probe.levels["lidar_driver"][-2:] == ["ALGORITHM FAILURE", "HEALTHY"]
 
 
-class _StatusLog:
-    """The status levels a component published, in order."""
-
-    def __init__(self, node: Node, component: str) -> None:
-        self._levels: list[str] = []
-        self._lock = threading.Lock()
-        node.create_subscription(ComponentStatus, f"/{component}/status", self._store, 100)
-
-    def _store(self, msg: Any) -> None:
-        with self._lock:
-            self._levels.append(LEVELS[msg.status])
-
-    def transitions(self) -> list[str]:
-        """The levels with repeats collapsed: HEALTHY -> ALGORITHM FAILURE -> HEALTHY."""
-        with self._lock:
-            seen = list(self._levels)
-        return [s for i, s in enumerate(seen) if i == 0 or s != seen[i - 1]]
+def _navigator_stopped(probe: Probe) -> bool:
+    return any(f.event == "low_battery" and any(a[0].startswith("stop") for a in f.actions) for f in probe.firings)
 
 
-def _exit_on_sigterm(signum: int, _frame: FrameType | None) -> None:
-    raise SystemExit(128 + signum)  # unwinds through main's cleanup, like Ctrl-C does
+def _battery_drained(probe: Probe) -> bool:
+    return BatterySimulator.FLOOR in probe.data["/battery_level"]
 
 
-class _EventLoop:
-    """The part of the Monitor this demo stands in for: evaluate the events reading each message."""
+def _watch(launcher: Launcher, probe: Probe) -> list[str]:
+    """Start the system, wait for what the recipe says will happen; the problems seen (none: [])."""
+    launcher.start()
+    pids = ", ".join(f"{name} (pid {p.pid})" for name in ("monitor", *COMPONENTS) if (p := launcher.process(name)))
+    print(f"demo: up in {time.monotonic() - probe.t0:.1f} s: {pids}")
+    probe.note("every component ACTIVE")
+    deadline = probe.t0 + DEADLINE
+    problems = [p for p in (
+        probe.until(lambda: _lidar_recovered(probe), deadline - time.monotonic(),
+                    "lidar_driver status HEALTHY -> ALGORITHM FAILURE -> HEALTHY"),
+        probe.until(lambda: _navigator_stopped(probe), deadline - time.monotonic(),
+                    "event 'low_battery' firing and its stop action"),
+        # once the battery sits at its floor, every level below 10 has been published: a second
+        # low_battery firing would have come by the time the navigator answers get_state
+        probe.until(lambda: _battery_drained(probe), deadline - time.monotonic(),
+                    f"the battery drained to {BatterySimulator.FLOOR}"),
+    ) if p is not None]
+    state = probe.lifecycle_state("navigator")
+    probe.note(f"navigator lifecycle state: {state}")
+    if state != "inactive":
+        problems.append(f"the navigator is {state}, not inactive")
+    return problems
 
-    def __init__(self, node: Node, events_actions: dict[Event, list[Action]]) -> None:
-        self.index = EventIndex(events_actions)
-        self.actions = events_actions
-        self.triggers = {e.id: e.trigger() for e in self.index.events}
-        self.cache = TopicCache()
-        self.context = ActionContext(node=node, topics=self.cache)
-        self.workers = ThreadPoolExecutor(max_workers=2)
-        self.fired: list[str] = []
-        for name, topic in self.index.topics.items():
-            node.create_subscription(topic.msg_type, name, self._handler(name), topic.qos_profile.to_profile())
 
-    def _handler(self, name: str) -> Callable[[Any], None]:
-        return lambda msg: self.on_message(name, msg)
+def _check(probe: Probe, launcher: Launcher) -> list[str]:
+    """What the recipe says, against what the probe saw."""
+    problems: list[str] = []
+    levels = " -> ".join(probe.levels["lidar_driver"])
+    if levels != "HEALTHY -> ALGORITHM FAILURE -> HEALTHY":
+        problems.append(f"lidar_driver status went {levels or 'unheard'}, not HEALTHY -> ALGORITHM FAILURE -> HEALTHY")
+    if _resets(probe) != 3:
+        problems.append(f"lidar_driver was reset {_resets(probe)} times, not 3 (max_retries=3) before its restart")
+    firings = [f for f in probe.firings if f.event == "low_battery"]
+    if len(firings) != 1:
+        problems.append(f"low_battery fired {len(firings)} times, not once")
+    for firing in firings:
+        if firing.values.get("/battery_level.data") != 9.5:
+            problems.append(f"low_battery fired on {firing.values}, not at the first level below 10 (9.5)")
+        names = [a[0].split("(")[0] for a in firing.actions]
+        failed = [a[0] for a in firing.actions if not a[1]]
+        if names != ["log", "stop"] or failed:
+            problems.append(f"low_battery ran {names} ({'failed: ' + ', '.join(failed) if failed else 'ok'}), "
+                            "not log then stop")
+    for name in ("monitor", *COMPONENTS):
+        proc = launcher.process(name)
+        code = proc.poll() if proc is not None else None
+        if code != 0:
+            problems.append(f"process {name} ended with {code}, not 0")
+    return problems
 
-    def on_message(self, name: str, msg: Any) -> None:
-        self.cache.put(name, msg)
-        now = time.monotonic()
-        for event in self.index.events_for(name):
-            if self.triggers[event.id].update(now, event.condition.truth(self.cache, now)):
-                self.fired.append(event.name)
-                print(f"demo: event '{event.name}' fired: {event.condition.values_read(self.cache)}")
-                for action in self.actions[event]:
-                    self.workers.submit(self.run, event, action)
 
-    def run(self, event: Event, action: Action) -> None:
-        try:
-            action.execute(self.context)
-        except Exception as exc:  # the outermost boundary: log with the event's name, go on
-            print(f"demo: event '{event.name}': action '{action.label}' failed: {type(exc).__name__}: {exc}")
+def _print_timeline(probe: Probe, out: TextIO) -> None:
+    print("\ndemo: timeline (seconds since start)", file=out)
+    for t, text in probe.timeline:
+        print(f"  {t:6.2f}  {text}", file=out)
+
+
+class _Interrupted(SystemExit):
+    pass
+
+
+def _interrupt(signum: int, _frame: FrameType | None) -> None:
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, signal.SIG_IGN)  # one is enough: the shutdown below has deadlines of its own
+    print(f"demo: {signal.Signals(signum).name}: shutting the system down", flush=True)
+    raise _Interrupted(128 + signum)
 
 
 def main() -> int:
-    signal.signal(signal.SIGTERM, _exit_on_sigterm)
-    context = Context()
-    rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
-    components, events_actions = recipe()
-    lidar, navigator = components
-    for component in components:
-        component.init_node(context=context)
-    node = Node("demo", context=context)
-    loop = _EventLoop(node, events_actions)
-    lidar_status = _StatusLog(node, "lidar_driver")
-    battery_pub = node.create_publisher(RosFloat32, "/battery_level", 10)
-    spinners = [_spin(context, n) for n in (node, *components)]
+    if isinstance(sys.stdout, io.TextIOWrapper):
+        sys.stdout.reconfigure(line_buffering=True)  # the children's echoed lines and ours, in order
+    logging.basicConfig(level=logging.INFO, format="[launcher] %(message)s", stream=sys.stdout)
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, _interrupt)
+    probe = Probe("demo_probe")
+    launcher = recipe()
     try:
-        with ProcessSupervisor() as processes:
-            monitor = processes.run_ros("ros_sugar_monitor", "monitor", echo=True)
-            _wait(lambda: "monitor" in node.get_node_names() or monitor.poll() is not None, 30.0,
-                  "the monitor in the ROS graph")
-            if monitor.poll() is not None:
-                print(f"demo: the monitor exited with {monitor.poll()} at start:\n{monitor.output()}")
-                return 1
-            print(f"demo: monitor process is up (pid {monitor.pid})")
-            for component in components:
-                assert component.start(), f"{component.component_name} did not start"
-            print("demo: lidar_driver and navigator are active")
-
-            _wait(lambda: lidar_status.transitions()[-2:] == ["ALGORITHM FAILURE", "HEALTHY"], 30.0,
-                  "the lidar driver to fail and recover on /lidar_driver/status")
-            print(f"demo: lidar_driver status: {' -> '.join(lidar_status.transitions())} "
-                  f"(after {lidar.resets} resets and a restart)")
-
-            _wait(lambda: battery_pub.get_subscription_count() > 0, 10.0, "the event loop to subscribe")
-            for level in (30.0, 20.0, 12.0, 9.5, 8.0, 5.0):
-                battery_pub.publish(RosFloat32(data=level))
-                time.sleep(0.05)  # a battery draining, not a wait for a result
-            _wait(lambda: navigator.lifecycle_state == "inactive", 10.0, "the navigator to stop")
-            print(f"demo: navigator is {navigator.lifecycle_state}; events fired: {loop.fired}")
-            ok = loop.fired == ["low_battery"] and lidar.resets == 3
-            code = monitor.stop(signal.SIGINT)
-            print(f"demo: monitor exited with {code}")
-        print("demo: the robot behaved as the recipe says" if ok else "demo: UNEXPECTED behaviour")
-        return code if ok else 1
+        probe.watch_status("lidar_driver")
+        probe.watch_data("/battery_level", RosFloat32)
+        print("demo: bringing up the recipe: monitor, " + ", ".join(COMPONENTS) + " (one process each)")
+        problems = _watch(launcher, probe)
+        launcher.stop()
+        probe.note("launcher stopped")
+        problems += _check(probe, launcher)
     finally:
-        for executor, _thread in spinners:
-            executor.shutdown(timeout_sec=5.0)
-        for _executor, thread in spinners:
-            thread.join(timeout=5.0)
-        loop.workers.shutdown(wait=True)
-        for n in (node, *components):
-            n.destroy_node()
-        try_shutdown(context=context)
+        launcher.stop()  # nothing to do if already stopped; the clean-up on an interrupt or an error
+        probe.close()
+    _print_timeline(probe, sys.stdout)
+    took = probe.timeline[-1][0] if probe.timeline else 0.0
+    if problems:
+        print(f"\ndemo: the robot did NOT behave as the recipe says ({took:.1f} s):", *problems, sep="\n  - ")
+        return 1
+    print(f"\ndemo: the robot behaved as the recipe says ({took:.1f} s); every process exited with 0")
+    return 0
+
 
 if __name__ == "__main__":
     sys.exit(main())
