@@ -79,7 +79,7 @@ def _watch(launcher: Launcher, probe: Probe) -> list[str]:
     launcher.start()
     pids = ", ".join(f"{name} (pid {p.pid})" for name in ("monitor", *COMPONENTS) if (p := launcher.process(name)))
     print(f"demo: up in {time.monotonic() - probe.t0:.1f} s: {pids}")
-    probe.note("every component ACTIVE")
+    probe.note("launcher.start() returned: every component ACTIVE")
     deadline = probe.t0 + DEADLINE
     problems = [p for p in (
         probe.until(lambda: _lidar_recovered(probe), deadline - time.monotonic(),
@@ -153,6 +153,7 @@ def main() -> int:
     try:
         probe.watch_status("lidar_driver")
         probe.watch_data("/battery_level", RosFloat32)
+        probe.watch_log("lidar_driver", "reset #", "fallback 'lidar_driver.restart'")
         print("demo: bringing up the recipe: monitor, " + ", ".join(COMPONENTS) + " (one process each)")
         problems = _watch(launcher, probe)
         launcher.stop()

@@ -55,6 +55,7 @@ class Probe:
         self.firings: list[Firing] = []
         self.logs: list[tuple[str, str]] = []  # (logger name, line)
         self.data: dict[str, list[Any]] = {}  # topic -> values seen
+        self._log_marks: dict[str, tuple[str, ...]] = {}  # logger -> the substrings that put a line on the timeline
         self.context = Context()
         rclpy.init(context=self.context, signal_handler_options=SignalHandlerOptions.NO)
         self.node = Node(name, context=self.context)
@@ -74,6 +75,10 @@ class Probe:
     def watch_data(self, topic: str, msg_type: Any, field: str = "data") -> None:
         self.data[topic] = []
         self.node.create_subscription(msg_type, topic, lambda msg: self._on_data(topic, getattr(msg, field)), 100)
+
+    def watch_log(self, logger: str, *marks: str) -> None:
+        """Put `logger`'s ``/rosout`` lines that contain one of `marks` on the timeline (all are kept in `logs`)."""
+        self._log_marks[logger] = marks
 
     def note(self, text: str) -> None:
         with self._changed:
@@ -104,8 +109,11 @@ class Probe:
             self.note(f"  action {msg.action_name}: {verdict}, {msg.latency_s * 1e3:.0f} ms after the trigger")
 
     def _on_log(self, msg: Any) -> None:
+        name, line = str(msg.name), str(msg.msg)
         with self._changed:
-            self.logs.append((str(msg.name), str(msg.msg)))
+            self.logs.append((name, line))
+            if any(mark in line for mark in self._log_marks.get(name, ())):
+                self.note(f"{name}: {line}")
             self._changed.notify_all()
 
     def _on_data(self, topic: str, value: Any) -> None:
