@@ -92,7 +92,7 @@ def route(event: Event, action: Action, component_instances: Mapping[str, Any]) 
             if local is not None:
                 bound = Action.component_method(action.component, action.name, action.args, action.kwargs).bind(local)
                 return Route(_converted(event, bound))
-            return Route(_as_kwargs(_converted(event, action)), remote=action.component)
+            return Route(as_kwargs(_converted(event, action)), remote=action.component)
         return Route(_converted(event, action))
     except InvalidAction as exc:
         raise InvalidAction(f"{where}: {exc}") from exc
@@ -103,7 +103,7 @@ def _converted(event: Event, action: Action) -> Action:
     return action.converted_for(topics[0]) if len(topics) == 1 else action
 
 
-def _as_kwargs(action: Action) -> Action:
+def as_kwargs(action: Action) -> Action:
     """A reference to the component method with every argument a keyword argument."""
     assert action.component is not None
     kwargs = dict(action.kwargs)

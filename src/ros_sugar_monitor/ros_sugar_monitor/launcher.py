@@ -355,7 +355,8 @@ class Launcher:
         for entry in entries:
             self._processes[entry.name] = entry
             self._launch(entry)
-        _all_up([(e.name, functools.partial(self._bring_up, e)) for e in entries if e.lifecycle is not None])
+        _all_up([(e.name, functools.partial(self._bring_up if e.lifecycle is not None else self._monitor_up, e))
+                 for e in entries])
         self._watch = threading.Thread(target=self._watch_loop, name="sugar-launcher-watch", daemon=True)
         self._watch.start()
 
@@ -381,6 +382,25 @@ class Launcher:
         if not entry.lifecycle.bring_to(target, deadline):
             return [f"component '{entry.name}' did not become {target.upper()} within {self.activation_timeout:g} s"]
         _log.info("launcher: component '%s' %s (pid %d)", entry.name, target, proc.pid)
+        return []
+
+    def _monitor_up(self, entry: _Process) -> list[str]:
+        """Wait for the Monitor's node in the graph (it has no lifecycle); [] or [why not] (its process exited)."""
+        assert self._node is not None and entry.proc is not None
+        proc, key = entry.proc, node_key(entry.name, self.namespace)
+        deadline = time.monotonic() + self.activation_timeout
+        while not self._stopping.is_set():
+            code = proc.poll()
+            if code is not None:
+                tail = " | ".join(proc.output().strip().splitlines()[-3:])
+                return [f"the monitor did not come up: its process exited with {code}"
+                        + (f" (last output: {tail})" if tail else "")]
+            names = {node_key(n, ns) for n, ns in self._node.get_node_names_and_namespaces()}
+            if key in names:
+                return []
+            if time.monotonic() >= deadline:
+                return [f"the monitor did not come up within {self.activation_timeout:g} s"]
+            self._stopping.wait(0.02)  # the graph has no wait for a node name; a short poll with a deadline
         return []
 
     def _on_respawn_request(self, msg: String) -> None:

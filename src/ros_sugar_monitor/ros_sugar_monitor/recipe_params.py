@@ -38,6 +38,8 @@ from ros_sugar.core.base_component import BaseComponent
 from ros_sugar.core.event import Event
 from ros_sugar.errors import SugarError
 
+from ._routing import as_kwargs
+
 __all__ = ["MONITOR_NODE", "ChildOfRecipe", "InvalidRecipe", "ProcessParams", "RecipeParams", "class_ref",
            "guard_against_child_bringup", "normalize_events_actions", "params_file_text", "recipe_params",
            "write_params_file"]
@@ -192,7 +194,11 @@ def _json(data: Any, what: str) -> str:
 
 
 def _action_dict(action: Action, where: str) -> dict[str, Any]:
+    """The action's JSON; a component method's positional arguments bound to their names here, where the
+    method is known (the Monitor that loads the reference cannot name them)."""
     try:
+        if action.kind == "component":
+            action = as_kwargs(action)
         return action.to_dict()
     except SugarError as exc:
         raise InvalidRecipe(f"{where}: {exc}") from exc

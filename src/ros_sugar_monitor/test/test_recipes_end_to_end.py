@@ -1,0 +1,212 @@
+"""The issue-8 recipe (`e2e_recipe`) end to end, in both modes, through `Launcher.start()`/`stop()`: every
+effect observed from outside (topics the components publish, get_state, execute_method answers, the
+EventTrace of /sugar/events, the file `alarm` writes)."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import statistics
+import sys
+import time
+from collections.abc import Callable, Iterator
+from pathlib import Path
+from typing import Any
+
+import pytest
+from geometry_msgs.msg import Twist
+from lifecycle_msgs.srv import GetState
+from rclpy.context import Context
+from rclpy.node import Node
+from std_msgs.msg import Float32, Int32
+
+import e2e_recipe
+from ros_sugar.core.base_component import BaseComponent
+from ros_sugar.core.config import Backoff, BaseComponentConfig
+from ros_sugar.testing import Recorder, Spinning, wait_for
+from ros_sugar_monitor import Launcher
+from ros_sugar_monitor.processes import ProcessSupervisor, group_members
+from ros_sugar_msgs.msg import EventTrace
+from ros_sugar_msgs.srv import ExecuteMethod
+
+_HERE = Path(__file__).resolve().parent
+WAIT = 20.0  # seconds: discovery and process start-up on a loaded 2-core machine
+FAST = Backoff(initial=0.2, factor=2.0, max_delay=1.0)
+
+
+@pytest.fixture
+def recipe_env(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
+    """This directory on the children's PYTHONPATH (e2e_recipe), and the file `alarm` writes."""
+    monkeypatch.setenv("PYTHONPATH", f"{_HERE}{os.pathsep}{os.environ.get('PYTHONPATH', '')}")
+    alarms = tmp_path / "alarms.jsonl"
+    monkeypatch.setenv(e2e_recipe.ALARMS_ENV, str(alarms))
+    return alarms
+
+
+class Probe:
+    """The outside observer: publishers of the recipe's topics, the traces, get_state and execute_method."""
+
+    def __init__(self, node: Node) -> None:
+        self.node = node
+        self.traces = Recorder(node, EventTrace, "/sugar/events", depth=1000)
+        self.cmd_vel = Recorder(node, Twist, e2e_recipe.cmd_topic.name)
+        self.battery = node.create_publisher(Float32, e2e_recipe.battery_topic.name, 100)
+        self.obstacle = node.create_publisher(Float32, e2e_recipe.obstacle_topic.name, 100)
+        self.trigger = node.create_publisher(Int32, e2e_recipe.trigger_topic.name, 100)
+        self.ping = node.create_publisher(Float32, e2e_recipe.ping_topic.name, 100)
+        self._clients: dict[str, Any] = {}
+
+    def wait_subscribed(self) -> None:
+        for pub in (self.battery, self.obstacle, self.trigger, self.ping):
+            wait_for(lambda pub=pub: pub.get_subscription_count() > 0, WAIT, what=f"a subscriber of {pub.topic_name}")
+
+    def fired(self, event: str, action: str | None = None) -> list[EventTrace]:
+        return [t for t in self.traces.snapshot()
+                if t.event_name == event and (action is None or t.action_name == action)]
+
+    def wait_fired(self, event: str, count: int, action: str | None = None) -> list[EventTrace]:
+        wait_for(lambda: len(self.fired(event, action)) >= count, WAIT,
+                 what=f"{count} trace(s) of event '{event}'" + (f" action '{action}'" if action else ""))
+        return self.fired(event, action)
+
+    def _service(self, srv_type: Any, name: str, request: Any, timeout: float) -> Any:
+        """Call `name`; asked again (1 s attempts) while no live server answers (a respawned one matches late)."""
+        client = self._clients.get(name)
+        if client is None:
+            client = self._clients[name] = self.node.create_client(srv_type, name)
+        assert client.wait_for_service(timeout_sec=timeout), f"{name} not available"
+        deadline = time.monotonic() + timeout
+        while True:
+            future = client.call_async(request)
+            try:
+                wait_for(future.done, min(2.0, max(0.1, deadline - time.monotonic())), what=name)
+                return future.result()
+            except TimeoutError:
+                client.remove_pending_request(future)
+                if time.monotonic() >= deadline:
+                    raise
+
+    def state(self, name: str, timeout: float = WAIT) -> str:
+        return str(self._service(GetState, f"/{name}/get_state", GetState.Request(), timeout).current_state.label)
+
+    def call(self, component: str, method: str, timeout: float = WAIT) -> Any:
+        response = self._service(ExecuteMethod, f"/{component}/execute_method", ExecuteMethod.Request(name=method),
+                                 timeout)
+        assert response.success, response.error_msg
+        return json.loads(response.response_json)
+
+
+@pytest.fixture
+def probe(ros_context: Context) -> Iterator[Probe]:
+    node = Node("e2e_probe", context=ros_context)
+    probe = Probe(node)
+    with Spinning(ros_context, node):
+        yield probe
+    node.destroy_node()
+
+
+def _alive(pid: int) -> bool:
+    return any(state not in ("Z", "X") for _, _, state in group_members(pid))
+
+
+def _recorded(probe: Probe, launcher: Launcher, tag: str) -> list[list[Any]]:
+    """The navigator's record() calls with `tag`, from the instance (threaded) or its process (execute_method)."""
+    if launcher.multiprocessing:
+        values = probe.call("navigator", "recorded")
+    else:
+        values = next(c for c in launcher.components if c.component_name == "navigator").values  # type: ignore[attr-defined]
+    return [v for v in values if v[0] == tag]
+
+
+def _publish_and_wait(publish: Callable[[], None], done: Callable[[], Any], what: str) -> Any:
+    publish()
+    return wait_for(done, WAIT, what=what)
+
+
+@pytest.mark.parametrize("multiprocessing", [True, False], ids=["multiprocess", "threaded"])
+def test_the_recipe_runs_every_event_pattern(multiprocessing: bool, recipe_env: Path, probe: Probe) -> None:
+    """Publisher -> Monitor -> navigator method in its process (or on the instance); the triggering value
+    reaches `alarm`; on_change once per edge; stale data does not fire; AND/OR over two topics; handle_once
+    once; an action that raises or hangs stops nothing; the lifecycle stop makes the navigator INACTIVE while
+    its own `stop` (the robot command) ran."""
+    launcher, _ = e2e_recipe.build(multiprocessing=multiprocessing, activation_timeout=WAIT)
+    try:
+        launcher.start()
+        probe.wait_subscribed()
+        assert probe.state("navigator") == "active" and probe.state("battery") == "active"
+        nav = launcher.process("navigator")
+        monitor = launcher.process("monitor")
+        nav_pid = nav.pid if nav is not None else os.getpid()
+        monitor_pid = monitor.pid if monitor is not None else os.getpid()
+        if multiprocessing:
+            assert probe.call("navigator", "pid") == nav_pid != os.getpid()
+
+        # a raising and a hanging action first: everything after still runs
+        probe.trigger.publish(Int32(data=2))
+        probe.trigger.publish(Int32(data=1))
+        boom = probe.wait_fired("raising", 2)
+        assert [(t.action_name, t.success) for t in boom] == [("e2e_recipe:boom", False),
+                                                               ("navigator.record", True)], boom
+        assert "raised RuntimeError: boom" in boom[0].outcome
+
+        # on_change: an edge at 15 and one at 10; 12 and 30 fire nothing
+        for value, firings in ((50.0, 0), (15.0, 1), (12.0, 1), (30.0, 1), (10.0, 2)):
+            probe.battery.publish(Float32(data=value))
+            if firings:
+                probe.wait_fired("low_battery", 2 * firings)
+        wait_for(lambda: len(e2e_recipe.alarms(str(recipe_env))) >= 2, WAIT, what="two alarms")
+        wait_for(lambda: len(probe.cmd_vel.snapshot()) >= 2, WAIT, what="two robot stops on /e2e/cmd_vel")
+        assert [a["level"] for a in e2e_recipe.alarms(str(recipe_env))] == [15.0, 10.0]
+        assert {a["pid"] for a in e2e_recipe.alarms(str(recipe_env))} == {monitor_pid}
+        values = [json.loads(t.values_json) for t in probe.fired("low_battery", "e2e_recipe:alarm")]
+        assert values == [{"/e2e/battery.data": 15.0}, {"/e2e/battery.data": 10.0}], values
+        assert all(t.success for t in probe.fired("low_battery")), probe.fired("low_battery")
+
+        # AND across two topics (battery 10 < 20 and obstacle < 1)
+        probe.obstacle.publish(Float32(data=0.5))
+        probe.wait_fired("both", 1)
+        assert [v[1] for v in _recorded(probe, launcher, "both")] == [0.5]
+        # stale data is unknown: once the obstacle's 0.5 is older than its data_timeout, battery 11 does not
+        # make `both` true (the same message's low_battery edge from 30 is the sentinel that it was evaluated)
+        probe.battery.publish(Float32(data=30.0))
+        published = time.monotonic()
+        wait_for(lambda: time.monotonic() - published > e2e_recipe.obstacle_topic.data_timeout + 0.2, WAIT,
+                 what="the obstacle data to go stale")
+        probe.battery.publish(Float32(data=11.0))
+        probe.wait_fired("low_battery", 6)
+        assert len(probe.fired("both")) == 1
+        probe.obstacle.publish(Float32(data=0.25))  # fresh again: fires now
+        probe.wait_fired("both", 2)
+        assert [v[1] for v in _recorded(probe, launcher, "both")] == [0.5, 0.25]
+
+        # OR: either side alone
+        probe.battery.publish(Float32(data=99.0))
+        probe.wait_fired("either", 1)
+        probe.battery.publish(Float32(data=50.0))
+        probe.obstacle.publish(Float32(data=10.0))
+        probe.wait_fired("either", 2)
+
+        # handle_once: three matching messages, one firing
+        for _ in range(3):
+            probe.trigger.publish(Int32(data=7))
+        probe.trigger.publish(Int32(data=1))  # a sentinel after them on the same topic
+        probe.wait_fired("raising", 4)
+        assert len(probe.fired("once")) == 1
+        assert [v[0] for v in _recorded(probe, launcher, "once")] == ["once"]
+
+        # the lifecycle stop: INACTIVE, while the robot command (navigator.stop) also ran
+        stops_before = len(probe.cmd_vel.snapshot())
+        probe.battery.publish(Float32(data=0.5))  # low_battery edge (from 50) and empty edge
+        trace = probe.wait_fired("empty", 1)[0]
+        assert trace.success and trace.action_name == "stop", trace
+        assert probe.state("navigator") == "inactive"
+        assert probe.state("battery") == "active"
+        wait_for(lambda: len(probe.cmd_vel.snapshot()) > stops_before, WAIT, what="the robot stop")
+        if multiprocessing:
+            assert probe.call("navigator", "stops") == 4
+        assert [a["level"] for a in e2e_recipe.alarms(str(recipe_env))] == [15.0, 10.0, 11.0, 0.5]
+        assert len(probe.fired("hanging")) == 0  # still hanging, and it blocked nothing
+    finally:
+        launcher.stop()
+
