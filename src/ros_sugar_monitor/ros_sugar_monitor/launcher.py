@@ -49,6 +49,7 @@ from pathlib import Path
 from types import FrameType
 from typing import Any
 
+import attrs
 import rclpy
 from rclpy.context import Context
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
@@ -64,11 +65,13 @@ from ros_sugar.core.event import Event
 from ros_sugar.errors import SugarError
 
 from ._lifecycle_client import LifecycleClient
+from .health import RestartPolicy
 from .processes import ManagedProcess, ProcessSupervisor, Respawn, RespawnPolicy, resolve_executable
 from .recipe_params import (
     CHILD_ENV,
     MONITOR_NODE,
     InvalidRecipe,
+    ProcessParams,
     check_components,
     guard_against_child_bringup,
     merge_events_actions,
@@ -105,6 +108,15 @@ def _all_up(jobs: Sequence[tuple[str, Callable[[], list[str]]]]) -> None:
         raise LaunchError("; ".join(failures))
 
 
+def _child_env(params: ProcessParams) -> dict[str, str]:
+    """Our environment, with what the process needs to import the recipe by path (if it does)."""
+    env = dict(os.environ)
+    if params.python_path:
+        env["PYTHONPATH"] = os.pathsep.join([*params.python_path, env.get("PYTHONPATH", "")])
+        env[CHILD_ENV] = "1"
+    return env
+
+
 class _Package:
     """One `add_pkg` call: its components and how to run them."""
 
@@ -131,16 +143,21 @@ class Launcher:
 
     `config_file`: a ROS params file given to every process as well (``--params-file``, after the
     generated one). `activation_timeout`: seconds each component has to become ACTIVE at bring-up
-    and after a respawn (None: `DEFAULT_ACTIVATION_TIMEOUT`).
+    and after a respawn (None: `DEFAULT_ACTIVATION_TIMEOUT`). `health_policy`: the Monitor's
+    `RestartPolicy` for silent or failed components (None: its default); in threaded mode a
+    process respawn is not possible, so the Monitor's restarts are lifecycle restarts only.
     """
 
     def __init__(self, namespace: str = "", config_file: str | None = None,
-                 activation_timeout: float | None = None) -> None:
+                 activation_timeout: float | None = None, *, health_policy: RestartPolicy | None = None) -> None:
         if activation_timeout is not None and not (isinstance(activation_timeout, (int, float))
                                                    and math.isfinite(activation_timeout) and activation_timeout > 0):
             raise InvalidRecipe(f"Launcher: activation_timeout must be seconds > 0 or None, got {activation_timeout!r}")
         if config_file is not None and not Path(config_file).is_file():
             raise InvalidRecipe(f"Launcher: config_file {config_file!r} is not a file")
+        if health_policy is not None and not isinstance(health_policy, RestartPolicy):
+            raise InvalidRecipe(f"Launcher: health_policy must be a RestartPolicy or None, got {health_policy!r:.80}")
+        self.health_policy = health_policy
         self.namespace = namespace.strip("/")
         self.config_file = config_file
         self.activation_timeout = float(activation_timeout or DEFAULT_ACTIVATION_TIMEOUT)
@@ -278,7 +295,7 @@ class Launcher:
         pairs = merge_events_actions(self._pairs)
         began = time.monotonic()
         if self.multiprocessing:
-            recipe = recipe_params(self.components, pairs)  # every refusal before anything starts
+            recipe = recipe_params(self.components, pairs, health_policy=self.health_policy)  # refusals first
             self._started = True
             try:
                 self._start_processes(recipe)
@@ -337,7 +354,7 @@ class Launcher:
                                          self.namespace)
         monitor_argv = [str(resolve_executable(_DEFAULT_PACKAGE, _MONITOR_EXE)), *self._ros_args(),
                         "--params-file", str(monitor_file), *extra]
-        entries = [_Process(MONITOR_NODE, monitor_argv, dict(os.environ), self._policy, None, False)]
+        entries = [_Process(MONITOR_NODE, monitor_argv, _child_env(recipe.monitor), self._policy, None, False)]
         for package in self._packages:
             exe = str(resolve_executable(package.package, package.executable))
             for component in package.components:
@@ -346,10 +363,7 @@ class Launcher:
                 path = write_params_file(self._tmp / f"{name}.yaml", name, params.params, self.namespace)
                 argv = [exe, *self._ros_args(package.log_level), "-r", f"__node:={name}",
                         "--params-file", str(path), *extra]
-                env = dict(os.environ)
-                if params.python_path:
-                    env["PYTHONPATH"] = os.pathsep.join([*params.python_path, env.get("PYTHONPATH", "")])
-                    env[CHILD_ENV] = "1"
+                env = _child_env(params)
                 client = LifecycleClient(self._node, node_key(name, self.namespace))
                 entries.append(_Process(name, argv, env, self._policy, client, name in package.activate))
         for entry in entries:
@@ -520,8 +534,10 @@ class Launcher:
         functions and lambdas work here) and the components' instances (their methods are called directly)."""
         from .monitor import Monitor
 
+        policy = attrs.evolve(self.health_policy or RestartPolicy(), respawn=False)  # one process: no respawn
         monitor = Monitor(MONITOR_NODE, events_actions=dict(merge_events_actions(self._pairs)),
                           components={c.component_name: c.config.heartbeat_timeout for c in self.components},
+                          health_policy=policy,
                           component_instances={c.component_name: c for c in self.components})
         context = self._init_context()
         monitor.init_node(context=context)

@@ -39,6 +39,7 @@ from ros_sugar.core.event import Event
 from ros_sugar.errors import SugarError
 
 from ._routing import as_kwargs
+from .health import RestartPolicy
 
 __all__ = ["MONITOR_NODE", "ChildOfRecipe", "InvalidRecipe", "ProcessParams", "RecipeParams", "class_ref",
            "guard_against_child_bringup", "normalize_events_actions", "params_file_text", "recipe_params",
@@ -157,6 +158,24 @@ def unguarded_bringup(source: str) -> int | None:
     return walk(ast.parse(source).body)
 
 
+def _main_ref(qualname: str, what: str) -> tuple[str, tuple[str, ...]]:
+    """(``module:qualname``, PYTHONPATH directories) under which another process imports `qualname` of the
+    recipe run as ``__main__``; `what` names it in a refusal (``component 'nav': class 'Nav'``)."""
+    module, path = _main_module_name()
+    if path is None:
+        return f"{module}:{qualname}", ()
+    try:
+        line = unguarded_bringup(path.read_text(encoding="utf-8"))
+    except (OSError, SyntaxError, UnicodeDecodeError) as exc:
+        raise InvalidRecipe(f"{what} is defined in the recipe {str(path)!r}, which cannot be read to be "
+                            f"imported by path ({exc})") from exc
+    if line is not None:
+        raise InvalidRecipe(f"{what} is defined in the recipe {path.name}, which its process imports by path, "
+                            f"but {path.name}:{line} brings the system up at import: guard the bring-up under "
+                            '`if __name__ == "__main__":` (or move it to a module)')
+    return f"{module}:{qualname}", (str(path.parent),)
+
+
 def class_ref(cls: type, component: str) -> tuple[str, tuple[str, ...]]:
     """(``module:Class``, directories the importing process needs on PYTHONPATH) of a component's class."""
     qualname = cls.__qualname__
@@ -165,20 +184,21 @@ def class_ref(cls: type, component: str) -> tuple[str, tuple[str, ...]]:
                             "another process cannot import it; define it at module level")
     if cls.__module__ != "__main__":
         return f"{cls.__module__}:{qualname}", ()
-    module, path = _main_module_name()
-    if path is None:
-        return f"{module}:{qualname}", ()
-    try:
-        line = unguarded_bringup(path.read_text(encoding="utf-8"))
-    except (OSError, SyntaxError, UnicodeDecodeError) as exc:
-        raise InvalidRecipe(f"component '{component}': class {qualname!r} is defined in the recipe "
-                            f"{str(path)!r}, which cannot be read to be imported by path ({exc})") from exc
-    if line is not None:
-        raise InvalidRecipe(f"component '{component}': class {qualname!r} is defined in the recipe {path.name}, "
-                            f"which its process imports by path, but {path.name}:{line} brings the system up at "
-                            'import: guard the bring-up under `if __name__ == "__main__":` (or move the class '
-                            "to a module)")
-    return f"{module}:{qualname}", (str(path.parent),)
+    return _main_ref(qualname, f"component '{component}': class {qualname!r}")
+
+
+def by_path(action: Action, where: str) -> tuple[Action, tuple[str, ...]]:
+    """A function action of the recipe run as ``__main__``, as the Monitor imports it: by the recipe's path
+    (as a component class defined there), with the directories it needs on PYTHONPATH; others as they are."""
+    function = action.method
+    if action.kind != "function" or action.imported_by_name or getattr(function, "__module__", None) != "__main__":
+        return action, ()
+    qualname = getattr(function, "__qualname__", "")
+    if not qualname or "<" in qualname or "." in qualname:
+        return action, ()  # a lambda, closure or method: refused by to_dict with its own reason
+    assert function is not None
+    ref, python_path = _main_ref(qualname, f"{where}: function {qualname!r}")
+    return Action.imported(ref, function, action.args, dict(action.kwargs)), python_path
 
 
 def guard_against_child_bringup() -> None:
@@ -256,13 +276,22 @@ def check_actions(pairs: Sequence[tuple[Event, list[Action]]], names: set[str]) 
                                     f"{', '.join(sorted(names)) or 'none'}")
 
 
-def recipe_params(components: Sequence[BaseComponent], events_actions: Sequence[tuple[Event, list[Action]]]
-                  ) -> RecipeParams:
+def recipe_params(components: Sequence[BaseComponent], events_actions: Sequence[tuple[Event, list[Action]]],
+                  *, health_policy: RestartPolicy | None = None) -> RecipeParams:
     """The parameters of every process of a recipe, or `InvalidRecipe` before anything starts."""
     check_components(components)
     names = {c.component_name for c in components}
     pairs = merge_events_actions(events_actions)
     check_actions(pairs, names)
+    python_path: list[str] = []
+    loaded: list[tuple[Event, list[Action]]] = []
+    for event, acts in pairs:
+        loaded.append((event, []))
+        for action in acts:
+            action, dirs = by_path(action, f"event '{event.name}'")
+            loaded[-1][1].append(action)
+            python_path.extend(d for d in dirs if d not in python_path)
+    pairs = loaded
     events = [event.to_dict() for event, _ in pairs]
     actions = {event.id: [_action_dict(a, f"event '{event.name}'") for a in acts] for event, acts in pairs}
     monitor = {
@@ -272,7 +301,9 @@ def recipe_params(components: Sequence[BaseComponent], events_actions: Sequence[
         "components": _json({c.component_name: {"heartbeat_timeout": c.config.heartbeat_timeout}
                              for c in components}, "monitor components"),
     }
-    return RecipeParams(ProcessParams(MONITOR_NODE, monitor),
+    if health_policy is not None:
+        monitor["health_policy"] = _json(attrs.asdict(health_policy), "monitor health_policy")
+    return RecipeParams(ProcessParams(MONITOR_NODE, monitor, tuple(python_path)),
                         tuple(_component_params(c) for c in components))
 
 

@@ -139,7 +139,7 @@ def build(*, multiprocessing: bool, config: BaseComponentConfig | None = None,
     once = Event(trigger_topic.msg.data == 7, handle_once=True, name="once")
     raising = Event(trigger_topic.msg.data == 1, name="raising")
     hanging = Event(trigger_topic.msg.data == 2, name="hanging")
-    ping = Event(ping_topic, name="ping")
+    ping = Event(ping_topic.msg.data >= 0.0, name="ping")  # every message (an OnAny trace reads no value)
     launcher.on(both, Action(navigator.record, kwargs={"tag": "both", "value": obstacle_topic.msg.data}))
     launcher.on(either, Action(navigator.record, kwargs={"tag": "either", "value": battery_topic.msg.data}))
     launcher.on(once, Action(navigator.record, kwargs={"tag": "once", "value": 7.0}))
@@ -148,3 +148,32 @@ def build(*, multiprocessing: bool, config: BaseComponentConfig | None = None,
     launcher.on(ping, Action(navigator.record, args=("ping", ping_topic.msg.data)))
     events = {e.name: e for e in (low_battery, empty, both, either, once, raising, hanging, ping)}
     return launcher, events
+
+
+def raw_listener() -> None:
+    """Raw rclpy across processes, for comparison: print ``got <value> <monotonic>`` per /e2e/raw message."""
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
+    from std_msgs.msg import Float32
+
+    rclpy.init()
+    node = rclpy.create_node("e2e_raw_listener")
+    node.create_subscription(Float32, "/e2e/raw", lambda msg: print(f"got {msg.data} {time.monotonic()}",
+                                                                    flush=True), 100)
+    try:
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
+def main() -> None:
+    """The recipe as a script: multi-process, `bringup()` until SIGINT."""
+    launcher, _ = build(multiprocessing=True)
+    launcher.bringup()
+
+
+if __name__ == "__main__":
+    main()

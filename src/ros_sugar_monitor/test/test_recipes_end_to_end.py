@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Twist
 from lifecycle_msgs.srv import GetState
 from rclpy.context import Context
@@ -26,6 +27,7 @@ from ros_sugar.core.base_component import BaseComponent
 from ros_sugar.core.config import Backoff, BaseComponentConfig
 from ros_sugar.testing import Recorder, Spinning, wait_for
 from ros_sugar_monitor import Launcher
+from ros_sugar_monitor.health import RestartPolicy
 from ros_sugar_monitor.processes import ProcessSupervisor, group_members
 from ros_sugar_msgs.msg import EventTrace
 from ros_sugar_msgs.srv import ExecuteMethod
@@ -210,3 +212,154 @@ def test_the_recipe_runs_every_event_pattern(multiprocessing: bool, recipe_env: 
     finally:
         launcher.stop()
 
+def _ping_values(probe: Probe) -> list[float]:
+    return [json.loads(t.values_json)["/e2e/ping.data"] for t in probe.fired("ping") if t.success]
+
+
+def _reach(probe: Probe, start: float, what: str) -> float:
+    """Publish pings start, start+1, ... (one a second at most) until one is traced; return the next value."""
+    value = start
+    deadline = time.monotonic() + WAIT
+    while True:
+        probe.ping.publish(Float32(data=value))
+        value += 1.0
+        try:
+            wait_for(lambda v=value - 1.0: v in _ping_values(probe), 1.0, what=what)  # type: ignore[misc]
+            return value
+        except TimeoutError:
+            if time.monotonic() >= deadline:
+                raise
+
+
+def _pings(probe: Probe, values: list[float]) -> None:
+    for value in values:
+        probe.ping.publish(Float32(data=value))
+        wait_for(lambda v=value: v in _ping_values(probe), WAIT, what=f"ping {value}")  # type: ignore[misc]
+
+
+def _assert_once_each(probe: Probe, recorded: list[list[Any]]) -> None:
+    traced = _ping_values(probe)
+    assert len(traced) == len(set(traced)), f"a ping fired twice: {sorted(traced)}"
+    values = [v[1] for v in recorded if v[0] == "ping"]
+    assert len(values) == len(set(values)), f"a ping ran twice in the navigator: {sorted(values)}"
+    assert set(values) <= set(traced)
+
+
+def test_kill_9_of_a_component_and_of_the_monitor_respawns_and_events_resume(recipe_env: Path,
+                                                                              probe: Probe) -> None:
+    """Multi-process: kill -9 of the navigator -> respawned, ACTIVE again, pings reach the new process, each
+    action once per firing; kill -9 of the Monitor -> respawned, events resume, still once per firing."""
+    launcher, _ = e2e_recipe.build(multiprocessing=True, activation_timeout=WAIT)
+    launcher.on_process_fail(max_retries=3, backoff=FAST)
+    try:
+        launcher.start()
+        probe.wait_subscribed()
+        _pings(probe, [1.0, 2.0, 3.0])
+        first = launcher.process("navigator")
+        assert first is not None
+        first.send_signal(signal.SIGKILL)
+        wait_for(lambda: (p := launcher.process("navigator")) is not None and p.pid != first.pid, WAIT,
+                 what="the navigator respawned")
+        wait_for(lambda: probe.state("navigator") == "active", WAIT, what="the new navigator ACTIVE")
+        second = launcher.process("navigator")
+        assert second is not None and not _alive(first.pid)
+        assert probe.call("navigator", "pid") == second.pid
+        after = _reach(probe, 100.0, "a ping through the new navigator")
+        _pings(probe, [after + i for i in range(5)])
+        recorded = probe.call("navigator", "recorded")
+        assert all(v[1] >= 100.0 for v in recorded), recorded  # the new process: only pings after the respawn
+        _assert_once_each(probe, recorded)
+
+        old_monitor = launcher.process("monitor")
+        assert old_monitor is not None
+        old_monitor.send_signal(signal.SIGKILL)
+        wait_for(lambda: (p := launcher.process("monitor")) is not None and p.pid != old_monitor.pid, WAIT,
+                 what="the monitor respawned")
+        after = _reach(probe, 200.0, "a ping through the new monitor")
+        _pings(probe, [after + i for i in range(5)])
+        _assert_once_each(probe, probe.call("navigator", "recorded"))
+        probe.battery.publish(Float32(data=10.0))  # the recipe's own event after both respawns: once each
+        wait_for(lambda: len(e2e_recipe.alarms(str(recipe_env))) >= 1, WAIT, what="the alarm")
+        probe.wait_fired("low_battery", 2)
+        probe.battery.publish(Float32(data=50.0))
+        probe.battery.publish(Float32(data=9.0))
+        probe.wait_fired("low_battery", 4)
+        assert [a["level"] for a in e2e_recipe.alarms(str(recipe_env))] == [10.0, 9.0]
+        assert probe.call("navigator", "stops") == 2
+    finally:
+        launcher.stop()
+
+
+HUNG_CONFIG = BaseComponentConfig(step_timeout=0.3, heartbeat_timeout=1.0)
+HUNG_POLICY = RestartPolicy(start_grace=10.0, failure_timeout=0.5, lifecycle_deadline=2.0, respawn_deadline=15.0,
+                            max_retries=3, backoff=Backoff(initial=0.2, factor=1.0, max_delay=0.2),
+                            stable_after=5.0)
+
+
+def _diagnostic(diagnostics: Recorder, name: str) -> dict[str, str]:
+    for array in reversed(diagnostics.snapshot()):
+        for status in array.status:
+            if status.name == name:
+                return {kv.key: kv.value for kv in status.values} | {"message": status.message}
+    return {}
+
+
+@pytest.mark.parametrize("multiprocessing", [True, False], ids=["multiprocess", "threaded"])
+def test_a_hung_step_is_detected_and_restarted(multiprocessing: bool, recipe_env: Path, probe: Probe) -> None:
+    """The navigator's step blocks: the Monitor sees it FAILED (step over step_timeout) and restarts it: a
+    lifecycle restart (which cannot unstick the step), then, multi-process, a respawn: events reach it again."""
+    diagnostics = Recorder(probe.node, DiagnosticArray, "/diagnostics")
+    launcher, _ = e2e_recipe.build(multiprocessing=multiprocessing, config=HUNG_CONFIG, activation_timeout=WAIT,
+                                   health_policy=HUNG_POLICY)
+    try:
+        launcher.start()
+        probe.wait_subscribed()
+        wait_for(lambda: _diagnostic(diagnostics, "sugar/navigator").get("message", "").startswith("ALIVE"), WAIT,
+                 what="the navigator ALIVE in /diagnostics")
+        first = launcher.process("navigator")
+        assert probe.call("navigator", "hang_next_step") is True
+        wait_for(lambda: int(_diagnostic(diagnostics, "sugar/navigator").get("restarts", "0")) >= 1, WAIT,
+                 what="a restart of the navigator in /diagnostics")
+        if multiprocessing:
+            assert first is not None
+            wait_for(lambda: (p := launcher.process("navigator")) is not None and p.pid != first.pid, WAIT,
+                     what="the hung navigator respawned")
+            wait_for(lambda: probe.state("navigator") == "active", WAIT, what="the new navigator ACTIVE")
+            _reach(probe, 1.0, "a ping through the respawned navigator")
+            wait_for(lambda: _diagnostic(diagnostics, "sugar/navigator").get("message", "").startswith("ALIVE"),
+                     WAIT, what="the respawned navigator ALIVE")
+        else:
+            assert probe.state("navigator") == "active"
+            _reach(probe, 1.0, "a ping through the restarted navigator")
+    finally:
+        launcher.stop()
+
+
+def test_sigint_to_a_bringup_process_exits_0_and_leaves_no_process(recipe_env: Path, probe: Probe,
+                                                                   processes: ProcessSupervisor) -> None:
+    """`python e2e_recipe.py` (its classes and `alarm` loaded by path): the recipe runs; SIGINT -> exit 0, no
+    process left in any child's process group."""
+    proc = processes.start([sys.executable, str(_HERE / "e2e_recipe.py")], name="recipe")
+    wait_for(lambda: "component(s) up" in proc.output() or proc.poll() is not None, WAIT, what="the recipe up")
+    assert proc.poll() is None, proc.output()
+    probe.wait_subscribed()
+    assert probe.state("navigator") == "active"
+    probe.battery.publish(Float32(data=10.0))
+    probe.wait_fired("low_battery", 2)
+    assert all(t.success for t in probe.fired("low_battery")), probe.fired("low_battery")
+    assert [a["level"] for a in e2e_recipe.alarms(str(recipe_env))] == [10.0]
+    children = [int(e.name) for e in os.scandir("/proc") if e.name.isdigit() and _ppid(int(e.name)) == proc.pid]
+    assert len(children) == 3, proc.output()
+    proc.send_signal(signal.SIGINT)
+    assert proc.wait(20.0) == 0, proc.output()
+    assert not any(_alive(pid) for pid in children), proc.output()
+    assert "Traceback" not in proc.output(), proc.output()
+
+
+def _ppid(pid: int) -> int | None:
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            stat = f.read()
+    except OSError:
+        return None
+    return int(stat[stat.rfind(")") + 2:].split()[1])
