@@ -4,6 +4,7 @@ EventTrace of /sugar/events, the file `alarm` writes)."""
 
 from __future__ import annotations
 
+import functools
 import json
 import os
 import signal
@@ -14,6 +15,7 @@ from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
+import e2e_recipe
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Twist
@@ -22,7 +24,6 @@ from rclpy.context import Context
 from rclpy.node import Node
 from std_msgs.msg import Float32, Int32
 
-import e2e_recipe
 from ros_sugar.core.base_component import BaseComponent
 from ros_sugar.core.config import Backoff, BaseComponentConfig
 from ros_sugar.testing import Recorder, Spinning, wait_for
@@ -61,7 +62,7 @@ class Probe:
 
     def wait_subscribed(self) -> None:
         for pub in (self.battery, self.obstacle, self.trigger, self.ping):
-            wait_for(lambda pub=pub: pub.get_subscription_count() > 0, WAIT, what=f"a subscriber of {pub.topic_name}")
+            wait_for(functools.partial(_subscribed, pub), WAIT, what=f"a subscriber of {pub.topic_name}")
 
     def fired(self, event: str, action: str | None = None) -> list[EventTrace]:
         return [t for t in self.traces.snapshot()
@@ -108,6 +109,10 @@ def probe(ros_context: Context) -> Iterator[Probe]:
     node.destroy_node()
 
 
+def _subscribed(pub: Any) -> bool:
+    return bool(pub.get_subscription_count() > 0)
+
+
 def _alive(pid: int) -> bool:
     return any(state not in ("Z", "X") for _, _, state in group_members(pid))
 
@@ -117,7 +122,9 @@ def _recorded(probe: Probe, launcher: Launcher, tag: str) -> list[list[Any]]:
     if launcher.multiprocessing:
         values = probe.call("navigator", "recorded")
     else:
-        values = next(c for c in launcher.components if c.component_name == "navigator").values  # type: ignore[attr-defined]
+        navigator = next(c for c in launcher.components if c.component_name == "navigator")
+        assert isinstance(navigator, e2e_recipe.Navigator)
+        values = list(navigator.values)
     return [v for v in values if v[0] == tag]
 
 
@@ -173,7 +180,7 @@ def test_the_recipe_runs_every_event_pattern(multiprocessing: bool, recipe_env: 
         # make `both` true (the same message's low_battery edge from 30 is the sentinel that it was evaluated)
         probe.battery.publish(Float32(data=30.0))
         published = time.monotonic()
-        wait_for(lambda: time.monotonic() - published > e2e_recipe.obstacle_topic.data_timeout + 0.2, WAIT,
+        wait_for(lambda: time.monotonic() - published > (e2e_recipe.obstacle_topic.data_timeout or 0.0) + 0.2, WAIT,
                  what="the obstacle data to go stale")
         probe.battery.publish(Float32(data=11.0))
         probe.wait_fired("low_battery", 6)
