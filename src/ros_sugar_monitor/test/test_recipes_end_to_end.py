@@ -1,0 +1,425 @@
+"""The issue-8 recipe (`e2e_recipe`) end to end, in both modes, through `Launcher.start()`/`stop()`: every
+effect observed from outside (topics the components publish, get_state, execute_method answers, the
+EventTrace of /sugar/events, the file `alarm` writes)."""
+
+from __future__ import annotations
+
+import functools
+import json
+import os
+import signal
+import statistics
+import sys
+import time
+from collections.abc import Callable, Iterator
+from pathlib import Path
+from typing import Any
+
+import e2e_recipe
+import pytest
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import Twist
+from lifecycle_msgs.srv import GetState
+from rclpy.context import Context
+from rclpy.node import Node
+from std_msgs.msg import Float32, Int32
+
+from ros_sugar.core.base_component import BaseComponent
+from ros_sugar.core.config import Backoff, BaseComponentConfig
+from ros_sugar.testing import Recorder, Spinning, wait_for
+from ros_sugar_monitor import Launcher
+from ros_sugar_monitor.health import RestartPolicy
+from ros_sugar_monitor.processes import ProcessSupervisor, group_members
+from ros_sugar_msgs.msg import EventTrace
+from ros_sugar_msgs.srv import ExecuteMethod
+
+_HERE = Path(__file__).resolve().parent
+WAIT = 20.0  # seconds: discovery and process start-up on a loaded 2-core machine
+FAST = Backoff(initial=0.2, factor=2.0, max_delay=1.0)
+
+
+@pytest.fixture
+def recipe_env(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
+    """This directory on the children's PYTHONPATH (e2e_recipe), and the file `alarm` writes."""
+    monkeypatch.setenv("PYTHONPATH", f"{_HERE}{os.pathsep}{os.environ.get('PYTHONPATH', '')}")
+    alarms = tmp_path / "alarms.jsonl"
+    monkeypatch.setenv(e2e_recipe.ALARMS_ENV, str(alarms))
+    return alarms
+
+
+class Probe:
+    """The outside observer: publishers of the recipe's topics, the traces, get_state and execute_method."""
+
+    def __init__(self, node: Node) -> None:
+        self.node = node
+        self.traces = Recorder(node, EventTrace, "/sugar/events", depth=1000)
+        self.cmd_vel = Recorder(node, Twist, e2e_recipe.cmd_topic.name)
+        self.battery = node.create_publisher(Float32, e2e_recipe.battery_topic.name, 100)
+        self.obstacle = node.create_publisher(Float32, e2e_recipe.obstacle_topic.name, 100)
+        self.trigger = node.create_publisher(Int32, e2e_recipe.trigger_topic.name, 100)
+        self.ping = node.create_publisher(Float32, e2e_recipe.ping_topic.name, 100)
+        self._clients: dict[str, Any] = {}
+
+    def wait_subscribed(self) -> None:
+        for pub in (self.battery, self.obstacle, self.trigger, self.ping):
+            wait_for(functools.partial(_subscribed, pub), WAIT, what=f"a subscriber of {pub.topic_name}")
+
+    def fired(self, event: str, action: str | None = None) -> list[EventTrace]:
+        return [t for t in self.traces.snapshot()
+                if t.event_name == event and (action is None or t.action_name == action)]
+
+    def wait_fired(self, event: str, count: int, action: str | None = None) -> list[EventTrace]:
+        wait_for(lambda: len(self.fired(event, action)) >= count, WAIT,
+                 what=f"{count} trace(s) of event '{event}'" + (f" action '{action}'" if action else ""))
+        return self.fired(event, action)
+
+    def _service(self, srv_type: Any, name: str, request: Any, timeout: float) -> Any:
+        """Call `name`; asked again (1 s attempts) while no live server answers (a respawned one matches late)."""
+        client = self._clients.get(name)
+        if client is None:
+            client = self._clients[name] = self.node.create_client(srv_type, name)
+        assert client.wait_for_service(timeout_sec=timeout), f"{name} not available"
+        deadline = time.monotonic() + timeout
+        while True:
+            future = client.call_async(request)
+            try:
+                wait_for(future.done, min(2.0, max(0.1, deadline - time.monotonic())), what=name)
+                return future.result()
+            except TimeoutError:
+                client.remove_pending_request(future)
+                if time.monotonic() >= deadline:
+                    raise
+
+    def state(self, name: str, timeout: float = WAIT) -> str:
+        return str(self._service(GetState, f"/{name}/get_state", GetState.Request(), timeout).current_state.label)
+
+    def call(self, component: str, method: str, timeout: float = WAIT) -> Any:
+        response = self._service(ExecuteMethod, f"/{component}/execute_method", ExecuteMethod.Request(name=method),
+                                 timeout)
+        assert response.success, response.error_msg
+        return json.loads(response.response_json)
+
+
+@pytest.fixture
+def probe(ros_context: Context) -> Iterator[Probe]:
+    node = Node("e2e_probe", context=ros_context)
+    probe = Probe(node)
+    with Spinning(ros_context, node):
+        yield probe
+    node.destroy_node()
+
+
+def _subscribed(pub: Any) -> bool:
+    return bool(pub.get_subscription_count() > 0)
+
+
+def _alive(pid: int) -> bool:
+    return any(state not in ("Z", "X") for _, _, state in group_members(pid))
+
+
+def _recorded(probe: Probe, launcher: Launcher, tag: str) -> list[list[Any]]:
+    """The navigator's record() calls with `tag`, from the instance (threaded) or its process (execute_method)."""
+    if launcher.multiprocessing:
+        values = probe.call("navigator", "recorded")
+    else:
+        navigator = next(c for c in launcher.components if c.component_name == "navigator")
+        assert isinstance(navigator, e2e_recipe.Navigator)
+        values = list(navigator.values)
+    return [v for v in values if v[0] == tag]
+
+
+def _publish_and_wait(publish: Callable[[], None], done: Callable[[], Any], what: str) -> Any:
+    publish()
+    return wait_for(done, WAIT, what=what)
+
+
+@pytest.mark.parametrize("multiprocessing", [True, False], ids=["multiprocess", "threaded"])
+def test_the_recipe_runs_every_event_pattern(multiprocessing: bool, recipe_env: Path, probe: Probe) -> None:
+    """Publisher -> Monitor -> navigator method in its process (or on the instance); the triggering value
+    reaches `alarm`; on_change once per edge; stale data does not fire; AND/OR over two topics; handle_once
+    once; an action that raises or hangs stops nothing; the lifecycle stop makes the navigator INACTIVE while
+    its own `stop` (the robot command) ran."""
+    launcher, _ = e2e_recipe.build(multiprocessing=multiprocessing, activation_timeout=WAIT)
+    try:
+        launcher.start()
+        probe.wait_subscribed()
+        assert probe.state("navigator") == "active" and probe.state("battery") == "active"
+        nav = launcher.process("navigator")
+        monitor = launcher.process("monitor")
+        nav_pid = nav.pid if nav is not None else os.getpid()
+        monitor_pid = monitor.pid if monitor is not None else os.getpid()
+        if multiprocessing:
+            assert probe.call("navigator", "pid") == nav_pid != os.getpid()
+
+        # a raising and a hanging action first: everything after still runs
+        probe.trigger.publish(Int32(data=2))
+        probe.trigger.publish(Int32(data=1))
+        boom = probe.wait_fired("raising", 2)
+        assert [(t.action_name, t.success) for t in boom] == [("e2e_recipe:boom", False),
+                                                               ("navigator.record", True)], boom
+        assert "raised RuntimeError: boom" in boom[0].outcome
+
+        # on_change: an edge at 15 and one at 10; 12 and 30 fire nothing
+        for value, firings in ((50.0, 0), (15.0, 1), (12.0, 1), (30.0, 1), (10.0, 2)):
+            probe.battery.publish(Float32(data=value))
+            if firings:
+                probe.wait_fired("low_battery", 2 * firings)
+        wait_for(lambda: len(e2e_recipe.alarms(str(recipe_env))) >= 2, WAIT, what="two alarms")
+        wait_for(lambda: len(probe.cmd_vel.snapshot()) >= 2, WAIT, what="two robot stops on /e2e/cmd_vel")
+        assert [a["level"] for a in e2e_recipe.alarms(str(recipe_env))] == [15.0, 10.0]
+        assert {a["pid"] for a in e2e_recipe.alarms(str(recipe_env))} == {monitor_pid}
+        values = [json.loads(t.values_json) for t in probe.fired("low_battery", "e2e_recipe:alarm")]
+        assert values == [{"/e2e/battery.data": 15.0}, {"/e2e/battery.data": 10.0}], values
+        assert all(t.success for t in probe.fired("low_battery")), probe.fired("low_battery")
+
+        # AND across two topics (battery 10 < 20 and obstacle < 1)
+        probe.obstacle.publish(Float32(data=0.5))
+        probe.wait_fired("both", 1)
+        assert [v[1] for v in _recorded(probe, launcher, "both")] == [0.5]
+        # stale data is unknown: once the obstacle's 0.5 is older than its data_timeout, battery 11 does not
+        # make `both` true (the same message's low_battery edge from 30 is the sentinel that it was evaluated)
+        probe.battery.publish(Float32(data=30.0))
+        published = time.monotonic()
+        wait_for(lambda: time.monotonic() - published > (e2e_recipe.obstacle_topic.data_timeout or 0.0) + 0.2, WAIT,
+                 what="the obstacle data to go stale")
+        probe.battery.publish(Float32(data=11.0))
+        probe.wait_fired("low_battery", 6)
+        assert len(probe.fired("both")) == 1
+        probe.obstacle.publish(Float32(data=0.25))  # fresh again: fires now
+        probe.wait_fired("both", 2)
+        assert [v[1] for v in _recorded(probe, launcher, "both")] == [0.5, 0.25]
+
+        # OR: either side alone
+        probe.battery.publish(Float32(data=99.0))
+        probe.wait_fired("either", 1)
+        probe.battery.publish(Float32(data=50.0))
+        probe.obstacle.publish(Float32(data=10.0))
+        probe.wait_fired("either", 2)
+
+        # handle_once: three matching messages, one firing
+        for _ in range(3):
+            probe.trigger.publish(Int32(data=7))
+        probe.trigger.publish(Int32(data=1))  # a sentinel after them on the same topic
+        probe.wait_fired("raising", 4)
+        assert len(probe.fired("once")) == 1
+        assert [v[0] for v in _recorded(probe, launcher, "once")] == ["once"]
+
+        # the lifecycle stop: INACTIVE, while the robot command (navigator.stop) also ran
+        stops_before = len(probe.cmd_vel.snapshot())
+        probe.battery.publish(Float32(data=0.5))  # low_battery edge (from 50) and empty edge
+        trace = probe.wait_fired("empty", 1)[0]
+        assert trace.success and trace.action_name == "stop", trace
+        assert probe.state("navigator") == "inactive"
+        assert probe.state("battery") == "active"
+        wait_for(lambda: len(probe.cmd_vel.snapshot()) > stops_before, WAIT, what="the robot stop")
+        if multiprocessing:
+            assert probe.call("navigator", "stops") == 4
+        assert [a["level"] for a in e2e_recipe.alarms(str(recipe_env))] == [15.0, 10.0, 11.0, 0.5]
+        assert len(probe.fired("hanging")) == 0  # still hanging, and it blocked nothing
+    finally:
+        launcher.stop()
+
+def _ping_values(probe: Probe) -> list[float]:
+    return [json.loads(t.values_json)["/e2e/ping.data"] for t in probe.fired("ping") if t.success]
+
+
+def _reach(probe: Probe, start: float, what: str) -> float:
+    """Publish pings start, start+1, ... (one a second at most) until one is traced; return the next value."""
+    value = start
+    deadline = time.monotonic() + WAIT
+    while True:
+        probe.ping.publish(Float32(data=value))
+        value += 1.0
+        try:
+            wait_for(lambda v=value - 1.0: v in _ping_values(probe), 1.0, what=what)  # type: ignore[misc]
+            return value
+        except TimeoutError:
+            if time.monotonic() >= deadline:
+                raise
+
+
+def _pings(probe: Probe, values: list[float]) -> None:
+    for value in values:
+        probe.ping.publish(Float32(data=value))
+        wait_for(lambda v=value: v in _ping_values(probe), WAIT, what=f"ping {value}")  # type: ignore[misc]
+
+
+def _assert_once_each(probe: Probe, recorded: list[list[Any]]) -> None:
+    traced = _ping_values(probe)
+    assert len(traced) == len(set(traced)), f"a ping fired twice: {sorted(traced)}"
+    values = [v[1] for v in recorded if v[0] == "ping"]
+    assert len(values) == len(set(values)), f"a ping ran twice in the navigator: {sorted(values)}"
+    assert set(values) <= set(traced)
+
+
+def test_kill_9_of_a_component_and_of_the_monitor_respawns_and_events_resume(recipe_env: Path,
+                                                                              probe: Probe) -> None:
+    """Multi-process: kill -9 of the navigator -> respawned, ACTIVE again, pings reach the new process, each
+    action once per firing; kill -9 of the Monitor -> respawned, events resume, still once per firing."""
+    launcher, _ = e2e_recipe.build(multiprocessing=True, activation_timeout=WAIT)
+    launcher.on_process_fail(max_retries=3, backoff=FAST)
+    try:
+        launcher.start()
+        probe.wait_subscribed()
+        _pings(probe, [1.0, 2.0, 3.0])
+        first = launcher.process("navigator")
+        assert first is not None
+        first.send_signal(signal.SIGKILL)
+        wait_for(lambda: (p := launcher.process("navigator")) is not None and p.pid != first.pid, WAIT,
+                 what="the navigator respawned")
+        wait_for(lambda: probe.state("navigator") == "active", WAIT, what="the new navigator ACTIVE")
+        second = launcher.process("navigator")
+        assert second is not None and not _alive(first.pid)
+        assert probe.call("navigator", "pid") == second.pid
+        after = _reach(probe, 100.0, "a ping through the new navigator")
+        _pings(probe, [after + i for i in range(5)])
+        recorded = probe.call("navigator", "recorded")
+        assert all(v[1] >= 100.0 for v in recorded), recorded  # the new process: only pings after the respawn
+        _assert_once_each(probe, recorded)
+
+        old_monitor = launcher.process("monitor")
+        assert old_monitor is not None
+        old_monitor.send_signal(signal.SIGKILL)
+        wait_for(lambda: (p := launcher.process("monitor")) is not None and p.pid != old_monitor.pid, WAIT,
+                 what="the monitor respawned")
+        after = _reach(probe, 200.0, "a ping through the new monitor")
+        _pings(probe, [after + i for i in range(5)])
+        _assert_once_each(probe, probe.call("navigator", "recorded"))
+        probe.battery.publish(Float32(data=10.0))  # the recipe's own event after both respawns: once each
+        wait_for(lambda: len(e2e_recipe.alarms(str(recipe_env))) >= 1, WAIT, what="the alarm")
+        probe.wait_fired("low_battery", 2)
+        probe.battery.publish(Float32(data=50.0))
+        probe.battery.publish(Float32(data=9.0))
+        probe.wait_fired("low_battery", 4)
+        assert [a["level"] for a in e2e_recipe.alarms(str(recipe_env))] == [10.0, 9.0]
+        assert probe.call("navigator", "stops") == 2
+    finally:
+        launcher.stop()
+
+
+HUNG_CONFIG = BaseComponentConfig(step_timeout=0.3, heartbeat_timeout=1.0)
+HUNG_POLICY = RestartPolicy(start_grace=10.0, failure_timeout=0.5, lifecycle_deadline=2.0, respawn_deadline=15.0,
+                            max_retries=3, backoff=Backoff(initial=0.2, factor=1.0, max_delay=0.2),
+                            stable_after=5.0)
+
+
+def _diagnostic(diagnostics: Recorder, name: str) -> dict[str, str]:
+    for array in reversed(diagnostics.snapshot()):
+        for status in array.status:
+            if status.name == name:
+                return {kv.key: kv.value for kv in status.values} | {"message": status.message}
+    return {}
+
+
+@pytest.mark.parametrize("multiprocessing", [True, False], ids=["multiprocess", "threaded"])
+def test_a_hung_step_is_detected_and_restarted(multiprocessing: bool, recipe_env: Path, probe: Probe) -> None:
+    """The navigator's step blocks: the Monitor sees it FAILED (step over step_timeout) and restarts it: a
+    lifecycle restart (which cannot unstick the step), then, multi-process, a respawn: events reach it again."""
+    diagnostics = Recorder(probe.node, DiagnosticArray, "/diagnostics")
+    launcher, _ = e2e_recipe.build(multiprocessing=multiprocessing, config=HUNG_CONFIG, activation_timeout=WAIT,
+                                   health_policy=HUNG_POLICY)
+    try:
+        launcher.start()
+        probe.wait_subscribed()
+        wait_for(lambda: _diagnostic(diagnostics, "sugar/navigator").get("message", "").startswith("ALIVE"), WAIT,
+                 what="the navigator ALIVE in /diagnostics")
+        first = launcher.process("navigator")
+        assert probe.call("navigator", "hang_next_step") is True
+        wait_for(lambda: int(_diagnostic(diagnostics, "sugar/navigator").get("restarts", "0")) >= 1, WAIT,
+                 what="a restart of the navigator in /diagnostics")
+        if multiprocessing:
+            assert first is not None
+            wait_for(lambda: (p := launcher.process("navigator")) is not None and p.pid != first.pid, WAIT,
+                     what="the hung navigator respawned")
+            wait_for(lambda: probe.state("navigator") == "active", WAIT, what="the new navigator ACTIVE")
+            _reach(probe, 1.0, "a ping through the respawned navigator")
+            wait_for(lambda: _diagnostic(diagnostics, "sugar/navigator").get("message", "").startswith("ALIVE"),
+                     WAIT, what="the respawned navigator ALIVE")
+        else:
+            assert probe.state("navigator") == "active"
+            _reach(probe, 1.0, "a ping through the restarted navigator")
+    finally:
+        launcher.stop()
+
+
+def test_sigint_to_a_bringup_process_exits_0_and_leaves_no_process(recipe_env: Path, probe: Probe,
+                                                                   processes: ProcessSupervisor) -> None:
+    """`python e2e_recipe.py` (its classes and `alarm` loaded by path): the recipe runs; SIGINT -> exit 0, no
+    process left in any child's process group."""
+    proc = processes.start([sys.executable, str(_HERE / "e2e_recipe.py")], name="recipe")
+    wait_for(lambda: "component(s) up" in proc.output() or proc.poll() is not None, WAIT, what="the recipe up")
+    assert proc.poll() is None, proc.output()
+    probe.wait_subscribed()
+    assert probe.state("navigator") == "active"
+    probe.battery.publish(Float32(data=10.0))
+    probe.wait_fired("low_battery", 2)
+    assert all(t.success for t in probe.fired("low_battery")), probe.fired("low_battery")
+    assert [a["level"] for a in e2e_recipe.alarms(str(recipe_env))] == [10.0]
+    children = [int(e.name) for e in os.scandir("/proc") if e.name.isdigit() and _ppid(int(e.name)) == proc.pid]
+    assert len(children) == 3, proc.output()
+    proc.send_signal(signal.SIGINT)
+    assert proc.wait(20.0) == 0, proc.output()
+    assert not any(_alive(pid) for pid in children), proc.output()
+    assert "Traceback" not in proc.output(), proc.output()
+
+
+def _ppid(pid: int) -> int | None:
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            stat = f.read()
+    except OSError:
+        return None
+    return int(stat[stat.rfind(")") + 2:].split()[1])
+
+
+def _percentiles(samples: list[float]) -> str:
+    ordered = sorted(samples)
+    p99 = ordered[min(len(ordered) - 1, int(0.99 * len(ordered)))]
+    return f"p50 {statistics.median(ordered) * 1e3:.2f} ms, p99 {p99 * 1e3:.2f} ms over {len(ordered)}"
+
+
+def test_latency_and_bringup_time_are_measured(recipe_env: Path, probe: Probe, processes: ProcessSupervisor) -> None:
+    """Printed, not asserted: publish -> navigator method called (multi-process, ~200 firings) against raw
+    rclpy publish -> subscribe across processes in the same run; bring-up time of 5 component processes."""
+    firings = 200
+    raw = processes.start([sys.executable, "-c", "import e2e_recipe; e2e_recipe.raw_listener()"], name="raw")
+    raw_pub = probe.node.create_publisher(Float32, "/e2e/raw", 100)
+    wait_for(lambda: raw_pub.get_subscription_count() > 0 or raw.poll() is not None, WAIT, what="the raw listener")
+    assert raw.poll() is None, raw.output()
+    raw_sent: dict[float, float] = {}
+    for i in range(firings):
+        raw_sent[float(i)] = time.monotonic()
+        raw_pub.publish(Float32(data=float(i)))
+        wait_for(lambda i=i: f"got {float(i)} " in raw.output(), WAIT, what=f"raw message {i}")  # type: ignore[misc]
+    raw_got = {float(v): float(t) for _, v, t in (line.split() for line in raw.output().splitlines()
+                                                  if line.startswith("got "))}
+    raw_latency = [raw_got[v] - raw_sent[v] for v in raw_sent]
+
+    launcher, _ = e2e_recipe.build(multiprocessing=True, activation_timeout=WAIT)
+    try:
+        launcher.start()
+        probe.wait_subscribed()
+        start = _reach(probe, 10_000.0, "the first ping")  # discovery done
+        sent: dict[float, float] = {}
+        for i in range(firings):
+            value = start + i
+            sent[value] = time.monotonic()
+            probe.ping.publish(Float32(data=value))
+            wait_for(lambda v=value: v in _ping_values(probe), WAIT, what=f"ping {value}")  # type: ignore[misc]
+        called = {v[1]: v[2] for v in probe.call("navigator", "recorded") if v[0] == "ping" and v[1] in sent}
+        latency = [called[v] - sent[v] for v in sent]
+    finally:
+        launcher.stop()
+
+    five = Launcher(activation_timeout=WAIT)
+    five.add_pkg(components=[BaseComponent(f"bringup_{i}") for i in range(5)], multiprocessing=True)
+    began = time.monotonic()
+    try:
+        five.start()
+        took = time.monotonic() - began
+    finally:
+        five.stop()
+    print(f"\nraw rclpy publish -> subscribe, across processes: {_percentiles(raw_latency)}"
+          f"\npublish -> Monitor -> navigator.record called in its process: {_percentiles(latency)}"
+          f"\nbring-up of 5 component processes (+ the Monitor), start() to all ACTIVE: {took:.2f} s")
+    assert len(latency) == firings and len(raw_latency) == firings
