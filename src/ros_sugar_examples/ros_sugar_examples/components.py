@@ -13,11 +13,19 @@ from typing import Any
 from ros_sugar.core.base_component import BaseComponent
 from ros_sugar.utils import component_action
 
+GO_TOPIC = "/demo/go"
+"""The scenario starts when a message arrives here (an input of the simulated parts): the demo sends
+it once everything watching the run has found everything it watches, however slow DDS discovery is."""
+
+
+def _started(component: BaseComponent) -> bool:
+    return GO_TOPIC in component.topics
+
 
 class LidarDriver(BaseComponent):
-    """Its scan filter fails after `FAULT_AFTER` steps of running; a reset does not clear the fault, a restart does."""
+    """Its scan filter fails `FAULT_AFTER` steps after the go; a reset does not clear the fault, a restart does."""
 
-    FAULT_AFTER = 20  # steps (1 s at 20 Hz): long enough for a watcher started with it to see it HEALTHY first
+    FAULT_AFTER = 10  # steps (0.5 s at 20 Hz)
 
     def __init__(self, component_name: str, **kwargs: Any) -> None:
         super().__init__(component_name, **kwargs)
@@ -26,6 +34,8 @@ class LidarDriver(BaseComponent):
         self.faulty = True
 
     def _execution_step(self) -> None:
+        if not _started(self):
+            return
         self.steps_since_start += 1
         if self.faulty and self.steps_since_start == self.FAULT_AFTER:
             self.health_status.set_fail_algorithm(algorithm_names=["scan_filter"])
@@ -48,7 +58,7 @@ class LidarDriver(BaseComponent):
 class BatterySimulator(BaseComponent):
     """A battery draining while ACTIVE: publishes its level (std_msgs/Float32) on its first output.
 
-    From `START` it loses `DRAIN` per step (at ``config.loop_rate``) down to `FLOOR`, where it stays.
+    From `START` it loses `DRAIN` per step (at ``config.loop_rate``), from the go on, down to `FLOOR`.
     """
 
     START = 20.0
@@ -68,7 +78,8 @@ class BatterySimulator(BaseComponent):
         if publisher is None:
             return  # not configured (yet)
         publisher.publish(topic.msg_type(data=self.level))
-        self.level = max(self.FLOOR, self.level - self.DRAIN)
+        if _started(self):
+            self.level = max(self.FLOOR, self.level - self.DRAIN)
 
 
 class Navigator(BaseComponent):

@@ -31,7 +31,7 @@ from ros_sugar.io import Topic
 from ros_sugar.io.supported_types import Float32
 from ros_sugar_monitor import Launcher
 
-from .components import BatterySimulator, LidarDriver, Navigator
+from .components import GO_TOPIC, BatterySimulator, LidarDriver, Navigator
 from .probe import Probe
 
 COMPONENTS = ("lidar_driver", "battery", "navigator")
@@ -42,9 +42,11 @@ def recipe() -> Launcher:
     """The flagship recipe, as a user writes it."""
     config = BaseComponentConfig(loop_rate=20, status_rate=4, fallback_backoff=Backoff(initial=0.2, max_delay=1.0))
     battery_level = Topic(name="/battery_level", msg_type=Float32)
-    battery = BatterySimulator("battery", config=BaseComponentConfig(loop_rate=5), outputs=[battery_level])
+    go = Topic(name=GO_TOPIC, msg_type="std_msgs/msg/Empty", data_timeout=None)  # the demo starts the scenario
+    battery = BatterySimulator("battery", config=BaseComponentConfig(loop_rate=5), inputs=[go],
+                               outputs=[battery_level])
     navigator = Navigator("navigator", config=config)
-    lidar = LidarDriver("lidar_driver", config=config)
+    lidar = LidarDriver("lidar_driver", config=config, inputs=[go])
     lidar.fallbacks = ComponentFallbacks(on_algorithm_fail=Fallback(
         [Action(lidar.reset_algorithm), Action(lidar.restart)], max_retries=3))
 
@@ -80,6 +82,9 @@ def _watch(launcher: Launcher, probe: Probe) -> list[str]:
     pids = ", ".join(f"{name} (pid {p.pid})" for name in ("monitor", *COMPONENTS) if (p := launcher.process(name)))
     print(f"demo: up in {time.monotonic() - probe.t0:.1f} s: {pids}")
     probe.note("launcher.start() returned: every component ACTIVE")
+    problem = probe.go(GO_TOPIC, DEADLINE / 2)
+    if problem is not None:
+        return [problem]
     deadline = probe.t0 + DEADLINE
     problems = [p for p in (
         probe.until(lambda: _lidar_recovered(probe), deadline - time.monotonic(),

@@ -24,6 +24,7 @@ from rclpy.node import Node
 from rclpy.qos import QoSDurabilityPolicy, QoSProfile, QoSReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 from rclpy.utilities import try_shutdown
+from std_msgs.msg import Empty
 
 from ros_sugar_monitor.monitor import EVENTS_TOPIC
 from ros_sugar_msgs.msg import ComponentStatus, EventTrace
@@ -128,6 +129,23 @@ class Probe:
             if self._changed.wait_for(predicate, timeout):
                 return None
         return f"{what}: not seen within {timeout:g} s"
+
+    def go(self, topic: str, timeout: float, *, starters: int = 2) -> str | None:
+        """Publish the scenario's start on `topic` once the run can be watched whole: every watched
+        component's status arrives, the Monitor's traces have a publisher, every watched data topic has
+        a second reader (the Monitor), and `starters` components read `topic`. None, or what was missing."""
+        publisher = self.node.create_publisher(Empty, topic, 1)
+
+        def ready() -> bool:
+            return (all(self.levels.values()) and self.node.count_publishers(EVENTS_TOPIC) >= 1
+                    and all(self.node.count_subscribers(t) >= 2 for t in self.data)
+                    and publisher.get_subscription_count() >= starters)
+
+        problem = self.until(ready, timeout, "everything watched, and the Monitor, found before the start")
+        if problem is None:
+            publisher.publish(Empty())
+            self.note(f"the scenario starts (a message on {topic})")
+        return problem
 
     def lifecycle_state(self, component: str, timeout: float = 5.0) -> str:
         """`component`'s lifecycle state label, asked over ``/<component>/get_state``."""
