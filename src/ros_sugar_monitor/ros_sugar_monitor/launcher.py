@@ -231,10 +231,8 @@ class Launcher:
 
     @property
     def fallback_rate(self) -> float | None:
-        """Sugarcoat's rate (Hz) of every component's fallback checks; None: the components' own (50 Hz).
-
-        Recorded and validated; not applied yet: `BaseComponentConfig` has no such field (the fallback
-        tick is a constant of BaseComponent)."""
+        """Sugarcoat's rate (Hz) of every component's fallback checks; None: each component's own
+        ``config.fallback_rate``. Set, it is written into every component's config at start."""
         return self._fallback_rate
 
     @fallback_rate.setter
@@ -242,8 +240,6 @@ class Launcher:
         if isinstance(value, bool) or not isinstance(value, (int, float)) or not (math.isfinite(value) and value > 0):
             raise InvalidRecipe(f"Launcher.fallback_rate must be a rate in Hz > 0, got {value!r}")
         self._fallback_rate = float(value)
-        _log.warning("launcher: fallback_rate %.3g Hz recorded; components check their fallbacks at their own "
-                     "fixed rate for now", value)
 
     @property
     def components(self) -> list[BaseComponent]:
@@ -292,6 +288,9 @@ class Launcher:
             raise InvalidRecipe("Launcher.start: already started")
         if not self.components:
             raise InvalidRecipe("Launcher: no components to bring up (add_pkg(components=[...]) first)")
+        if self._fallback_rate is not None:
+            for component in self.components:
+                component.config = attrs.evolve(component.config, fallback_rate=self._fallback_rate)
         pairs = merge_events_actions(self._pairs)
         began = time.monotonic()
         if self.multiprocessing:

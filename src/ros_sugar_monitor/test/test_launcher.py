@@ -171,14 +171,21 @@ def _ppid(pid: int) -> int | None:
 
 
 def test_threaded_mode_brings_components_up_and_down() -> None:
-    """Threaded: each component on its own context in this process, ACTIVE after start(), FINALIZED after stop()."""
+    """Threaded: each component on its own context in this process, ACTIVE after start(), FINALIZED after stop();
+    launcher.fallback_rate sets every component's rate of fallback checks."""
     a, b = BaseComponent("thr_a"), BaseComponent("thr_b")
     launcher = Launcher()
     launcher.add_pkg(components=[a, b], components_to_activate_on_start=[a], activate_all_components_on_start=False)
+    launcher.fallback_rate = 4.0
+    with pytest.raises(ValueError, match="fallback_rate must be a rate in Hz > 0"):
+        launcher.fallback_rate = 0
     try:
         launcher.start()
         assert (a.lifecycle_state, b.lifecycle_state) == ("active", "unconfigured")
         assert a.context is not b.context
+        # Sugarcoat's fallback_rate reaches every component: its fallback checks run at 4 Hz
+        assert launcher.fallback_rate == 4.0 and a.config.fallback_rate == b.config.fallback_rate == 4.0
+        assert a._fallback_timer.timer_period_ns == 250_000_000
     finally:
         launcher.stop()
     assert a.lifecycle_state == "finalized"

@@ -67,7 +67,6 @@ from .status import HealthStatus, StatusSnapshot
 from .step_loop import StepLoop
 from .topic_cache import TopicCache
 
-_FALLBACK_TICK = 0.02  # seconds between checks of the fallback chain (cheap: a lock and a compare)
 MAX_KWARGS_JSON = 65536  # bytes of an execute_method request's kwargs_json
 LIFECYCLE_VERBS = ("start", "stop", "restart", "shutdown")
 _TRANSITION_CALLBACKS = ("configure", "cleanup", "shutdown", "activate", "deactivate", "error")
@@ -170,7 +169,7 @@ class BaseComponent(LifecycleNode):
         self.action_context = ActionContext(node=self, topics=self.topics, timeout=self.config.action_timeout)
         for action in self._fallbacks.actions():
             action.prepare(self.action_context)
-        self._fallback_timer = self.create_timer(_FALLBACK_TICK, self._fallback_tick)
+        self._fallback_timer = self.create_timer(1.0 / self.config.fallback_rate, self._fallback_tick)
         logger.info(f"component '{name}' ready")
 
     def destroy_node(self) -> None:

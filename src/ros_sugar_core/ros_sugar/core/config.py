@@ -73,6 +73,8 @@ class BaseComponentConfig:
     - ``heartbeat_timeout``: silence after which a watcher may call the component hung;
       must leave room for at least two heartbeats.
     - ``fallback_backoff``: spacing of fallback retries.
+    - ``fallback_rate``: how often the component checks whether a fallback is due (Sugarcoat's
+      ``fallback_rate``); cheap, so fast by default.
     - ``action_timeout``: the deadline of one fallback action, ``execute_method`` call or
       lifecycle transition requested over ROS (and how long a built-in waits for a service).
     - ``step_timeout``: a `_execution_step` running longer is reported as a component-level
@@ -83,6 +85,7 @@ class BaseComponentConfig:
     status_rate: float = attrs.field(default=5.0, validator=_positive)
     heartbeat_timeout: float = attrs.field(default=1.0, validator=_positive)
     fallback_backoff: Backoff = attrs.field(factory=Backoff, converter=_to_backoff)
+    fallback_rate: float = attrs.field(default=50.0, validator=_positive)
     action_timeout: float = attrs.field(default=5.0, validator=_positive)
     step_timeout: float = attrs.field(default=3.0, validator=_positive)
 
