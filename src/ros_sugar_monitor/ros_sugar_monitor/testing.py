@@ -7,13 +7,15 @@ the children inherit).
 
 from __future__ import annotations
 
+import os
+import signal
 from collections.abc import Iterator
 
 import pytest
 
-from .processes import ProcessSupervisor
+from .processes import ManagedProcess, ProcessSupervisor, group_members
 
-__all__ = ["processes"]
+__all__ = ["child_pids", "group_alive", "interrupt_and_expect_a_clean_exit", "processes"]
 
 
 @pytest.fixture
@@ -21,3 +23,34 @@ def processes() -> Iterator[ProcessSupervisor]:
     """Start child processes through this; after the test every one is stopped and reaped, its log removed."""
     with ProcessSupervisor() as supervisor:
         yield supervisor
+
+
+def child_pids(pid: int) -> list[int]:
+    """The pids whose parent is `pid` now (read from /proc)."""
+    children = []
+    for entry in os.scandir("/proc"):
+        if entry.name.isdigit():
+            try:
+                with open(f"/proc/{entry.name}/stat") as f:
+                    stat = f.read()
+            except OSError:
+                continue
+            if int(stat[stat.rfind(")") + 2:].split()[1]) == pid:
+                children.append(int(entry.name))
+    return children
+
+
+def group_alive(pgid: int) -> bool:
+    """Whether any process of group `pgid` still runs (zombies do not count)."""
+    return any(state not in ("Z", "X") for _, _, state in group_members(pgid))
+
+
+def interrupt_and_expect_a_clean_exit(proc: ManagedProcess, children: int) -> None:
+    """SIGINT to a process running a recipe with `children` child processes: exit 0, no traceback, and
+    nothing left running in any child's process group."""
+    kids = child_pids(proc.pid)
+    assert len(kids) == children, proc.output()
+    proc.send_signal(signal.SIGINT)
+    assert proc.wait(20.0) == 0, proc.output()
+    assert not any(group_alive(pid) for pid in kids), proc.output()
+    assert "Traceback" not in proc.output(), proc.output()

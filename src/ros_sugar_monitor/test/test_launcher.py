@@ -28,6 +28,7 @@ from ros_sugar.testing import Spinning, wait_for
 from ros_sugar_monitor import Launcher
 from ros_sugar_monitor.processes import ProcessSupervisor, group_members
 from ros_sugar_monitor.recipe_params import InvalidRecipe
+from ros_sugar_monitor.testing import group_alive, interrupt_and_expect_a_clean_exit
 
 _HERE = Path(__file__).resolve().parent
 FAST = Backoff(initial=0.2, factor=2.0, max_delay=1.0)
@@ -62,9 +63,6 @@ def _state(node: Node, name: str, timeout: float = 10.0) -> str:
     finally:
         node.destroy_client(client)
 
-
-def _alive(pid: int) -> bool:
-    return any(state not in ("Z", "X") for _, _, state in group_members(pid))
 
 
 @pytest.fixture
@@ -102,10 +100,10 @@ def test_multiprocess_bringup_respawn_request_and_stop(launcher: Launcher, probe
     pub.publish(String(data="nav_a"))
     wait_for(lambda: (p := launcher.process("nav_a")) is not None and p.pid != old.pid, 10.0, what="a new process")
     wait_for(lambda: _state(probe, "nav_a") == "active", 20.0, what="nav_a ACTIVE after the requested respawn")
-    assert not _alive(old.pid)
+    assert not group_alive(old.pid)
     pids = [p.pid for p in (launcher.process(n) for n in ("nav_a", "nav_b", "monitor")) if p is not None]
     launcher.stop()
-    assert len(pids) == 3 and not any(_alive(pid) for pid in pids)
+    assert len(pids) == 3 and not any(group_alive(pid) for pid in pids)
 
 
 def test_a_killed_component_is_respawned_then_given_up(launcher: Launcher, probe: Node,
@@ -153,21 +151,8 @@ def test_sigint_to_a_launcher_process_exits_0_and_leaves_no_process(processes: P
     wait_for(lambda: "component(s) up" in proc.output() or proc.poll() is not None, 30.0, what="the recipe up")
     assert proc.poll() is None, proc.output()
     assert _state(probe, "beacon") == "active" and _state(probe, "navigator") == "active"
-    children = [int(e.name) for e in os.scandir("/proc") if e.name.isdigit() and _ppid(int(e.name)) == proc.pid]
-    assert len(children) == 3, proc.output()
-    proc.send_signal(signal.SIGINT)
-    assert proc.wait(20.0) == 0, proc.output()
-    assert not any(_alive(pid) for pid in children), proc.output()
-    assert "Traceback" not in proc.output(), proc.output()
+    interrupt_and_expect_a_clean_exit(proc, children=3)
 
-
-def _ppid(pid: int) -> int | None:
-    try:
-        with open(f"/proc/{pid}/stat") as f:
-            stat = f.read()
-    except OSError:
-        return None
-    return int(stat[stat.rfind(")") + 2:].split()[1])
 
 
 def test_threaded_mode_brings_components_up_and_down() -> None:

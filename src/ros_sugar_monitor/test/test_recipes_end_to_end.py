@@ -29,7 +29,8 @@ from ros_sugar.core.config import Backoff, BaseComponentConfig
 from ros_sugar.testing import Recorder, Spinning, wait_for
 from ros_sugar_monitor import Launcher
 from ros_sugar_monitor.health import RestartPolicy
-from ros_sugar_monitor.processes import ProcessSupervisor, group_members
+from ros_sugar_monitor.processes import ProcessSupervisor
+from ros_sugar_monitor.testing import group_alive, interrupt_and_expect_a_clean_exit
 from ros_sugar_msgs.msg import EventTrace
 from ros_sugar_msgs.srv import ExecuteMethod
 
@@ -112,9 +113,6 @@ def probe(ros_context: Context) -> Iterator[Probe]:
 def _subscribed(pub: Any) -> bool:
     return bool(pub.get_subscription_count() > 0)
 
-
-def _alive(pid: int) -> bool:
-    return any(state not in ("Z", "X") for _, _, state in group_members(pid))
 
 
 def _recorded(probe: Probe, launcher: Launcher, tag: str) -> list[list[Any]]:
@@ -269,7 +267,7 @@ def test_kill_9_of_a_component_and_of_the_monitor_respawns_and_events_resume(rec
                  what="the navigator respawned")
         wait_for(lambda: probe.state("navigator") == "active", WAIT, what="the new navigator ACTIVE")
         second = launcher.process("navigator")
-        assert second is not None and not _alive(first.pid)
+        assert second is not None and not group_alive(first.pid)
         assert probe.call("navigator", "pid") == second.pid
         after = _reach(probe, 100.0, "a ping through the new navigator")
         _pings(probe, [after + i for i in range(5)])
@@ -355,21 +353,8 @@ def test_sigint_to_a_bringup_process_exits_0_and_leaves_no_process(recipe_env: P
     probe.wait_fired("low_battery", 2)
     assert all(t.success for t in probe.fired("low_battery")), probe.fired("low_battery")
     assert [a["level"] for a in e2e_recipe.alarms(str(recipe_env))] == [10.0]
-    children = [int(e.name) for e in os.scandir("/proc") if e.name.isdigit() and _ppid(int(e.name)) == proc.pid]
-    assert len(children) == 3, proc.output()
-    proc.send_signal(signal.SIGINT)
-    assert proc.wait(20.0) == 0, proc.output()
-    assert not any(_alive(pid) for pid in children), proc.output()
-    assert "Traceback" not in proc.output(), proc.output()
+    interrupt_and_expect_a_clean_exit(proc, children=3)
 
-
-def _ppid(pid: int) -> int | None:
-    try:
-        with open(f"/proc/{pid}/stat") as f:
-            stat = f.read()
-    except OSError:
-        return None
-    return int(stat[stat.rfind(")") + 2:].split()[1])
 
 
 def _percentiles(samples: list[float]) -> str:
