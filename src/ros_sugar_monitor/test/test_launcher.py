@@ -111,7 +111,7 @@ def test_a_killed_component_is_respawned_then_given_up(launcher: Launcher, probe
     """kill -9: respawned and ACTIVE again within the back-off; killed again past max_retries=1: given up, logged."""
     caplog.set_level(logging.INFO, logger="ros_sugar_monitor.launcher")
     launcher.add_pkg(components=[BaseComponent("victim"), BaseComponent("bystander")], multiprocessing=True)
-    launcher.on_process_fail(max_retries=1, backoff=FAST)
+    launcher.on_process_fail(max_retries=1, backoff=FAST, stable_after=120.0)  # the two crashes count as in a row
     launcher.start()
     first = launcher.process("victim")
     assert first is not None
