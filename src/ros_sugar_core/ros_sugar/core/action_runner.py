@@ -163,10 +163,6 @@ class ActionRunner:
         with self._lock:
             return len(self._queue)
 
-    @property
-    def closed(self) -> bool:
-        return self._closed
-
     def submit(self, fn: Callable[[], Any], *, label: str, timeout: float) -> Job:
         """Queue `fn()`; it gets `timeout` seconds once it starts (``math.inf``: no deadline, for work that
         cannot be abandoned half-way, such as a lifecycle transition). Raises `RunnerFull` instead of blocking."""

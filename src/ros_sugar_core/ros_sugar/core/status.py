@@ -54,7 +54,7 @@ class HealthStatus:
         self._listeners: list[Callable[[StatusSnapshot], None]] = []
 
     def subscribe(self, listener: Callable[[StatusSnapshot], None]) -> None:
-        """Call `listener(snapshot)` on every change."""
+        """Call `listener(snapshot)` on every change of level or sources (not of the message text alone)."""
         self._listeners.append(listener)
 
     @property
