@@ -75,21 +75,26 @@ class Probe:
         return self.fired(event, action)
 
     def _service(self, srv_type: Any, name: str, request: Any, timeout: float) -> Any:
-        """Call `name`; asked again (1 s attempts) while no live server answers (a respawned one matches late)."""
-        client = self._clients.get(name)
-        if client is None:
-            client = self._clients[name] = self.node.create_client(srv_type, name)
-        assert client.wait_for_service(timeout_sec=timeout), f"{name} not available"
+        """Call `name` until a live server answers or `timeout`: 2 s attempts, each on a client that the graph
+        shows matched; a client still unmatched after 2 s is made anew (a respawned server matches late, and
+        Fast DDS has been seen, once in ~1600 runs, never to match one client with a server that others reach)."""
         deadline = time.monotonic() + timeout
         while True:
-            future = client.call_async(request)
-            try:
-                wait_for(future.done, min(2.0, max(0.1, deadline - time.monotonic())), what=name)
-                return future.result()
-            except TimeoutError:
-                client.remove_pending_request(future)
-                if time.monotonic() >= deadline:
-                    raise
+            client = self._clients.get(name)
+            if client is None:
+                client = self._clients[name] = self.node.create_client(srv_type, name)
+            attempt = min(2.0, max(0.1, deadline - time.monotonic()))
+            if client.wait_for_service(timeout_sec=attempt):
+                future = client.call_async(request)
+                try:
+                    wait_for(future.done, min(2.0, max(0.1, deadline - time.monotonic())), what=name)
+                    return future.result()
+                except TimeoutError:
+                    client.remove_pending_request(future)
+            else:
+                self.node.destroy_client(self._clients.pop(name))
+            if time.monotonic() >= deadline:
+                raise TimeoutError(f"{name}: no answer in {timeout} s")
 
     def state(self, name: str, timeout: float = WAIT) -> str:
         return str(self._service(GetState, f"/{name}/get_state", GetState.Request(), timeout).current_state.label)
