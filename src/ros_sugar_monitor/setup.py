@@ -22,6 +22,7 @@ setup(
         "console_scripts": [
             "monitor = ros_sugar_monitor.executables.monitor:main",
             "component = ros_sugar_monitor.executables.component:main",
+            "sugar = ros_sugar_monitor.cli:main",
         ],
     },
 )

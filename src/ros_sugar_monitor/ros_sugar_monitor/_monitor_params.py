@@ -19,7 +19,7 @@ from ros_sugar.errors import InvalidConfig, SerializationError, SugarError
 
 from .health import RestartPolicy
 
-PARAMETERS = ("events", "actions", "allowed_functions", "components", "health_policy")
+PARAMETERS = ("events", "actions", "allowed_functions", "components", "health_policy", "record")
 _POLICY_FIELDS = tuple(a.name for a in attrs.fields(RestartPolicy))
 _BACKOFF_FIELDS = tuple(a.name for a in attrs.fields(Backoff))
 
@@ -77,6 +77,12 @@ def _policy(data: Any) -> RestartPolicy | None:
         raise SerializationError(f"health_policy: {exc}") from exc
 
 
+def _record(data: Any) -> str | None:
+    if data is not None and not isinstance(data, str):
+        raise SerializationError(f"record: expected a JSON string (the path of an .mcap file), got {type(data).__name__}")
+    return data
+
+
 def monitor_arguments(values: Mapping[str, Any]) -> dict[str, Any]:
     """Keyword arguments of `Monitor` from the parameter values (name -> string), checked."""
     try:
@@ -92,4 +98,5 @@ def monitor_arguments(values: Mapping[str, Any]) -> dict[str, Any]:
         "components": _components(_json(values, "components", {})),
         "allowed_functions": tuple(sorted(allowed)),
         "health_policy": _policy(_json(values, "health_policy", None)),
+        "record": _record(_json(values, "record", None)),
     }

@@ -34,6 +34,7 @@ process gets SIGINT, what is left after a deadline SIGTERM, then SIGKILL; everyt
 from __future__ import annotations
 
 import functools
+import json
 import logging
 import math
 import os
@@ -66,12 +67,14 @@ from ros_sugar.errors import SugarError
 
 from ._lifecycle_client import LifecycleClient
 from .health import RestartPolicy
+from .recording import record_path
 from .processes import ManagedProcess, ProcessSupervisor, Respawn, RespawnPolicy, resolve_executable
 from .recipe_params import (
     CHILD_ENV,
     MONITOR_NODE,
     InvalidRecipe,
     ProcessParams,
+    RecipeParams,
     check_components,
     guard_against_child_bringup,
     merge_events_actions,
@@ -146,10 +149,13 @@ class Launcher:
     and after a respawn (None: `DEFAULT_ACTIVATION_TIMEOUT`). `health_policy`: the Monitor's
     `RestartPolicy` for silent or failed components (None: its default); in threaded mode a
     process respawn is not possible, so the Monitor's restarts are lifecycle restarts only.
+    `record`: the path of an MCAP file the Monitor writes the events' topics and ``/sugar/events``
+    to (its ``record`` parameter; `ros_sugar_monitor.recording`), for ``sugar replay`` and Foxglove.
     """
 
     def __init__(self, namespace: str = "", config_file: str | None = None,
-                 activation_timeout: float | None = None, *, health_policy: RestartPolicy | None = None) -> None:
+                 activation_timeout: float | None = None, *, health_policy: RestartPolicy | None = None,
+                 record: str | os.PathLike[str] | None = None) -> None:
         if activation_timeout is not None and not (isinstance(activation_timeout, (int, float))
                                                    and math.isfinite(activation_timeout) and activation_timeout > 0):
             raise InvalidRecipe(f"Launcher: activation_timeout must be seconds > 0 or None, got {activation_timeout!r}")
@@ -158,6 +164,10 @@ class Launcher:
         if health_policy is not None and not isinstance(health_policy, RestartPolicy):
             raise InvalidRecipe(f"Launcher: health_policy must be a RestartPolicy or None, got {health_policy!r:.80}")
         self.health_policy = health_policy
+        try:
+            self.record = None if record is None else record_path(record, "Launcher")
+        except SugarError as exc:
+            raise InvalidRecipe(str(exc)) from exc
         self.namespace = namespace.strip("/")
         self.config_file = config_file
         self.activation_timeout = float(activation_timeout or DEFAULT_ACTIVATION_TIMEOUT)
@@ -242,6 +252,27 @@ class Launcher:
         self._fallback_rate = float(value)
 
     @property
+    def events_actions(self) -> list[tuple[Event, list[Action]]]:
+        """The recipe's events, each with its actions in order (a description: nothing runs)."""
+        return merge_events_actions(self._pairs)
+
+    def check(self) -> RecipeParams | None:
+        """Everything `start()` refuses, without starting anything (`InvalidRecipe`, or another
+        `SugarError` naming the entity); the parameters of every process in multi-process mode.
+        ``sugar check`` calls it too."""
+        if not self.components:
+            raise InvalidRecipe("Launcher: no components to bring up (add_pkg(components=[...]) first)")
+        if self.multiprocessing:
+            recipe = recipe_params(self.components, self.events_actions, health_policy=self.health_policy)
+            if self.record is None:
+                return recipe
+            monitor = attrs.evolve(recipe.monitor, params={**recipe.monitor.params, "record": json.dumps(
+                str(self.record))})
+            return attrs.evolve(recipe, monitor=monitor)
+        self._local_monitor()  # the Monitor's own refusals (no node is made)
+        return None
+
+    @property
     def components(self) -> list[BaseComponent]:
         return [c for p in self._packages for c in p.components]
 
@@ -286,15 +317,12 @@ class Launcher:
         guard_against_child_bringup()
         if self._started:
             raise InvalidRecipe("Launcher.start: already started")
-        if not self.components:
-            raise InvalidRecipe("Launcher: no components to bring up (add_pkg(components=[...]) first)")
         if self._fallback_rate is not None:
             for component in self.components:
                 component.config = attrs.evolve(component.config, fallback_rate=self._fallback_rate)
-        pairs = merge_events_actions(self._pairs)
+        recipe = self.check()  # refusals first
         began = time.monotonic()
-        if self.multiprocessing:
-            recipe = recipe_params(self.components, pairs, health_policy=self.health_policy)  # refusals first
+        if recipe is not None:
             self._started = True
             try:
                 self._start_processes(recipe)
@@ -531,17 +559,21 @@ class Launcher:
     def _start_local_monitor(self) -> None:
         """Threaded mode: the Monitor in this process, given the recipe's objects as they are (so local
         functions and lambdas work here) and the components' instances (their methods are called directly)."""
-        from .monitor import Monitor
-
-        policy = attrs.evolve(self.health_policy or RestartPolicy(), respawn=False)  # one process: no respawn
-        monitor = Monitor(MONITOR_NODE, events_actions=dict(merge_events_actions(self._pairs)),
-                          components={c.component_name: c.config.heartbeat_timeout for c in self.components},
-                          health_policy=policy,
-                          component_instances={c.component_name: c for c in self.components})
+        monitor = self._local_monitor()
         context = self._init_context()
         monitor.init_node(context=context)
         self._monitor_node = monitor
         self._spin(context, monitor, MONITOR_NODE)
+
+    def _local_monitor(self) -> Any:
+        """The threaded mode's Monitor, described (its node not made yet)."""
+        from .monitor import Monitor
+
+        policy = attrs.evolve(self.health_policy or RestartPolicy(), respawn=False)  # one process: no respawn
+        return Monitor(MONITOR_NODE, events_actions=dict(self.events_actions),
+                       components={c.component_name: c.config.heartbeat_timeout for c in self.components},
+                       health_policy=policy, component_instances={c.component_name: c for c in self.components},
+                       record=None if self.record is None else str(self.record))
 
     # --- shutdown --------------------------------------------------------------------------------------
     def stop(self) -> None:

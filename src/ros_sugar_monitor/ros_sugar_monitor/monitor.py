@@ -25,7 +25,7 @@ its callbacks are a few lines each and hand over to the engines.
   for the Monitor itself (``sugar/<monitor name>``: events, firings, actions, failures).
 
 Parameters (`from_parameters`, docs/parameters.md): ``events``, ``actions``,
-``allowed_functions``, ``components``, ``health_policy``, read once and declared read-only.
+``allowed_functions``, ``components``, ``health_policy``, ``record``, read once and declared read-only.
 """
 
 from __future__ import annotations
@@ -49,6 +49,7 @@ from ros_sugar.io.msg_json import to_json_value
 from ._monitor_params import PARAMETERS, monitor_arguments
 from ._routing import Route, route
 from .health import Health, HealthWatch, Restart, RestartKind, RestartPolicy, Verdict
+from .recording import Recorder, record_path
 
 __all__ = ["EVENTS_TOPIC", "RESPAWN_TOPIC", "Monitor"]
 
@@ -104,6 +105,8 @@ class Monitor(Node):
     ``component_instances`` (threaded mode): components in this process, by name; their
     methods are called directly. ``allowed_functions`` is the allowlist the parameters were
     loaded with (kept as the read-only parameter). ``action_timeout``: seconds each action has.
+    ``record``: the path of an MCAP file to write the messages of the events' topics and the
+    ``/sugar/events`` traces to (`ros_sugar_monitor.recording`), for ``sugar replay`` and Foxglove.
     """
 
     def __init__(
@@ -116,6 +119,7 @@ class Monitor(Node):
         health_policy: RestartPolicy | None = None,
         component_instances: Mapping[str, Any] | None = None,
         action_timeout: float = 5.0,
+        record: str | None = None,
     ) -> None:
         if not isinstance(node_name, str) or not node_name:
             raise InvalidConfig(f"monitor name must be a non-empty string, got {node_name!r}")
@@ -136,6 +140,8 @@ class Monitor(Node):
         if isinstance(action_timeout, bool) or not isinstance(action_timeout, (int, float)) or action_timeout <= 0:
             raise InvalidConfig(f"monitor '{node_name}': action_timeout must be seconds > 0, got {action_timeout!r}")
         self.action_timeout = float(action_timeout)
+        self.record = None if record is None else record_path(record, f"monitor '{node_name}'")
+        self._recorder: Recorder | None = None
         self._node_started = False
         self._parameter_values: dict[str, str] = {}
 
@@ -210,6 +216,10 @@ class Monitor(Node):
         for topic in self._dispatcher.topics.values():
             self.create_subscription(topic.msg_type, topic.name, self._on_message_of(topic.name),
                                      topic.qos_profile.to_profile())
+        if self.record is not None:
+            self._recorder = Recorder(self.record, {**{t.name: t.msg_type for t in self._dispatcher.topics.values()},
+                                                    EVENTS_TOPIC: EventTrace})
+            logger.info(f"monitor '{self.monitor_name}' records to {str(self.record)!r}")
         for name in self._components:
             self.create_subscription(ComponentStatus, f"{name}/status", self._on_status_of(name), 10)
         self.create_timer(DIAGNOSTICS_PERIOD, self._on_diagnostics_tick)
@@ -224,12 +234,16 @@ class Monitor(Node):
             self._alive = False
         self._runner.shutdown()
         self._restart_runner.shutdown()
+        if self._recorder is not None:
+            self._recorder.close()
         super().destroy_node()
 
     # --- events: callbacks hand over to the dispatcher -------------------------------------------------
     def _on_message_of(self, topic_name: str) -> Callable[[Any], None]:
         def on_message(msg: Any) -> None:
             now = time.monotonic()
+            if self._recorder is not None:
+                self._recorder.message(topic_name, msg, now)
             for firing in self._dispatcher.on_message(topic_name, msg, now):
                 self._fired(firing)
             self._event_wake.at(self._dispatcher.wake_at())
@@ -296,6 +310,8 @@ class Monitor(Node):
             if self._alive and self.context.ok():
                 trace.header.stamp = self.get_clock().now().to_msg()
                 self._trace_pub.publish(trace)
+                if self._recorder is not None:
+                    self._recorder.message(EVENTS_TOPIC, trace, time.monotonic())
 
     def _trigger_stamp(self, firing: Firing) -> Any:
         """The triggering message's header stamp, else when it was received (on the node's clock)."""

@@ -1,0 +1,114 @@
+"""The ``sugar`` command: ``check`` a recipe, ``replay`` a recording through it, watch ``status`` and ``events``.
+
+``main(argv)`` parses the arguments and hands over; the work is in `check`, `replay`, `live`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+from ros_sugar.errors import SugarError
+
+__all__ = ["main"]
+
+_TARGET_HELP = """\
+TARGET is a recipe file (recipe.py) or module (my_pkg.recipe), optionally :NAME. The recipe is
+imported as a module (never run as __main__, so a bringup() guarded under
+`if __name__ == "__main__":` does not run), and its Launcher is taken from, in order: :NAME (a
+Launcher, or a function taking no arguments that returns one or a tuple holding one); the one
+Launcher the module holds at module level; a function recipe() or build() taking no arguments.
+A recipe that calls bringup() at import is refused before it is imported."""
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="sugar", description="Check, replay and watch Sugar recipes.")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="{check,replay,status,events}")
+    check = sub.add_parser(
+        "check", help="check a recipe without starting anything", formatter_class=argparse.RawDescriptionHelpFormatter,
+        description="Print each event of the recipe with its topics, options and actions, then the findings: "
+                    "errors (exit 1) for what bringup would refuse and conditions that can never be true; "
+                    "warnings for conditions true on every message, self-triggering actions, opposite lifecycle "
+                    "actions, topics no component publishes, hold_for/keep_event_delay beyond data_timeout, "
+                    "and ANDs that are rarely knowable.\n\n" + _TARGET_HELP)
+    check.add_argument("target", metavar="TARGET")
+    check.add_argument("--json", action="store_true", help="machine-readable output")
+    replay = sub.add_parser(
+        "replay", help="run a recipe's events over an MCAP recording", formatter_class=argparse.RawDescriptionHelpFormatter,
+        description="Feed the recording's messages on the recipe's topics, in log-time order, through the "
+                    "Monitor's EventDispatcher on a simulated clock; print what would have fired, when, on which "
+                    "values, and which actions would have run; write the timeline as JSON and a PNG plot.\n\n"
+                    + _TARGET_HELP)
+    replay.add_argument("target", metavar="TARGET")
+    replay.add_argument("recording", help="an MCAP file (ROS 2, CDR): what rosbag2 or Launcher(record=...) writes")
+    replay.add_argument("--json", dest="json_out", metavar="FILE",
+                        help="timeline JSON file (default: RECORDING with .timeline.json)")
+    replay.add_argument("--png", metavar="FILE", help="plot file (default: RECORDING with .timeline.png)")
+    replay.add_argument("--no-plot", action="store_true", help="do not write the PNG")
+    replay.add_argument("--execute", action="store_true",
+                        help="run the recipe's plain functions (never built-ins or component methods)")
+    replay.add_argument("--quiet", action="store_true", help="print the summary only, not each firing")
+    status = sub.add_parser("status", help="a live table of every component (Ctrl-C to quit)")
+    status.add_argument("--interval", type=float, default=1.0, help="seconds between refreshes (default 1)")
+    sub.add_parser("events", help="a live tail of /sugar/events (Ctrl-C to quit)")
+    return parser
+
+
+def _replay(args: argparse.Namespace) -> int:
+    from .recipe_file import load_recipe
+    from .replay import entry_line, replay, write_json, write_png
+
+    loaded = load_recipe(args.target)
+    pairs = loaded.launcher.events_actions
+    recording = Path(args.recording)
+    print(f"sugar replay: {len(pairs)} event(s) of {args.target} over {recording}")
+    result = replay(pairs, recording, execute=args.execute,
+                    on_firing=None if args.quiet else (lambda e: print(entry_line(e), flush=True)))
+    for topic in result.missing_topics:
+        readers = [e.name for e, _ in pairs if topic in e.topics]
+        print(f"  note: the recording has no '{topic}': event(s) {', '.join(repr(r) for r in readers)} "
+              "see no data there (unknown, never true)")
+    firings = len(result.timeline) + result.dropped_firings
+    span = (result.end_ns - result.start_ns) / 1e9 if result.start_ns is not None and result.end_ns else 0.0
+    print(f"sugar replay: {firings} firing(s) over {span:.3f} s of recording; {result.messages} message(s) replayed "
+          f"in {result.seconds:.3f} s ({result.rate:,.0f} msg/s)")
+    json_path = Path(args.json_out) if args.json_out else recording.with_suffix(".timeline.json")
+    write_json(result, json_path)
+    print(f"  timeline: {json_path}")
+    if not args.no_plot:
+        png_path = Path(args.png) if args.png else recording.with_suffix(".timeline.png")
+        write_png(result, png_path)
+        print(f"  plot: {png_path}")
+    return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    ros_args: list[str] = []
+    if "--ros-args" in argv:
+        i = argv.index("--ros-args")
+        argv, ros_args = argv[:i], argv[i:]
+    args = _parser().parse_args(argv)
+    try:
+        if args.command == "check":
+            from .check import run
+
+            return run(args.target, as_json=args.json, out=sys.stdout)
+        if args.command == "replay":
+            return _replay(args)
+        from .live import run_events, run_status
+
+        if args.command == "status":
+            return run_status(args.interval, ros_args)
+        return run_events(ros_args)
+    except SugarError as exc:
+        print(f"sugar {args.command}: error: {exc}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

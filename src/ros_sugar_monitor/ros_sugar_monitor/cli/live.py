@@ -1,0 +1,170 @@
+"""``sugar status`` and ``sugar events``: live views of a running system, until Ctrl-C (exit 0).
+
+- `StatusView`: every component found, from its ``<name>/status`` heartbeat (``ComponentStatus``:
+  level, message, heartbeat age as seen here), the Monitor's ``/diagnostics`` (its verdict and
+  restarts of each component) and the component's ``get_state`` (lifecycle state), asked in the
+  background at each refresh. A component is any node publishing a ``ComponentStatus`` on
+  ``<name>/status``, or named in the Monitor's diagnostics. The table is redrawn every
+  ``interval`` seconds (in place on a terminal, appended otherwise).
+- `EventsView`: one readable line per ``EventTrace`` on ``/sugar/events``.
+
+Both are ordinary nodes on a single-threaded executor (`spin_node`): SIGINT or SIGTERM ends them
+cleanly.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+from datetime import datetime
+from typing import Any, TextIO
+
+from rclpy.context import Context
+from rclpy.node import Node
+
+from ..monitor import DIAGNOSTICS_TOPIC, EVENTS_TOPIC
+
+__all__ = ["EventsView", "StatusView", "trace_line"]
+
+_LEVELS = {0: "HEALTHY", 1: "ALGORITHM FAILURE", 2: "COMPONENT FAILURE", 3: "SYSTEM FAILURE", 4: "FAILURE"}
+_STATUS_TYPE = "ros_sugar_msgs/msg/ComponentStatus"
+
+
+def _cut(text: str, width: int) -> str:
+    return text if len(text) <= width else text[: width - 1] + "~"
+
+
+class StatusView(Node):
+    def __init__(self, context: Context, *, out: TextIO, interval: float = 1.0) -> None:
+        super().__init__(f"sugar_status_{time.monotonic_ns() % 10**9}", context=context, enable_rosout=False,
+                         start_parameter_services=False)
+        from diagnostic_msgs.msg import DiagnosticArray
+
+        self._out = out
+        self._tty = out.isatty()
+        self._heard: dict[str, tuple[float, Any]] = {}  # name -> (monotonic, ComponentStatus)
+        self._diag: dict[str, dict[str, str]] = {}  # name -> key values (+ "message")
+        self._state: dict[str, str] = {}
+        self._subscribed: set[str] = set()
+        self._clients: dict[str, Any] = {}
+        self._pending: dict[str, Any] = {}
+        self.create_subscription(DiagnosticArray, DIAGNOSTICS_TOPIC, self._on_diagnostics, 10)
+        self.create_timer(interval, self._refresh)
+        self._discover()
+
+    def _discover(self) -> None:
+        from ros_sugar_msgs.msg import ComponentStatus
+
+        for topic, types in self.get_topic_names_and_types():
+            if _STATUS_TYPE in types and topic.endswith("/status") and topic not in self._subscribed:
+                self._subscribed.add(topic)
+                name = topic[: -len("/status")].lstrip("/")
+                self.create_subscription(ComponentStatus, topic, lambda msg, n=name: self._on_status(n, msg), 10)
+
+    def _on_status(self, name: str, msg: Any) -> None:
+        self._heard[name] = (time.monotonic(), msg)
+
+    def _on_diagnostics(self, msg: Any) -> None:
+        for status in msg.status:
+            if not status.name.startswith("sugar/"):
+                continue
+            values = {kv.key: kv.value for kv in status.values}
+            if "health" in values:  # a component's status (the Monitor's own has none)
+                self._diag[status.hardware_id] = {**values, "message": status.message}
+
+    def _ask_state(self, name: str) -> None:
+        from lifecycle_msgs.srv import GetState
+
+        client = self._clients.get(name)
+        if client is None:
+            client = self._clients[name] = self.create_client(GetState, f"/{name}/get_state")
+        if name in self._pending and not self._pending[name].done():
+            return
+        if not client.service_is_ready():
+            self._state.setdefault(name, "?")
+            return
+        future = client.call_async(GetState.Request())
+        self._pending[name] = future
+        future.add_done_callback(lambda f, n=name: self._state.__setitem__(n, f.result().current_state.label)
+                                 if f.result() is not None else None)
+
+    def names(self) -> list[str]:
+        return sorted(set(self._heard) | set(self._diag))
+
+    def rows(self) -> list[list[str]]:
+        now = time.monotonic()
+        rows = []
+        for name in self.names():
+            heard = self._heard.get(name)
+            diag = self._diag.get(name, {})
+            level = _LEVELS.get(heard[1].status, str(heard[1].status)) if heard else diag.get("status_level", "-")
+            message = heard[1].msg if heard else ""
+            age = f"{now - heard[0]:.1f} s" if heard else (f"{float(diag['heartbeat_age_s']):.1f} s"
+                                                           if diag.get("heartbeat_age_s") else "never")
+            rows.append([name, self._state.get(name, "?"), level, diag.get("health", "-"), age,
+                         diag.get("restarts", "-"), message])
+        return rows
+
+    def table(self) -> str:
+        header = ["component", "lifecycle", "health", "monitor verdict", "heartbeat", "restarts", "message"]
+        rows = [[_cut(c, 40) for c in r] for r in self.rows()]
+        widths = [max(len(r[i]) for r in [header, *rows]) for i in range(len(header))]
+        lines = ["  ".join(c.ljust(w) for c, w in zip(r, widths)).rstrip() for r in [header, *rows]]
+        stamp = datetime.now().strftime("%H:%M:%S")
+        if not rows:
+            lines.append("(no component heard yet)")
+        return f"sugar status  {stamp}  ({len(rows)} component(s); Ctrl-C to quit)\n" + "\n".join(lines)
+
+    def _refresh(self) -> None:
+        self._discover()
+        for name in self.names():
+            self._ask_state(name)
+        text = self.table()
+        if self._tty:
+            self._out.write("\x1b[H\x1b[2J")
+        self._out.write(text + "\n\n")
+        self._out.flush()
+
+
+def trace_line(trace: Any) -> str:
+    """``12:00:01.250  low_battery  /battery_level.data=9.5  -> stop(navigator) ok  (1.8 ms)``."""
+    stamp = trace.header.stamp
+    when = datetime.fromtimestamp(stamp.sec + stamp.nanosec / 1e9).strftime("%H:%M:%S.%f")[:-3]
+    try:
+        values = json.loads(trace.values_json) if trace.values_json else {}
+    except ValueError:
+        values = {}
+    shown = ", ".join(f"{k}={json.dumps(v)}" for k, v in values.items())
+    verdict = "ok" if trace.success else "FAILED"
+    outcome = "" if trace.success else f": {trace.outcome}"
+    return (f"{when}  {trace.event_name}" + (f"  {shown}" if shown else "")
+            + f"  -> {trace.action_name} {verdict}{outcome}  ({trace.latency_s * 1e3:.1f} ms)")
+
+
+class EventsView(Node):
+    def __init__(self, context: Context, *, out: TextIO) -> None:
+        super().__init__(f"sugar_events_{time.monotonic_ns() % 10**9}", context=context, enable_rosout=False,
+                         start_parameter_services=False)
+        from ros_sugar_msgs.msg import EventTrace
+
+        self._out = out
+        self.create_subscription(EventTrace, EVENTS_TOPIC, self._on_trace, 100)
+        out.write(f"sugar events: tailing {EVENTS_TOPIC} (Ctrl-C to quit)\n")
+        out.flush()
+
+    def _on_trace(self, trace: Any) -> None:
+        self._out.write(trace_line(trace) + "\n")
+        self._out.flush()
+
+
+def run_status(interval: float, args: list[str]) -> int:
+    from .._spin import spin_node
+
+    return spin_node(lambda context: StatusView(context, out=sys.stdout, interval=interval), ["sugar", *args])
+
+
+def run_events(args: list[str]) -> int:
+    from .._spin import spin_node
+
+    return spin_node(lambda context: EventsView(context, out=sys.stdout), ["sugar", *args])

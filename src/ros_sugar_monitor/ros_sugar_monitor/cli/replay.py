@@ -1,0 +1,370 @@
+"""``sugar replay``: a recipe's events run over a recorded MCAP file, on a simulated clock.
+
+The recording's messages on the topics the recipe's events read are fed, in log-time order, to
+the same `EventDispatcher` the Monitor runs, with each message's log time as ``now`` (seconds
+since the recording's first such message). Wakes (``hold_for`` completing, ``keep_event_delay``
+ending, data going stale) run at their own times between messages, as live; after the last
+message the clock runs on to the end of the recording. So what fires, and when, is what the
+Monitor would have fired had it received the messages at those instants.
+
+Reading streams: an indexed file (what rosbag2 and `Recorder` write) is read chunk by chunk in
+log-time order (memory: the chunks that overlap in time); a file without an index (a recording
+cut short) is read in file order through a reorder window of `REORDER_WINDOW` messages, and a
+message later than that is an error. The plot's series keep at most `MAX_POINTS` points each
+(halved evenly when full) and the timeline at most `MAX_TIMELINE` firings (the rest counted), so
+memory stays bounded whatever the file's size.
+
+Actions are described, not run: with ``execute=True`` the recipe's plain functions (and
+coroutines) run, in order, with the firing's data; built-ins and component methods never do.
+"""
+
+from __future__ import annotations
+
+import heapq
+import io
+import json
+import math
+import struct
+import time
+from collections.abc import Callable, Iterator
+from pathlib import Path
+from typing import Any
+
+import attrs
+
+from ros_sugar.core.action import Action, ActionContext
+from ros_sugar.core.dispatch import EventDispatcher, Firing
+from ros_sugar.core.event import Event
+from ros_sugar.errors import SugarError
+from ros_sugar.io.fields import Kind, field_label
+from ros_sugar.io.msg_json import to_json_value
+from ros_sugar.io.topic import Topic
+
+from .._routing import route
+from .findings import action_text
+
+__all__ = ["MAX_POINTS", "MAX_TIMELINE", "REORDER_WINDOW", "RecordingError", "Replay", "TimelineEntry",
+           "UnexpectedMessageType", "replay"]
+
+REORDER_WINDOW = 100_000  # messages, for a recording without an index
+MAX_POINTS = 4096  # points kept per plotted field
+MAX_TIMELINE = 100_000  # firings kept in the timeline (the rest are counted)
+_NS = 1_000_000_000
+
+
+class RecordingError(SugarError, ValueError):
+    """A recording that cannot be replayed (not MCAP, not ROS 2 CDR, out of order beyond the window)."""
+
+
+class UnexpectedMessageType(RecordingError):
+    """The recording carries a topic the recipe reads with another message type than the recipe's."""
+
+
+@attrs.frozen
+class TimelineEntry:
+    """One firing: `t` seconds after the recording's first message (`log_time` ns), its values and actions."""
+
+    t: float
+    log_time: int
+    event: str
+    topic: str | None
+    values: dict[str, Any]
+    actions: list[str]
+    results: list[str] | None = None  # with execute: each action's outcome
+
+    def to_dict(self) -> dict[str, Any]:
+        data = attrs.asdict(self)
+        if self.results is None:
+            del data["results"]
+        return data
+
+
+class _Series:
+    """At most `limit` (t, value) points, evenly thinned: when full, every other point goes and the stride doubles."""
+
+    def __init__(self, limit: int = MAX_POINTS) -> None:
+        self.limit, self.stride, self.seen = limit, 1, 0
+        self.points: list[tuple[float, float]] = []
+
+    def add(self, t: float, value: float) -> None:
+        if self.seen % self.stride == 0:
+            self.points.append((t, value))
+            if len(self.points) >= self.limit:
+                self.points = self.points[::2]
+                self.stride *= 2
+        self.seen += 1
+
+
+@attrs.define
+class Replay:
+    """What a replay found: the timeline, the plotted series, counts and speed."""
+
+    recording: str
+    events: list[str]
+    timeline: list[TimelineEntry] = attrs.field(factory=list)
+    dropped_firings: int = 0
+    series: dict[str, _Series] = attrs.field(factory=dict)
+    messages: int = 0  # messages fed to the dispatcher
+    messages_in_file: int = 0  # on every topic, read or not
+    missing_topics: list[str] = attrs.field(factory=list)
+    start_ns: int | None = None
+    end_ns: int | None = None
+    seconds: float = 0.0  # wall time the replay took
+
+    @property
+    def rate(self) -> float:
+        """Messages fed per second of replay."""
+        return self.messages / self.seconds if self.seconds > 0 else math.inf
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"recording": self.recording, "events": self.events, "start_ns": self.start_ns, "end_ns": self.end_ns,
+                "messages": self.messages, "missing_topics": self.missing_topics,
+                "firings": len(self.timeline) + self.dropped_firings, "dropped_firings": self.dropped_firings,
+                "timeline": [e.to_dict() for e in self.timeline]}
+
+
+# --- reading -------------------------------------------------------------------------------------------
+def _open_reader(path: Path) -> tuple[Any, Any]:
+    from mcap.exceptions import McapError
+    from mcap.reader import SeekingReader
+
+    try:
+        stream = open(path, "rb")  # noqa: SIM115  (closed by the caller)
+    except OSError as exc:
+        raise RecordingError(f"recording {str(path)!r}: {exc.strerror}") from exc
+    try:
+        reader = SeekingReader(stream)
+    except (McapError, ValueError, EOFError) as exc:
+        stream.close()
+        raise RecordingError(f"recording {str(path)!r} is not an MCAP file ({exc})") from exc
+    return stream, reader
+
+
+def _summary(reader: Any, path: Path) -> Any:
+    from mcap.exceptions import McapError
+
+    try:
+        summary = reader.get_summary()
+    except (McapError, ValueError, EOFError):
+        return None  # no summary (a recording cut short): read linearly
+    return summary if summary is not None and summary.chunk_indexes else None
+
+
+def _linear(stream: Any, topics: list[str], path: Path) -> Iterator[tuple[Any, Any, Any]]:
+    """File order through a reorder window of REORDER_WINDOW messages (a recording without an index)."""
+    from mcap.exceptions import McapError
+    from mcap.reader import NonSeekingReader
+
+    stream.seek(0)
+    heap: list[tuple[int, int, tuple[Any, Any, Any]]] = []
+    last = -1
+    count = 0
+    try:
+        for item in NonSeekingReader(stream).iter_messages(topics=topics, log_time_order=False):
+            heapq.heappush(heap, (item[2].log_time, count, item))
+            count += 1
+            if len(heap) > REORDER_WINDOW:
+                t, _, out = heapq.heappop(heap)
+                if t < last:
+                    raise RecordingError(f"recording {str(path)!r} has no index and a message on "
+                                         f"'{out[1].topic}' is out of log-time order by more than "
+                                         f"{REORDER_WINDOW} messages")
+                last = t
+                yield out
+    except (McapError, EOFError, ValueError, struct.error):
+        pass  # the end of a file cut short: what was read is replayed
+    while heap:
+        yield heapq.heappop(heap)[2]
+
+
+def _check_channel(channel: Any, schema: Any, topic: Topic, readers: dict[str, list[str]], path: Path) -> None:
+    type_name = getattr(schema, "name", None) if schema is not None else None
+    if type_name != topic.type_name:
+        raise UnexpectedMessageType(
+            f"recording {path.name!r}: topic '{topic.name}' carries {type_name or 'messages without a schema'}, "
+            f"but the recipe reads it as {topic.type_name} (event(s) "
+            f"{', '.join(repr(e) for e in readers[topic.name])})")
+    if channel.message_encoding != "cdr":
+        raise RecordingError(f"recording {path.name!r}: topic '{topic.name}' is encoded as "
+                             f"{channel.message_encoding!r}, not ROS 2 'cdr'")
+
+
+# --- the replay ------------------------------------------------------------------------------------------
+def _plottable(value: Any) -> float | None:
+    if isinstance(value, bool):
+        return float(value)
+    if isinstance(value, (int, float)):
+        f = float(value)
+        return f if math.isfinite(f) else None
+    try:
+        import numpy
+
+        if isinstance(value, (numpy.integer, numpy.floating, numpy.bool_)):
+            return float(value)
+    except ImportError:  # pragma: no cover
+        pass
+    return None
+
+
+def _run_actions(firing: Firing, actions: list[Action]) -> list[str]:
+    results: list[str] = []
+    context = ActionContext(topics=firing.data)
+    for action in actions:
+        if action.kind != "function":
+            results.append(f"{action.label}: not run ({action.kind})")
+            continue
+        try:
+            value = route(firing.event, action, {}).run(context)
+            results.append(f"{action.label}: returned {value!r:.80}")
+        except Exception as exc:  # the outermost boundary of a user's function: report, go on
+            results.append(f"{action.label}: raised {type(exc).__name__}: {exc}")
+    return results
+
+
+def replay(pairs: list[tuple[Event, list[Action]]], recording: str | Path, *, execute: bool = False,
+           on_firing: Callable[[TimelineEntry], None] | None = None) -> Replay:
+    """Replay `recording` through the events of `pairs` (a Launcher's ``events_actions``); see the module doc."""
+    path = Path(recording)
+    dispatcher = EventDispatcher([e for e, _ in pairs])
+    actions = {e.id: acts for e, acts in pairs}
+    texts = {e.id: [action_text(a) for a in acts] for e, acts in pairs}
+    topics = dispatcher.topics
+    readers: dict[str, list[str]] = {}
+    for event, _ in pairs:
+        for name in event.topics:
+            readers.setdefault(name, []).append(event.name)
+    leaves = {}
+    for event, _ in pairs:
+        for leaf in event.condition.leaves():
+            if leaf.path and leaf.field.kind in (Kind.INT, Kind.FLOAT, Kind.BOOL) and leaf.topic is not None:
+                leaves[field_label(leaf.topic.name, leaf.path)] = leaf
+    result = Replay(str(path), [e.name for e, _ in pairs], series={label: _Series() for label in leaves})
+    by_topic: dict[str, list[tuple[str, Any]]] = {}
+    for label, leaf in leaves.items():
+        by_topic.setdefault(leaf.topic.name, []).append((label, leaf.path))  # type: ignore[union-attr]
+
+    from rclpy.serialization import deserialize_message
+
+    from ros_sugar.io.fields import safe_reader
+
+    readers_of = {name: [(label, safe_reader(p)) for label, p in items] for name, items in by_topic.items()}
+    stream, reader = _open_reader(path)
+    began = time.perf_counter()
+    try:
+        summary = _summary(reader, path)
+        checked: set[int] = set()
+        if summary is not None:
+            present = {c.topic for c in summary.channels.values()}
+            result.missing_topics = sorted(set(topics) - present)
+            for channel in summary.channels.values():
+                if channel.topic in topics:
+                    _check_channel(channel, summary.schemas.get(channel.schema_id), topics[channel.topic], readers,
+                                   path)
+                    checked.add(channel.id)
+            stats = summary.statistics
+            items: Iterator[Any] = reader.iter_messages(topics=list(topics), log_time_order=True)
+        else:
+            stats = None
+            items = _linear(stream, list(topics), path)
+        t0: int | None = None
+        last_ns = 0
+        seen_topics: set[str] = set()
+        classes = {name: t.msg_type for name, t in topics.items()}
+
+        def record(firings: list[Firing], at_ns: Callable[[float], int]) -> None:
+            for firing in firings:
+                entry = TimelineEntry(round(firing.now, 9), at_ns(firing.now), firing.event.name, firing.topic,
+                                      {k: to_json_value(v) for k, v in firing.values.items()}, texts[firing.event.id],
+                                      _run_actions(firing, actions[firing.event.id]) if execute else None)
+                if len(result.timeline) < MAX_TIMELINE:
+                    result.timeline.append(entry)
+                else:
+                    result.dropped_firings += 1
+                if on_firing is not None:
+                    on_firing(entry)
+
+        def at_ns(now: float) -> int:
+            assert t0 is not None
+            return t0 + round(now * _NS)
+
+        on_message = dispatcher.on_message
+        for schema, channel, message in items:
+            name = channel.topic
+            if channel.id not in checked:
+                _check_channel(channel, schema, topics[name], readers, path)
+                checked.add(channel.id)
+            log_time = message.log_time
+            if t0 is None:
+                t0 = log_time
+            now = (log_time - t0) / _NS
+            last_ns = log_time
+            msg = deserialize_message(message.data, classes[name])
+            seen_topics.add(name)
+            fired = on_message(name, msg, now)
+            if fired:
+                record(fired, at_ns)
+            plotted = readers_of.get(name)
+            if plotted:
+                for label, read in plotted:
+                    value = _plottable(read(msg))
+                    if value is not None:
+                        result.series[label].add(now, value)
+        result.messages = dispatcher.messages
+        if summary is None:
+            result.missing_topics = sorted(set(topics) - seen_topics)
+        end_ns = stats.message_end_time if stats is not None and stats.message_count else last_ns
+        if t0 is not None:
+            record(dispatcher.on_tick((max(end_ns, last_ns) - t0) / _NS), at_ns)
+            result.start_ns, result.end_ns = t0, max(end_ns, last_ns)
+        result.messages_in_file = stats.message_count if stats is not None else result.messages
+    finally:
+        stream.close()
+    result.seconds = time.perf_counter() - began
+    return result
+
+
+# --- outputs -------------------------------------------------------------------------------------------------
+def entry_line(entry: TimelineEntry) -> str:
+    values = ", ".join(f"{k}={json.dumps(v)}" for k, v in entry.values.items())
+    line = f"  {entry.t:10.3f} s  {entry.event}" + (f"  {values}" if values else "") + (
+        f"  (on {entry.topic})" if entry.topic else "  (wake)")
+    line += "".join(f"\n               -> {a}" for a in entry.actions)
+    if entry.results:
+        line += "".join(f"\n               = {r}" for r in entry.results)
+    return line
+
+
+def write_json(result: Replay, path: str | Path) -> None:
+    Path(path).write_text(json.dumps(result.to_dict(), indent=1) + "\n", encoding="utf-8")
+
+
+def write_png(result: Replay, path: str | Path) -> None:
+    """The fields the conditions read over time, one panel each, with every firing marked."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    labels = [k for k, s in result.series.items() if s.points] or ["(no field read)"]
+    fig, axes = plt.subplots(len(labels), 1, figsize=(10, 1.2 + 2.0 * len(labels)), sharex=True, squeeze=False)
+    names = sorted({e.event for e in result.timeline})
+    colours = {n: plt.get_cmap("tab10")(i % 10) for i, n in enumerate(names)}
+    for ax, label in zip(axes[:, 0], labels):
+        series = result.series.get(label)
+        if series is not None and series.points:
+            xs, ys = zip(*series.points)
+            ax.plot(xs, ys, lw=1.0, color="0.25", drawstyle="steps-post")
+        ax.set_ylabel(label, fontsize=8)
+        for entry in result.timeline:
+            ax.axvline(entry.t, color=colours[entry.event], lw=0.8, alpha=0.7)
+    for n in names:
+        axes[0, 0].plot([], [], color=colours[n], label=f"'{n}' fired")
+    if names:
+        axes[0, 0].legend(loc="upper right", fontsize=8)
+    axes[-1, 0].set_xlabel("seconds since the recording's first message")
+    fig.suptitle(f"sugar replay: {Path(result.recording).name}", fontsize=10)
+    fig.tight_layout()
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=90)
+    plt.close(fig)
+    Path(path).write_bytes(buf.getvalue())
