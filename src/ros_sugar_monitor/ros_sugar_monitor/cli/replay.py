@@ -134,7 +134,7 @@ def _open_reader(path: Path) -> tuple[Any, Any]:
         raise RecordingError(f"recording {str(path)!r}: {exc.strerror}") from exc
     try:
         reader = SeekingReader(stream)
-    except (McapError, ValueError, EOFError) as exc:
+    except (McapError, ValueError, EOFError, struct.error) as exc:
         stream.close()
         raise RecordingError(f"recording {str(path)!r} is not an MCAP file ({exc})") from exc
     return stream, reader
@@ -145,7 +145,7 @@ def _summary(reader: Any, path: Path) -> Any:
 
     try:
         summary = reader.get_summary()
-    except (McapError, ValueError, EOFError):
+    except (McapError, ValueError, EOFError, struct.error):
         return None  # no summary (a recording cut short): read linearly
     return summary if summary is not None and summary.chunk_indexes else None
 

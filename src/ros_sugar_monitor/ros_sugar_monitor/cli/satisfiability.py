@@ -10,7 +10,8 @@ leaf the same way as any other value of that region, so evaluating the condition
 combination of representatives is exact: a TRUE combination is a witness, none means never TRUE.
 
 - Integers have their IDL range (``uint8``: 0..255) and no value strictly between n and n+1;
-  the representatives of an open interval are its bounds' neighbours (c+1, c-1). Floats use the
+  the representatives of an open interval are its bounds' neighbours (c+1, c-1). A ROS string
+  holds no NUL, so the least string above s is s + chr(1). Floats use the
   neighbouring double, or float32 for ``float32`` fields; NaN is left aside (on NaN every order
   comparison is false: a condition "true on every message" is so for every number).
 - Leaves whose value a variable does not determine alone (``contains*`` on sequences and strings)
@@ -85,7 +86,8 @@ def _constants(leaf: Condition) -> tuple[Any, ...]:
 def _float_neighbours(field: FieldType, c: float) -> tuple[float, float]:
     if field.float32:
         f = numpy.float32(c)
-        return float(numpy.nextafter(f, numpy.float32(-numpy.inf))), float(numpy.nextafter(f, numpy.float32(numpy.inf)))
+        with numpy.errstate(over="ignore"):
+            return float(numpy.nextafter(f, numpy.float32(-numpy.inf))), float(numpy.nextafter(f, numpy.float32(numpy.inf)))
     return math.nextafter(c, -math.inf), math.nextafter(c, math.inf)
 
 
@@ -107,7 +109,7 @@ def _representatives(field: FieldType, constants: Iterable[Any]) -> list[Any]:
             points.update((c, *_float_neighbours(field, float(c))))
         return sorted(points)
     if kind is Kind.STRING:
-        points = {""} | consts | {c + "\x00" for c in consts}  # s + NUL: the least string above s
+        points = {""} | consts | {c + "\x01" for c in consts}  # the least string above s (no NUL in ROS strings)
         return sorted(points)
     if kind is Kind.BYTE:
         values = sorted(consts)
