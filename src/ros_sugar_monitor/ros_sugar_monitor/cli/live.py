@@ -41,14 +41,14 @@ class StatusView(Node):
                          start_parameter_services=False)
         from diagnostic_msgs.msg import DiagnosticArray
 
-        self._out = out
+        self._view_out = out
         self._tty = out.isatty()
         self._heard: dict[str, tuple[float, Any]] = {}  # name -> (monotonic, ComponentStatus)
         self._diag: dict[str, dict[str, str]] = {}  # name -> key values (+ "message")
         self._state: dict[str, str] = {}
         self._subscribed: set[str] = set()
-        self._clients: dict[str, Any] = {}
-        self._pending: dict[str, Any] = {}
+        self._state_clients: dict[str, Any] = {}
+        self._state_pending: dict[str, Any] = {}
         self.create_subscription(DiagnosticArray, DIAGNOSTICS_TOPIC, self._on_diagnostics, 10)
         self.create_timer(interval, self._refresh)
         self._discover()
@@ -76,16 +76,16 @@ class StatusView(Node):
     def _ask_state(self, name: str) -> None:
         from lifecycle_msgs.srv import GetState
 
-        client = self._clients.get(name)
+        client = self._state_clients.get(name)
         if client is None:
-            client = self._clients[name] = self.create_client(GetState, f"/{name}/get_state")
-        if name in self._pending and not self._pending[name].done():
+            client = self._state_clients[name] = self.create_client(GetState, f"/{name}/get_state")
+        if name in self._state_pending and not self._state_pending[name].done():
             return
         if not client.service_is_ready():
             self._state.setdefault(name, "?")
             return
         future = client.call_async(GetState.Request())
-        self._pending[name] = future
+        self._state_pending[name] = future
         future.add_done_callback(lambda f, n=name: self._state.__setitem__(n, f.result().current_state.label)
                                  if f.result() is not None else None)
 
@@ -122,9 +122,9 @@ class StatusView(Node):
             self._ask_state(name)
         text = self.table()
         if self._tty:
-            self._out.write("\x1b[H\x1b[2J")
-        self._out.write(text + "\n\n")
-        self._out.flush()
+            self._view_out.write("\x1b[H\x1b[2J")
+        self._view_out.write(text + "\n\n")
+        self._view_out.flush()
 
 
 def trace_line(trace: Any) -> str:
@@ -148,14 +148,14 @@ class EventsView(Node):
                          start_parameter_services=False)
         from ros_sugar_msgs.msg import EventTrace
 
-        self._out = out
+        self._view_out = out
         self.create_subscription(EventTrace, EVENTS_TOPIC, self._on_trace, 100)
         out.write(f"sugar events: tailing {EVENTS_TOPIC} (Ctrl-C to quit)\n")
         out.flush()
 
     def _on_trace(self, trace: Any) -> None:
-        self._out.write(trace_line(trace) + "\n")
-        self._out.flush()
+        self._view_out.write(trace_line(trace) + "\n")
+        self._view_out.flush()
 
 
 def run_status(interval: float, args: list[str]) -> int:
