@@ -79,7 +79,8 @@ def _policy(data: Any) -> RestartPolicy | None:
 
 def _record(data: Any) -> str | None:
     if data is not None and not isinstance(data, str):
-        raise SerializationError(f"record: expected a JSON string (the path of an .mcap file), got {type(data).__name__}")
+        raise SerializationError(f"record: expected a JSON string (the path of an .mcap file), "
+                                 f"got {type(data).__name__}")
     return data
 
 

@@ -67,7 +67,6 @@ from ros_sugar.errors import SugarError
 
 from ._lifecycle_client import LifecycleClient
 from .health import RestartPolicy
-from .recording import record_path
 from .processes import ManagedProcess, ProcessSupervisor, Respawn, RespawnPolicy, resolve_executable
 from .recipe_params import (
     CHILD_ENV,
@@ -83,6 +82,7 @@ from .recipe_params import (
     recipe_params,
     write_params_file,
 )
+from .recording import record_path
 
 __all__ = ["LaunchError", "Launcher"]
 

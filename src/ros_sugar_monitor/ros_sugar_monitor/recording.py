@@ -90,7 +90,7 @@ class McapSink:
 
         self._file: IO[bytes] | None = None
         if isinstance(output, (str, os.PathLike)):
-            self._file = open(output, "wb")  # noqa: SIM115  (closed in finish)
+            self._file = open(output, "wb")
             output = self._file
         self._writer = Writer(output, chunk_size=chunk_size, compression=CompressionType.ZSTD)
         self._writer.start(profile="ros2", library="sugar")
@@ -118,7 +118,7 @@ class McapSink:
                                  sequence=seq)
 
     def finish(self) -> None:
-        self._writer.finish()
+        self._writer.finish()  # type: ignore[no-untyped-call]
         if self._file is not None:
             self._file.close()
             self._file = None

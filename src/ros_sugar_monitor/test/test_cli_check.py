@@ -30,7 +30,7 @@ def _launcher(events_actions: dict[Event, object], *, outputs: list[Topic] | Non
               multiprocessing: bool = True, components: list[BaseComponent] | None = None) -> Launcher:
     launcher = Launcher()
     nav = BaseComponent("nav", outputs=outputs if outputs is not None else [LEVEL, OTHER])
-    launcher.add_pkg(components=components or [nav], events_actions=events_actions,  # type: ignore[arg-type]
+    launcher.add_pkg(components=components or [nav], events_actions=events_actions,
                      multiprocessing=multiprocessing)
     return launcher
 
@@ -209,7 +209,7 @@ def test_no_launcher_found_says_the_convention(tmp_path: Path) -> None:
 
 
 def test_the_command_prints_the_recipe_and_exits_1_on_an_error(tmp_path: Path) -> None:
-    """The installed `sugar check`: text with the event and its finding, exit 1; --json parses; a clean recipe exits 0."""
+    """The installed `sugar check`: the event and its finding, exit 1; --json parses; a clean recipe exits 0."""
     sugar = str(resolve_executable("ros_sugar_monitor", "sugar"))
     bad = _recipe(tmp_path, "(level.msg.data < 5.0) & (level.msg.data > 10.0)", name="bad_recipe")
     out = subprocess.run([sugar, "check", str(bad)], capture_output=True, text=True, timeout=60)

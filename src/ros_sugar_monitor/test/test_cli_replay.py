@@ -80,7 +80,7 @@ def test_a_recording_without_an_index_is_read_in_file_order_within_a_window(tmp_
     data = path.read_bytes()
     path.write_bytes(data[: len(data) // 3])  # summary, footer and a chunk or two gone
     result = replay([(event, [Action(note)])], path)
-    values = [v for _, _, v in _firings(result.timeline)]
+    values = [float(e.values["/other.data"]) for e in result.timeline]
     assert values[:3] == [1.0, 2.0, 3.0] and values == sorted(values) and 3 < len(values) < 39
 
 

@@ -36,7 +36,8 @@ def _parser() -> argparse.ArgumentParser:
     check.add_argument("target", metavar="TARGET")
     check.add_argument("--json", action="store_true", help="machine-readable output")
     replay = sub.add_parser(
-        "replay", help="run a recipe's events over an MCAP recording", formatter_class=argparse.RawDescriptionHelpFormatter,
+        "replay", help="run a recipe's events over an MCAP recording",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
         description="Feed the recording's messages on the recipe's topics, in log-time order, through the "
                     "Monitor's EventDispatcher on a simulated clock; print what would have fired, when, on which "
                     "values, and which actions would have run; write the timeline as JSON and a PNG plot.\n\n"

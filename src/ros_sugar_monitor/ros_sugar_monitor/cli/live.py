@@ -14,6 +14,7 @@ cleanly.
 
 from __future__ import annotations
 
+import functools
 import json
 import sys
 import time
@@ -60,7 +61,7 @@ class StatusView(Node):
             if _STATUS_TYPE in types and topic.endswith("/status") and topic not in self._subscribed:
                 self._subscribed.add(topic)
                 name = topic[: -len("/status")].lstrip("/")
-                self.create_subscription(ComponentStatus, topic, lambda msg, n=name: self._on_status(n, msg), 10)
+                self.create_subscription(ComponentStatus, topic, functools.partial(self._on_status, name), 10)
 
     def _on_status(self, name: str, msg: Any) -> None:
         self._heard[name] = (time.monotonic(), msg)
@@ -86,8 +87,12 @@ class StatusView(Node):
             return
         future = client.call_async(GetState.Request())
         self._state_pending[name] = future
-        future.add_done_callback(lambda f, n=name: self._state.__setitem__(n, f.result().current_state.label)
-                                 if f.result() is not None else None)
+        future.add_done_callback(functools.partial(self._on_state, name))
+
+    def _on_state(self, name: str, future: Any) -> None:
+        answer = future.result()
+        if answer is not None:
+            self._state[name] = str(answer.current_state.label)
 
     def names(self) -> list[str]:
         return sorted(set(self._heard) | set(self._diag))

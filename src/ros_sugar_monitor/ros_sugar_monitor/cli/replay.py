@@ -129,7 +129,7 @@ def _open_reader(path: Path) -> tuple[Any, Any]:
     from mcap.reader import SeekingReader
 
     try:
-        stream = open(path, "rb")  # noqa: SIM115  (closed by the caller)
+        stream = open(path, "rb")
     except OSError as exc:
         raise RecordingError(f"recording {str(path)!r}: {exc.strerror}") from exc
     try:

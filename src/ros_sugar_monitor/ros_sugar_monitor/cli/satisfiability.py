@@ -87,7 +87,8 @@ def _float_neighbours(field: FieldType, c: float) -> tuple[float, float]:
     if field.float32:
         f = numpy.float32(c)
         with numpy.errstate(over="ignore"):
-            return float(numpy.nextafter(f, numpy.float32(-numpy.inf))), float(numpy.nextafter(f, numpy.float32(numpy.inf)))
+            down, up = numpy.nextafter(f, numpy.float32(-numpy.inf)), numpy.nextafter(f, numpy.float32(numpy.inf))
+        return float(down), float(up)
     return math.nextafter(c, -math.inf), math.nextafter(c, math.inf)
 
 
@@ -99,7 +100,7 @@ def _representatives(field: FieldType, constants: Iterable[Any]) -> list[Any]:
         return [False, True]
     if kind is Kind.INT:
         lo, hi = field.int_range or (-(1 << 63), (1 << 63) - 1)
-        points = {lo, hi}
+        points: set[Any] = {lo, hi}
         for c in consts:
             points.update((c - 1, c, c + 1))
         return sorted(p for p in points if lo <= p <= hi)
@@ -195,7 +196,7 @@ def variables_of(conditions: Iterable[Condition]) -> dict[Any, list[Any]]:
     return domains
 
 
-def _search(conditions: list[Condition], want: Callable[[Assignment], bool]) -> Assignment | None | bool:
+def _search(conditions: list[Condition], want: Callable[[Assignment], bool]) -> Assignment | bool | None:
     """The first assignment for which `want` holds, False if there is none, None if too many to try."""
     domains = variables_of(conditions)
     keys = list(domains)
