@@ -172,5 +172,6 @@ launcher.add_pkg(components=[nav], multiprocessing=True,
     timeline = json.loads((tmp_path / "run.timeline.json").read_text())
     assert [(e["t"], e["values"]) for e in timeline["timeline"]] == [(0.1, {"/level.data": 4.0}),
                                                                     (0.4, {"/level.data": 2.0})]
+    assert timeline["summary"]["firings"] == 2 and timeline["summary"]["messages"] == 5
     assert (tmp_path / "run.timeline.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert calls.read_text().split() == ["4.0", "2.0"]

@@ -59,14 +59,26 @@ def _parser() -> argparse.ArgumentParser:
 
 def _replay(args: argparse.Namespace) -> int:
     from .recipe_file import load_recipe
-    from .replay import entry_line, replay, write_json, write_png
+    from .replay import Replay, TimelineEntry, TimelineFile, entry_line, replay, write_png
 
     loaded = load_recipe(args.target)
     pairs = loaded.launcher.events_actions
     recording = Path(args.recording)
+    json_path = Path(args.json_out) if args.json_out else recording.with_suffix(".timeline.json")
     print(f"sugar replay: {len(pairs)} event(s) of {args.target} over {recording}")
-    result = replay(pairs, recording, execute=args.execute,
-                    on_firing=None if args.quiet else (lambda e: print(entry_line(e), flush=True)))
+    timeline = TimelineFile(json_path)
+    result: Replay | None = None
+
+    def on_firing(entry: TimelineEntry) -> None:
+        timeline.add(entry)
+        if not args.quiet:
+            print(entry_line(entry), flush=True)
+
+    try:
+        result = replay(pairs, recording, execute=args.execute, on_firing=on_firing)
+    finally:
+        timeline.close(result)
+    assert result is not None
     for topic in result.missing_topics:
         readers = [e.name for e, _ in pairs if topic in e.topics]
         print(f"  note: the recording has no '{topic}': event(s) {', '.join(repr(r) for r in readers)} "
@@ -75,8 +87,6 @@ def _replay(args: argparse.Namespace) -> int:
     span = (result.end_ns - result.start_ns) / 1e9 if result.start_ns is not None and result.end_ns else 0.0
     print(f"sugar replay: {firings} firing(s) over {span:.3f} s of recording; {result.messages} message(s) replayed "
           f"in {result.seconds:.3f} s ({result.rate:,.0f} msg/s)")
-    json_path = Path(args.json_out) if args.json_out else recording.with_suffix(".timeline.json")
-    write_json(result, json_path)
     print(f"  timeline: {json_path}")
     if not args.no_plot:
         png_path = Path(args.png) if args.png else recording.with_suffix(".timeline.png")

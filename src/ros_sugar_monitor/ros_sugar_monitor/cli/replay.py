@@ -11,8 +11,9 @@ Reading streams: an indexed file (what rosbag2 and `Recorder` write) is read chu
 log-time order (memory: the chunks that overlap in time); a file without an index (a recording
 cut short) is read in file order through a reorder window of `REORDER_WINDOW` messages, and a
 message later than that is an error. The plot's series keep at most `MAX_POINTS` points each
-(halved evenly when full) and the timeline at most `MAX_TIMELINE` firings (the rest counted), so
-memory stays bounded whatever the file's size.
+(halved evenly when full) and `Replay.timeline` at most `MAX_TIMELINE` firings (every firing goes to
+the ``on_firing`` callback, which ``sugar replay`` streams into the timeline JSON file), so memory
+stays bounded whatever the file's size.
 
 Actions are described, not run: with ``execute=True`` the recipe's plain functions (and
 coroutines) run, in order, with the firing's data; built-ins and component methods never do.
@@ -42,13 +43,14 @@ from ros_sugar.io.topic import Topic
 
 from .._routing import route
 from .findings import action_text
+from .mcap_chunks import iter_chunk_messages
 
-__all__ = ["MAX_POINTS", "MAX_TIMELINE", "REORDER_WINDOW", "RecordingError", "Replay", "TimelineEntry",
+__all__ = ["MAX_POINTS", "MAX_TIMELINE", "REORDER_WINDOW", "RecordingError", "Replay", "TimelineEntry", "TimelineFile",
            "UnexpectedMessageType", "replay"]
 
 REORDER_WINDOW = 100_000  # messages, for a recording without an index
 MAX_POINTS = 4096  # points kept per plotted field
-MAX_TIMELINE = 100_000  # firings kept in the timeline (the rest are counted)
+MAX_TIMELINE = 10_000  # firings kept in `Replay.timeline` (all of them go to `on_firing`)
 _NS = 1_000_000_000
 
 
@@ -119,7 +121,7 @@ class Replay:
     def to_dict(self) -> dict[str, Any]:
         return {"recording": self.recording, "events": self.events, "start_ns": self.start_ns, "end_ns": self.end_ns,
                 "messages": self.messages, "missing_topics": self.missing_topics,
-                "firings": len(self.timeline) + self.dropped_firings, "dropped_firings": self.dropped_firings,
+                "firings": len(self.timeline) + self.dropped_firings, "seconds": self.seconds,
                 "timeline": [e.to_dict() for e in self.timeline]}
 
 
@@ -150,31 +152,34 @@ def _summary(reader: Any, path: Path) -> Any:
     return summary if summary is not None and summary.chunk_indexes else None
 
 
-def _linear(stream: Any, topics: list[str], path: Path) -> Iterator[tuple[Any, Any, Any]]:
-    """File order through a reorder window of REORDER_WINDOW messages (a recording without an index)."""
+def _linear(stream: Any, topics: list[str], path: Path, channels: dict[int, tuple[Any, Any]]
+            ) -> Iterator[tuple[int, int, int, bytes]]:
+    """File order through a reorder window of REORDER_WINDOW messages (a recording without an index);
+    each channel met is put into `channels` (id -> (channel, schema)) before its first message comes out."""
     from mcap.exceptions import McapError
     from mcap.reader import NonSeekingReader
 
     stream.seek(0)
-    heap: list[tuple[int, int, tuple[Any, Any, Any]]] = []
+    heap: list[tuple[int, int, int, bytes]] = []
     last = -1
     count = 0
     try:
-        for item in NonSeekingReader(stream).iter_messages(topics=topics, log_time_order=False):
-            heapq.heappush(heap, (item[2].log_time, count, item))
+        for schema, channel, message in NonSeekingReader(stream).iter_messages(topics=topics, log_time_order=False):
+            channels.setdefault(channel.id, (channel, schema))
+            heapq.heappush(heap, (message.log_time, count, channel.id, message.data))
             count += 1
             if len(heap) > REORDER_WINDOW:
-                t, _, out = heapq.heappop(heap)
-                if t < last:
+                out = heapq.heappop(heap)
+                if out[0] < last:
                     raise RecordingError(f"recording {str(path)!r} has no index and a message on "
-                                         f"'{out[1].topic}' is out of log-time order by more than "
+                                         f"'{channels[out[2]][0].topic}' is out of log-time order by more than "
                                          f"{REORDER_WINDOW} messages")
-                last = t
+                last = out[0]
                 yield out
     except (McapError, EOFError, ValueError, struct.error):
         pass  # the end of a file cut short: what was read is replayed
     while heap:
-        yield heapq.heappop(heap)[2]
+        yield heapq.heappop(heap)
 
 
 def _check_channel(channel: Any, schema: Any, topic: Topic, readers: dict[str, list[str]], path: Path) -> None:
@@ -252,20 +257,19 @@ def replay(pairs: list[tuple[Event, list[Action]]], recording: str | Path, *, ex
     began = time.perf_counter()
     try:
         summary = _summary(reader, path)
-        checked: set[int] = set()
+        channels: dict[int, tuple[Any, Any]] = {}  # id -> (channel, schema), of the recipe's topics
         if summary is not None:
             present = {c.topic for c in summary.channels.values()}
             result.missing_topics = sorted(set(topics) - present)
             for channel in summary.channels.values():
                 if channel.topic in topics:
-                    _check_channel(channel, summary.schemas.get(channel.schema_id), topics[channel.topic], readers,
-                                   path)
-                    checked.add(channel.id)
+                    channels[channel.id] = (channel, summary.schemas.get(channel.schema_id))
+                    _check_channel(*channels[channel.id], topics[channel.topic], readers, path)  # before any replay
             stats = summary.statistics
-            items: Iterator[Any] = reader.iter_messages(topics=list(topics), log_time_order=True)
+            items: Iterator[tuple[int, int, int, bytes]] = iter_chunk_messages(stream, summary, list(channels))
         else:
             stats = None
-            items = _linear(stream, list(topics), path)
+            items = _linear(stream, list(topics), path, channels)
         t0: int | None = None
         last_ns = 0
         seen_topics: set[str] = set()
@@ -288,18 +292,20 @@ def replay(pairs: list[tuple[Event, list[Action]]], recording: str | Path, *, ex
             return t0 + round(now * _NS)
 
         on_message = dispatcher.on_message
-        for schema, channel, message in items:
-            name = channel.topic
-            if channel.id not in checked:
-                _check_channel(channel, schema, topics[name], readers, path)
-                checked.add(channel.id)
-            log_time = message.log_time
+        names: dict[int, tuple[str, type]] = {}
+        for log_time, _, channel_id, data in items:
+            known = names.get(channel_id)
+            if known is None:
+                channel, schema = channels[channel_id]
+                _check_channel(channel, schema, topics[channel.topic], readers, path)
+                known = names[channel_id] = (channel.topic, classes[channel.topic])
+                seen_topics.add(channel.topic)
+            name, cls = known
             if t0 is None:
                 t0 = log_time
             now = (log_time - t0) / _NS
             last_ns = log_time
-            msg = deserialize_message(message.data, classes[name])
-            seen_topics.add(name)
+            msg = deserialize_message(data, cls)
             fired = on_message(name, msg, now)
             if fired:
                 record(fired, at_ns)
@@ -334,8 +340,23 @@ def entry_line(entry: TimelineEntry) -> str:
     return line
 
 
-def write_json(result: Replay, path: str | Path) -> None:
-    Path(path).write_text(json.dumps(result.to_dict(), indent=1) + "\n", encoding="utf-8")
+class TimelineFile:
+    """The timeline JSON file, written as firings come (``{"timeline": [...], "summary": {...}}``)."""
+
+    def __init__(self, path: str | Path) -> None:
+        self.path = Path(path)
+        self._file = open(self.path, "w", encoding="utf-8")  # noqa: SIM115  (closed in close)
+        self._file.write('{"timeline": [')
+        self._first = True
+
+    def add(self, entry: TimelineEntry) -> None:
+        self._file.write(("\n " if self._first else ",\n ") + json.dumps(entry.to_dict()))
+        self._first = False
+
+    def close(self, result: Replay | None) -> None:
+        summary = {k: v for k, v in result.to_dict().items() if k != "timeline"} if result is not None else None
+        self._file.write(f"\n], \"summary\": {json.dumps(summary)}}}\n")
+        self._file.close()
 
 
 def write_png(result: Replay, path: str | Path) -> None:
