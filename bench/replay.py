@@ -103,8 +103,9 @@ def run() -> list[dict[str, Any]]:
         fed = result.messages
         rate = read / result.seconds  # every message of the file passes the reader; `fed` of them are dispatched
         base = read / read_s
-        rows.append({"section": "replay", "figure": f"replay: file messages/s ({read} small messages, {fed} dispatched, "
-                     f"{len(result.timeline) + result.dropped_firings} firings)", "value": rate, "baseline": base, "unit": "msg/s",
+        firings = len(result.timeline) + result.dropped_firings
+        rows.append({"section": "replay", "figure": f"replay: file messages/s ({read} small messages, {fed} "
+                     f"dispatched, {firings} firings)", "value": rate, "baseline": base, "unit": "msg/s",
                      "ratio": rate / base, "target": f">= {TARGET_RATE:,.0f} msg/s", "met": rate >= TARGET_RATE})
         library = read / _library_read(path)
         rows.append({"section": "replay", "figure": "replay's MCAP reader vs the mcap package's, ordered, msg/s",

@@ -36,7 +36,7 @@ def _decompress(compression: str, data: bytes, size: int) -> bytes:
 
         return zstandard.ZstdDecompressor().decompress(data, max_output_size=size)
     if compression == "lz4":
-        import lz4.frame
+        import lz4.frame  # type: ignore[import-untyped]
 
         return bytes(lz4.frame.decompress(data))
     raise ValueError(f"chunk compression {compression!r} is not one MCAP defines (zstd, lz4, none)")

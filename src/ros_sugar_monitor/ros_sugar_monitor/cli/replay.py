@@ -345,7 +345,7 @@ class TimelineFile:
 
     def __init__(self, path: str | Path) -> None:
         self.path = Path(path)
-        self._file = open(self.path, "w", encoding="utf-8")  # noqa: SIM115  (closed in close)
+        self._file = open(self.path, "w", encoding="utf-8")
         self._file.write('{"timeline": [')
         self._first = True
 
