@@ -175,3 +175,27 @@ launcher.add_pkg(components=[nav], multiprocessing=True,
     assert timeline["summary"]["firings"] == 2 and timeline["summary"]["messages"] == 5
     assert (tmp_path / "run.timeline.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert calls.read_text().split() == ["4.0", "2.0"]
+
+
+def test_a_record_path_that_cannot_be_written_is_refused(tmp_path: Path) -> None:
+    """Launcher(record=) and the Monitor's record parameter: a missing directory, a directory, a non-string are
+    refused naming it, and nothing is written; a good path reaches the Monitor's parameters."""
+    from ros_sugar.core.base_component import BaseComponent
+    from ros_sugar.errors import InvalidConfig, SerializationError
+    from ros_sugar_monitor import Launcher, Monitor
+    from ros_sugar_monitor._monitor_params import monitor_arguments
+    from ros_sugar_monitor.recipe_params import InvalidRecipe
+
+    with pytest.raises(InvalidRecipe, match=r"Launcher: record .*: directory '.*missing' does not exist"):
+        Launcher(record=tmp_path / "missing" / "run.mcap")
+    with pytest.raises(InvalidConfig, match="monitor 'm': record .* is a directory"):
+        Monitor("m", record=str(tmp_path))
+    with pytest.raises(SerializationError, match="record: expected a JSON string"):
+        monitor_arguments({"record": "5"})
+    assert list(tmp_path.iterdir()) == []
+    launcher = Launcher(record=tmp_path / "run.mcap")
+    launcher.add_pkg(components=[BaseComponent("nav")], multiprocessing=True)
+    recipe = launcher.check()
+    assert recipe is not None and json.loads(recipe.monitor.params["record"]) == str(tmp_path / "run.mcap")
+    assert monitor_arguments(recipe.monitor.params)["record"] == str(tmp_path / "run.mcap")
+    assert list(tmp_path.iterdir()) == []  # checking writes nothing

@@ -97,7 +97,7 @@ def _import(target: str) -> ModuleType:
         raise
 
 
-def _as_launcher(value: Any, what: str) -> Launcher | None:
+def _as_launcher(value: Any) -> Launcher | None:
     if isinstance(value, Launcher):
         return value
     if isinstance(value, (tuple, list)):
@@ -111,7 +111,7 @@ def _call(fn: Any, what: str) -> Launcher:
         inspect.signature(fn).bind()
     except TypeError as exc:
         raise RecipeLoadError(f"{what} needs arguments ({exc}); {CONVENTION}") from exc
-    launcher = _as_launcher(fn(), what)
+    launcher = _as_launcher(fn())
     if launcher is None:
         raise RecipeLoadError(f"{what} did not return a Launcher (nor a tuple holding one)")
     return launcher
@@ -122,7 +122,7 @@ def _find(module: ModuleType, name: str | None, source: str) -> tuple[Launcher, 
         if not hasattr(module, name):
             raise RecipeLoadError(f"recipe {source!r} has no attribute {name!r}")
         value = getattr(module, name)
-        launcher = _as_launcher(value, name)
+        launcher = _as_launcher(value)
         if launcher is not None:
             return launcher, name
         if callable(value):
