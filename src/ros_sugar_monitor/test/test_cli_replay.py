@@ -188,7 +188,7 @@ def test_a_record_path_that_cannot_be_written_is_refused(tmp_path: Path) -> None
 
     with pytest.raises(InvalidRecipe, match=r"Launcher: record .*: directory '.*missing' does not exist"):
         Launcher(record=tmp_path / "missing" / "run.mcap")
-    with pytest.raises(InvalidConfig, match="monitor 'm': record .* is a directory"):
+    with pytest.raises(InvalidConfig, match=r"monitor 'm': record .* is a directory"):
         Monitor("m", record=str(tmp_path))
     with pytest.raises(SerializationError, match="record: expected a JSON string"):
         monitor_arguments({"record": "5"})
