@@ -7,6 +7,11 @@ and to that same constructor, which JSON loading calls. A built-in runs with an
 `shutdown`) drive the lifecycle itself, whatever methods a component's class defines: a
 component in the same process and context through ``drive_lifecycle``, any other through its
 standard ``lifecycle_msgs`` services; `update_parameter` likewise uses ``<name>/set_parameters``.
+
+Process-level actions (`respawn`, `shutdown_all`) are requests to the `Launcher` (the seed's
+InternalEvent): a ``std_msgs/String`` on `RESPAWN_TOPIC` (a component's name) or `SHUTDOWN_TOPIC`
+(the reason), reliable, depth 10. One succeeds when it was published to a listening Launcher, and
+fails, saying so, when nothing listens there.
 """
 
 from __future__ import annotations
@@ -19,7 +24,7 @@ from typing import Any
 
 from .core.action import Action, ActionContext, Builtin
 from .core.condition_builder import MsgConditionBuilder
-from .errors import InvalidAction, ServiceTimeout, UnknownServiceType
+from .errors import InvalidAction, InvalidState, ServiceTimeout, UnknownServiceType
 from .io.fields import Kind
 from .io.msg_json import dict_to_message, message_to_dict
 from .io.msg_types import import_srv_type, is_service_class
@@ -350,6 +355,70 @@ def broadcast_status(*, component: Any) -> Action:
     return Action.builtin_action(BUILTINS["broadcast_status"], component=component)
 
 
+# --- process-level requests to the Launcher ----------------------------------------------------------
+RESPAWN_TOPIC = "/sugar/respawn"
+SHUTDOWN_TOPIC = "/sugar/shutdown"
+_REQUEST_DEPTH = 10
+
+
+def request_publisher(context: ActionContext, topic_name: str) -> Any:
+    """The context's publisher of requests on `topic_name`, made once: make it early, so that the Launcher
+    has matched it before the first request."""
+    key = ("publisher", topic_name)
+    if key not in context.resources:
+        from std_msgs.msg import String
+
+        context.resources[key] = context.node.create_publisher(String, topic_name, _REQUEST_DEPTH)
+    return context.resources[key]
+
+
+def request_launcher(context: ActionContext, topic_name: str, text: str) -> bool:
+    """Publish `text` to the Launcher on `topic_name` (`RESPAWN_TOPIC`, `SHUTDOWN_TOPIC`); True once sent
+    to a listener, InvalidState when nothing listens there."""
+    from std_msgs.msg import String
+
+    if context.node is None:
+        raise InvalidAction(f"a request on '{topic_name}' needs a node in the action context")
+    publisher = request_publisher(context, topic_name)
+    if publisher.get_subscription_count() == 0:
+        raise InvalidState(f"nothing listens on '{topic_name}': a process-level action needs the recipe "
+                           "started by a Launcher")
+    publisher.publish(String(data=text))
+    return True
+
+
+def _prepare_request(topic_name: str) -> Callable[..., None]:
+    def prepare(context: ActionContext, **_kwargs: Any) -> None:
+        if context.node is not None:
+            request_publisher(context, topic_name)
+
+    return prepare
+
+
+def _respawn(context: ActionContext, *, component: Any) -> bool:
+    return request_launcher(context, RESPAWN_TOPIC, _component_name(component))
+
+
+def respawn(*, component: Any) -> Action:
+    """Ask the Launcher to restart `component`'s process (multi-process mode; in one process, a lifecycle
+    restart), then bring it back to ACTIVE."""
+    return Action.builtin_action(BUILTINS["respawn"], component=_component_name(component))
+
+
+def _shutdown_all(context: ActionContext, *, reason: str) -> bool:
+    return request_launcher(context, SHUTDOWN_TOPIC, reason)
+
+
+def shutdown_all(*, reason: str = "a shutdown_all action") -> Action:
+    """Ask the Launcher to shut everything down, as on SIGINT: `bringup()` returns, `Launcher.wait()` too."""
+    if not isinstance(reason, str):
+        raise InvalidAction(f"shutdown_all: reason must be a str, got {reason!r}")
+    problem = text_error(reason)
+    if problem is not None:
+        raise InvalidAction(f"shutdown_all: reason cannot be sent: {problem}")
+    return Action.builtin_action(BUILTINS["shutdown_all"], reason=reason)
+
+
 # --- the static table: name -> run, its validating constructor (used by JSON loading), prepare ------------
 BUILTINS: Mapping[str, Builtin] = MappingProxyType({b.name: b for b in (
     Builtin("log", _log, log),
@@ -361,7 +430,10 @@ BUILTINS: Mapping[str, Builtin] = MappingProxyType({b.name: b for b in (
     Builtin("update_parameter", _update_parameter, update_parameter),
     Builtin("send_srv_request", _send_srv, send_srv_request, _prepare_srv),
     Builtin("broadcast_status", _broadcast, broadcast_status),
+    Builtin("respawn", _respawn, respawn, _prepare_request(RESPAWN_TOPIC)),
+    Builtin("shutdown_all", _shutdown_all, shutdown_all, _prepare_request(SHUTDOWN_TOPIC)),
 )})
 
-__all__ = ["BUILTINS", "broadcast_status", "call_service", "log", "publish_message", "restart", "send_srv_request",
-           "service_client", "shutdown", "start", "stop", "update_parameter"]
+__all__ = ["BUILTINS", "RESPAWN_TOPIC", "SHUTDOWN_TOPIC", "broadcast_status", "call_service", "log", "publish_message",
+           "request_launcher", "request_publisher", "respawn", "restart", "send_srv_request", "service_client",
+           "shutdown", "shutdown_all", "start", "stop", "update_parameter"]

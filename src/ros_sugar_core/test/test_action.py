@@ -16,7 +16,7 @@ from std_msgs.msg import String as RosString
 from ros_sugar import actions
 from ros_sugar.core import Action, ActionContext, ComponentFallbacks, Fallback
 from ros_sugar.core.action import MissingActionArgument
-from ros_sugar.errors import InvalidAction, SerializationError
+from ros_sugar.errors import InvalidAction, SerializationError, SugarError
 from ros_sugar.io import Topic
 from ros_sugar.io.supported_types import Float32, Odometry, String
 
@@ -205,7 +205,8 @@ def test_builtin_actions_round_trip_by_name() -> None:
                    actions.publish_message(topic=battery, msg=RosFloat32(data=3.0)),
                    actions.stop(component="navigator"),
                    actions.update_parameter(component="navigator", param_name="speed", new_value=0.5),
-                   actions.send_srv_request(srv_name="/reset", srv_type="std_srvs/srv/Trigger")):
+                   actions.send_srv_request(srv_name="/reset", srv_type="std_srvs/srv/Trigger"),
+                   actions.respawn(component="navigator"), actions.shutdown_all(reason="mission over")):
         restored = Action.from_json(action.to_json())
         assert restored.kind == "builtin" and restored.name == action.name
         assert restored.to_dict() == action.to_dict()
@@ -362,7 +363,8 @@ def test_builtins_are_a_static_table_kept_with_the_builtins() -> None:
     import ros_sugar.core.action as action_module
 
     assert set(actions.BUILTINS) == {"log", "publish_message", "start", "stop", "restart", "shutdown",
-                                     "update_parameter", "send_srv_request", "broadcast_status"}
+                                     "update_parameter", "send_srv_request", "broadcast_status", "respawn",
+                                     "shutdown_all"}
     assert actions.BUILTINS["log"].build is actions.log
     with pytest.raises(TypeError):
         actions.BUILTINS["evil"] = actions.BUILTINS["log"]  # type: ignore[index]
@@ -373,3 +375,23 @@ def test_shutdown_builtin_round_trips() -> None:
     """actions.shutdown serializes by name and loads back equal."""
     action = actions.shutdown(component="navigator")
     assert Action.from_json(action.to_json()).to_dict() == action.to_dict()
+
+
+def test_process_level_actions_refuse_bad_arguments_when_built_and_when_loaded() -> None:
+    """respawn needs a ROS node name, shutdown_all a sendable str: refused at construction and at JSON load."""
+    with pytest.raises(InvalidAction, match="is not a ROS node name"):
+        actions.respawn(component="bad name")
+    with pytest.raises(InvalidAction, match="reason must be a str"):
+        actions.shutdown_all(reason=3)  # type: ignore[arg-type]
+    with pytest.raises(InvalidAction, match="lone surrogate"):
+        actions.shutdown_all(reason="\ud800")
+    good = actions.respawn(component="navigator").to_dict()
+    good["kwargs"]["component"] = "9lives"
+    with pytest.raises(SugarError, match="is not a ROS node name"):
+        Action.from_dict(good)
+
+
+def test_a_process_level_action_without_a_launcher_fails_saying_so() -> None:
+    """No node in the context: InvalidAction; the request is never silently dropped."""
+    with pytest.raises(InvalidAction, match="needs a node"):
+        actions.shutdown_all().execute()

@@ -14,16 +14,27 @@ log lines echoed as ``[name] line``. Each component is brought to ACTIVE through
 the `RespawnPolicy` back-off, up to ``on_process_fail(max_retries)`` crashes in a row, then
 configured and activated again; one that crashes more often is given up (logged). The Monitor
 process is supervised the same way (no lifecycle). A ``std_msgs/String`` with a component's name on
-``/sugar/respawn`` (the Monitor's request for a hung component) restarts that process at once.
+``/sugar/respawn`` (the Monitor's request for a hung component, or the ``respawn`` action) restarts
+that process at once.
 A component class must be importable by its process: a class of a module (``pkg.mod:Class``), or
 one defined in the recipe file itself, which the process then imports *by path* (the file's
 directory on its ``PYTHONPATH``); such a recipe must guard its bring-up under
 ``if __name__ == "__main__":``, and one that does not is refused before anything starts.
 
 Threaded mode: each component on a Context and single-threaded executor thread of its own in this
-process, brought up with `BaseComponent.drive_lifecycle`; the Monitor likewise, when
-``ros_sugar_monitor.Monitor`` exists (until then, events are not evaluated in threaded mode, and
-the launcher says so).
+process, brought up with `BaseComponent.drive_lifecycle`; the Monitor likewise, built from the
+recipe's objects as they are (lambdas and local functions work here), calling the components'
+methods on their instances.
+
+A component process the Launcher starts (at bring-up, after a crash) is announced on
+``/sugar/started`` (``std_msgs/String``, its name), so that the Monitor gives the new process its
+start grace instead of judging it silent before discovery has found it; and a respawn request for a
+component whose new process is still being brought up is ignored (logged).
+
+Process-level actions reach the Launcher as requests on topics its own node subscribes to, in both
+modes (the seed's InternalEvent; `ros_sugar.actions`): ``actions.respawn(component=)`` as above (in
+threaded mode, a lifecycle restart: there is no process to replace), ``actions.shutdown_all(reason=)``
+on ``/sugar/shutdown``, which ends `wait()` and so `bringup()`, as SIGINT does.
 
 Shutdown (both modes): each component is deactivated and shut down (lifecycle), then every
 process gets SIGINT, what is left after a deadline SIGTERM, then SIGKILL; everything is reaped.
@@ -58,6 +69,7 @@ from rclpy.signals import SignalHandlerOptions
 from rclpy.utilities import try_shutdown
 from std_msgs.msg import String
 
+from ros_sugar.actions import RESPAWN_TOPIC, SHUTDOWN_TOPIC
 from ros_sugar.core.action import Action
 from ros_sugar.core.base_component import BaseComponent
 from ros_sugar.core.config import Backoff
@@ -66,6 +78,7 @@ from ros_sugar.errors import SugarError
 
 from ._lifecycle_client import LifecycleClient
 from .health import RestartPolicy
+from .monitor import STARTED_TOPIC, Monitor
 from .processes import ManagedProcess, ProcessSupervisor, Respawn, RespawnPolicy, resolve_executable
 from .recipe_params import (
     CHILD_ENV,
@@ -84,7 +97,6 @@ from .recipe_params import (
 __all__ = ["LaunchError", "Launcher"]
 
 _log = logging.getLogger(__name__)
-RESPAWN_TOPIC = "/sugar/respawn"
 DEFAULT_ACTIVATION_TIMEOUT = 30.0  # seconds for a component to become ACTIVE when activation_timeout is None
 WIND_DOWN_TIMEOUT = 5.0  # seconds for the lifecycle deactivate + shutdown of all components at stop
 SIGINT_TIMEOUT = 5.0  # seconds a process has after SIGINT, then after SIGTERM, before SIGKILL
@@ -136,6 +148,7 @@ class _Process:
         self.lifecycle, self.activate = lifecycle, activate
         self.proc: ManagedProcess | None = None
         self.replacing = False  # stopped on purpose to be started again (a respawn request)
+        self.bringing_up = False  # its (new) process is being configured and activated
 
 
 class Launcher:
@@ -167,6 +180,8 @@ class Launcher:
         self._fallback_rate: float | None = None
         self._started = False
         self._stopping = threading.Event()
+        self._shutdown_asked = threading.Event()
+        self.shutdown_reason: str | None = None  # why `wait()` returned: a signal, or a shutdown_all request
         self._lock = threading.Lock()
         # multi-process state
         self._supervisor: ProcessSupervisor | None = None
@@ -179,6 +194,7 @@ class Launcher:
         # ROS state (the launcher's own node, and the threaded mode's components)
         self._contexts: list[tuple[Context, SingleThreadedExecutor, threading.Thread]] = []
         self._node: Node | None = None
+        self._started_pub: Any = None
         self._local: list[BaseComponent] = []
         self._monitor_node: Node | None = None
 
@@ -262,24 +278,32 @@ class Launcher:
         """Start the system, block until SIGINT/SIGTERM, then shut it down in order and return."""
         if not logging.getLogger().handlers:
             logging.basicConfig(level=logging.INFO, format="[launcher] %(message)s", stream=sys.stdout)
-        signalled = threading.Event()
         previous: dict[signal.Signals, Any] = {}
         if threading.current_thread() is threading.main_thread():
             def handler(signum: int, _frame: FrameType | None) -> None:
-                signalled.set()
+                self._ask_shutdown(signal.Signals(signum).name)
 
             for sig in (signal.SIGINT, signal.SIGTERM):
                 previous[sig] = signal.signal(sig, handler)
         try:
             self.start()
-            if not signalled.is_set():
+            if not self._shutdown_asked.is_set():
                 _log.info("launcher: up; SIGINT or SIGTERM shuts it down")
-            signalled.wait()
-            _log.info("launcher: shutting down")
+            self.wait()
+            _log.info("launcher: shutting down (%s)", self.shutdown_reason)
         finally:
             self.stop()
             for sig, old in previous.items():
                 signal.signal(sig, old)
+
+    def wait(self, timeout: float | None = None) -> bool:
+        """Block until a shutdown is asked (a signal in `bringup`, a ``shutdown_all`` action); True if it was."""
+        return self._shutdown_asked.wait(timeout)
+
+    def _ask_shutdown(self, reason: str) -> None:
+        if not self._shutdown_asked.is_set():
+            self.shutdown_reason = reason
+            self._shutdown_asked.set()
 
     def start(self) -> None:
         """Check the recipe, start every process (or thread), bring each component to ACTIVE; return."""
@@ -293,21 +317,18 @@ class Launcher:
                 component.config = attrs.evolve(component.config, fallback_rate=self._fallback_rate)
         pairs = merge_events_actions(self._pairs)
         began = time.monotonic()
-        if self.multiprocessing:
-            recipe = recipe_params(self.components, pairs, health_policy=self.health_policy)  # refusals first
-            self._started = True
-            try:
+        recipe = recipe_params(self.components, pairs, health_policy=self.health_policy) \
+            if self.multiprocessing else None  # refusals first
+        self._started = True
+        try:
+            self._start_launcher_node()
+            if recipe is not None:
                 self._start_processes(recipe)
-            except BaseException:
-                self.stop()
-                raise
-        else:
-            self._started = True
-            try:
+            else:
                 self._start_threads()
-            except BaseException:
-                self.stop()
-                raise
+        except BaseException:
+            self.stop()
+            raise
         _log.info("launcher: %d component(s) up in %.2f s (%s)", len(self.components), time.monotonic() - began,
                   "one process each" if self.multiprocessing else "threaded")
 
@@ -339,14 +360,43 @@ class Launcher:
         thread.start()
         self._contexts.append((context, executor, thread))
 
-    # --- multi-process mode ----------------------------------------------------------------------------
-    def _start_processes(self, recipe: Any) -> None:
-        self._tmp = Path(tempfile.mkdtemp(prefix="sugar-launch-"))
-        self._supervisor = ProcessSupervisor()
+    def _start_launcher_node(self) -> None:
+        """The launcher's own node: lifecycle clients, and the process-level requests it serves."""
         context = self._init_context()
         self._node = Node("sugar_launcher", context=context)
         self._node.create_subscription(String, RESPAWN_TOPIC, self._on_respawn_request, 10)
+        self._node.create_subscription(String, SHUTDOWN_TOPIC, self._on_shutdown_request, 10)
+        self._started_pub = self._node.create_publisher(String, STARTED_TOPIC, 10)
         self._spin(context, self._node, "launcher")
+
+    def _on_shutdown_request(self, msg: String) -> None:
+        reason = f"shutdown_all: {str(msg.data)[:200]!r}"
+        _log.warning("launcher: shutdown asked (%s)", reason)
+        self._ask_shutdown(reason)
+
+    def _on_respawn_request(self, msg: String) -> None:
+        if self.multiprocessing:
+            with self._lock:
+                self._requests.append(str(msg.data))
+            self._wake()
+            return
+        local = {c.component_name: c for c in self._local}.get(str(msg.data))
+        if local is None:
+            _log.warning("launcher: respawn request for %r, which is not a component of this launcher",
+                         str(msg.data)[:200])
+            return
+        _log.warning("launcher: respawn of component '%s' requested: one process, so a lifecycle restart",
+                     local.component_name)
+        worker = threading.Thread(target=local.drive_lifecycle, args=("restart",), daemon=True,
+                                  name=f"sugar-restart-{local.component_name}")
+        self._workers.append(worker)
+        worker.start()
+
+    # --- multi-process mode ----------------------------------------------------------------------------
+    def _start_processes(self, recipe: Any) -> None:
+        assert self._node is not None  # _start_launcher_node first
+        self._tmp = Path(tempfile.mkdtemp(prefix="sugar-launch-"))
+        self._supervisor = ProcessSupervisor()
         self._wake_r, self._wake_w = os.pipe()
         extra = ["--params-file", self.config_file] if self.config_file else []
         monitor_file = write_params_file(self._tmp / "monitor.yaml", MONITOR_NODE, recipe.monitor.params,
@@ -377,9 +427,18 @@ class Launcher:
         assert self._supervisor is not None
         entry.proc = self._supervisor.start(entry.argv, name=entry.name, echo=True, env=entry.env)
         entry.respawn.started(time.monotonic())
+        if entry.lifecycle is not None:
+            self._started_pub.publish(String(data=entry.name))  # the Monitor: start grace for the new process
 
     def _bring_up(self, entry: _Process) -> list[str]:
         """Bring `entry`'s component to ACTIVE (or INACTIVE if not activated on start); [] or [why not]."""
+        entry.bringing_up = True
+        try:
+            return self._bring_up_now(entry)
+        finally:
+            entry.bringing_up = False
+
+    def _bring_up_now(self, entry: _Process) -> list[str]:
         assert entry.lifecycle is not None and entry.proc is not None
         proc = entry.proc
         deadline = time.monotonic() + self.activation_timeout
@@ -416,11 +475,6 @@ class Launcher:
             self._stopping.wait(0.02)  # the graph has no wait for a node name; a short poll with a deadline
         return []
 
-    def _on_respawn_request(self, msg: String) -> None:
-        with self._lock:
-            self._requests.append(str(msg.data))
-        self._wake()
-
     def _wake(self) -> None:
         if self._wake_w >= 0:
             try:
@@ -456,7 +510,12 @@ class Launcher:
             entry = self._processes.get(name)
             if entry is None or entry.lifecycle is None or entry.proc is None:
                 _log.warning("launcher: respawn request for %r, which is not a component process of this launcher",
-                             name)
+                             name[:200])
+                continue
+            if entry.bringing_up:
+                # a new process that the Monitor has not heard yet (after a crash, say): replacing it helps nothing
+                _log.info("launcher: respawn of component '%s' requested while its new process (pid %d) is being "
+                          "brought up: not replaced", name, entry.proc.pid)
                 continue
             _log.warning("launcher: respawn of component '%s' requested (pid %d)", name, entry.proc.pid)
             entry.replacing = True
@@ -491,6 +550,7 @@ class Launcher:
         self._launch(entry)
         _log.info("launcher: respawned '%s' (pid %d)", entry.name, entry.proc.pid if entry.proc else -1)
         if entry.lifecycle is not None:
+            entry.bringing_up = True  # from now: a respawn request handled before the worker runs sees it
             worker = threading.Thread(target=self._bring_up_logged, args=(entry,), name=f"sugar-up-{entry.name}",
                                       daemon=True)
             self._workers.append(worker)
@@ -531,8 +591,6 @@ class Launcher:
     def _start_local_monitor(self) -> None:
         """Threaded mode: the Monitor in this process, given the recipe's objects as they are (so local
         functions and lambdas work here) and the components' instances (their methods are called directly)."""
-        from .monitor import Monitor
-
         policy = attrs.evolve(self.health_policy or RestartPolicy(), respawn=False)  # one process: no respawn
         monitor = Monitor(MONITOR_NODE, events_actions=dict(merge_events_actions(self._pairs)),
                           components={c.component_name: c.config.heartbeat_timeout for c in self.components},

@@ -17,9 +17,12 @@ its callbacks are a few lines each and hand over to the engines.
 - **Health.** The Monitor subscribes to ``<name>/status`` of every watched component and feeds
   a `HealthWatch`; its restarts run on a runner of their own: a ``LIFECYCLE`` restart is the
   ``restart`` built-in (``lifecycle_msgs`` services, or the local instance's lifecycle in
-  threaded mode); a ``RESPAWN`` is asked of the Launcher as a ``std_msgs/String`` holding the
-  component's name on ``/sugar/respawn`` (reliable, depth 10). It counts as done when
-  something subscribes there; the watch then judges it by the component's heartbeat.
+  threaded mode); a ``RESPAWN`` is asked of the Launcher like the ``respawn`` built-in: a
+  ``std_msgs/String`` holding the component's name on ``/sugar/respawn`` (reliable, depth 10). It
+  counts as done when something subscribes there; the watch then judges it by the heartbeat.
+  The Launcher says on ``/sugar/started`` (``std_msgs/String``, a component's name) when it has
+  started a component's process (a crash respawned): the watch gives it the start grace again,
+  so a new process the Monitor has not discovered yet is not "silent".
 - **Diagnostics.** ``/diagnostics`` (``diagnostic_msgs/DiagnosticArray``) at 1 Hz: one status
   per component (``sugar/<name>``: level from its verdict, heartbeat age, restarts) and one
   for the Monitor itself (``sugar/<monitor name>``: events, firings, actions, failures).
@@ -40,20 +43,22 @@ from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 
 from ros_sugar import actions as builtins
+from ros_sugar.actions import RESPAWN_TOPIC
 from ros_sugar.core import Action, ActionContext, Event, EventDispatcher, Firing
 from ros_sugar.core.action import allowlist
 from ros_sugar.core.action_runner import ActionRunner, Job, RunnerFull, Status
 from ros_sugar.errors import InvalidAction, InvalidConfig, InvalidState
 from ros_sugar.io.msg_json import to_json_value
+from ros_sugar.io.msg_types import is_message_class, type_name
 
 from ._monitor_params import PARAMETERS, monitor_arguments
 from ._routing import Route, route
 from .health import Health, HealthWatch, Restart, RestartKind, RestartPolicy, Verdict
 
-__all__ = ["EVENTS_TOPIC", "RESPAWN_TOPIC", "Monitor"]
+__all__ = ["EVENTS_TOPIC", "RESPAWN_TOPIC", "STARTED_TOPIC", "Monitor"]
 
 EVENTS_TOPIC = "/sugar/events"
-RESPAWN_TOPIC = "/sugar/respawn"
+STARTED_TOPIC = "/sugar/started"
 DIAGNOSTICS_TOPIC = "/diagnostics"
 DIAGNOSTICS_PERIOD = 1.0  # seconds
 _NS = 1_000_000_000
@@ -170,7 +175,6 @@ class Monitor(Node):
         if self._node_started:
             raise InvalidState(f"monitor '{self.monitor_name}' already has a node")
         from diagnostic_msgs.msg import DiagnosticArray
-        from std_msgs.msg import String
 
         from ros_sugar_msgs.msg import ComponentStatus, EventTrace
 
@@ -201,7 +205,8 @@ class Monitor(Node):
 
                     builtins.service_client(self.action_context, ExecuteMethod, r.service)
         self._trace_pub = self.create_publisher(EventTrace, EVENTS_TOPIC, 100)
-        self._respawn_pub = self.create_publisher(String, RESPAWN_TOPIC, 10)
+        if self._components and self._policy.respawn:
+            builtins.request_publisher(self.action_context, RESPAWN_TOPIC)
         self._diagnostics_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, 10)
         self._health_lock = threading.Lock()
         self._health = HealthWatch(self._components, started_at=time.monotonic(), policy=self._policy)
@@ -212,6 +217,10 @@ class Monitor(Node):
                                      topic.qos_profile.to_profile())
         for name in self._components:
             self.create_subscription(ComponentStatus, f"{name}/status", self._on_status_of(name), 10)
+        if self._components:
+            from std_msgs.msg import String
+
+            self.create_subscription(String, STARTED_TOPIC, self._on_started, 10)
         self.create_timer(DIAGNOSTICS_PERIOD, self._on_diagnostics_tick)
         self._check_health()
         logger.info(f"monitor '{self.monitor_name}' ready: {len(self.events)} event(s) on "
@@ -318,6 +327,15 @@ class Monitor(Node):
 
         return on_status
 
+    def _on_started(self, msg: Any) -> None:
+        name = str(msg.data)
+        if name not in self._components:
+            return
+        with self._health_lock:
+            self._health.started(name, time.monotonic())
+        self.get_logger().info(f"component '{name}': a new process, started by the Launcher")
+        self._check_health()
+
     def _check_health(self) -> None:
         now = time.monotonic()
         with self._health_lock:
@@ -332,13 +350,11 @@ class Monitor(Node):
         self.get_logger().warning(f"component '{name}': {restart.kind.value} restart {restart.attempt} "
                                   f"({restart.reason})")
         if restart.kind is RestartKind.RESPAWN:
-            from std_msgs.msg import String
-
-            self._respawn_pub.publish(String(data=name))
-            heard = self._respawn_pub.get_subscription_count() > 0
-            if not heard:
-                self.get_logger().error(f"component '{name}': respawn asked on '{RESPAWN_TOPIC}', but nothing "
-                                        "listens there (no Launcher)")
+            try:
+                heard = builtins.request_launcher(self.action_context, RESPAWN_TOPIC, name)
+            except InvalidState as exc:
+                self.get_logger().error(f"component '{name}': respawn not asked: {exc}")
+                heard = False
             self._restart_done(restart, heard)
             return
         local = self._instances.get(name)
@@ -418,15 +434,30 @@ def _key_values(**values: Any) -> list[Any]:
     return [KeyValue(key=k, value=str(v)) for k, v in values.items()]
 
 
+TRACE_MESSAGE_BYTES = 2048  # a whole message read (OnAny) goes into a trace up to this serialized size
+
+
+def _trace_value(value: Any) -> Any:
+    """`value` for a trace or a log line: JSON-friendly; a whole message only when it is small (its
+    serialized size, a C-level copy, decides), else its type and size."""
+    if is_message_class(type(value)):
+        from rclpy.serialization import serialize_message
+
+        size = len(serialize_message(value))
+        if size > TRACE_MESSAGE_BYTES:
+            return {"$msg": type_name(type(value)), "bytes": size}
+    return to_json_value(value)
+
+
 def _json_text(value: Any) -> str:
     try:
-        return json.dumps(to_json_value(value), allow_nan=False)
+        return json.dumps(_trace_value(value), allow_nan=False)
     except (TypeError, ValueError):
         return repr(value)
 
 
 def _values_json(values: Mapping[str, Any]) -> str:
     try:
-        return json.dumps({k: to_json_value(v) for k, v in values.items()})
+        return json.dumps({k: _trace_value(v) for k, v in values.items()})
     except (TypeError, ValueError):
         return json.dumps({k: repr(v) for k, v in values.items()})

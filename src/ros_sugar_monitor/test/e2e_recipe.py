@@ -77,6 +77,7 @@ class Navigator(BaseComponent):
         kwargs.setdefault("outputs", [cmd_topic])
         super().__init__(name, **kwargs)
         self.stopped = 0
+        self.activations = 0
         self.values: list[list[Any]] = []  # [tag, value, monotonic time of the call]
         self._hang_steps = threading.Event()
 
@@ -106,6 +107,15 @@ class Navigator(BaseComponent):
     @component_action
     def stops(self) -> bool:
         return self.stopped  # type: ignore[return-value]
+
+    def on_activate(self, state: Any) -> Any:
+        self.activations += 1
+        return super().on_activate(state)
+
+    @component_action
+    def activated(self) -> bool:
+        """How many times this instance was activated (a lifecycle restart adds one)."""
+        return self.activations  # type: ignore[return-value]
 
     @component_action
     def pid(self) -> bool:
@@ -139,14 +149,19 @@ def build(*, multiprocessing: bool, config: BaseComponentConfig | None = None,
     once = Event(trigger_topic.msg.data == 7, handle_once=True, name="once")
     raising = Event(trigger_topic.msg.data == 1, name="raising")
     hanging = Event(trigger_topic.msg.data == 2, name="hanging")
-    ping = Event(ping_topic.msg.data >= 0.0, name="ping")  # every message (an OnAny trace reads no value)
+    ping = Event(ping_topic.msg.data >= 0.0, name="ping")  # every message
+    respawn_asked = Event(trigger_topic.msg.data == 5, name="respawn_asked")
+    finish = Event(trigger_topic.msg.data == 9, name="finish")
     launcher.on(both, Action(navigator.record, kwargs={"tag": "both", "value": obstacle_topic.msg.data}))
     launcher.on(either, Action(navigator.record, kwargs={"tag": "either", "value": battery_topic.msg.data}))
     launcher.on(once, Action(navigator.record, kwargs={"tag": "once", "value": 7.0}))
     launcher.on(raising, [Action(boom), Action(navigator.record, kwargs={"tag": "after_boom", "value": 1.0})])
     launcher.on(hanging, Action(hang))
     launcher.on(ping, Action(navigator.record, args=("ping", ping_topic.msg.data)))
-    events = {e.name: e for e in (low_battery, empty, both, either, once, raising, hanging, ping)}
+    launcher.on(respawn_asked, actions.respawn(component=navigator))
+    launcher.on(finish, actions.shutdown_all(reason="trigger 9"))
+    events = {e.name: e for e in (low_battery, empty, both, either, once, raising, hanging, ping, respawn_asked,
+                                  finish)}
     return launcher, events
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import threading
 import time
 from collections.abc import Iterator
@@ -179,5 +180,85 @@ def test_hold_for_fires_from_the_wake_timer_without_another_message(ros_context:
             trace = wait_for(lambda: traces.snapshot(), WAIT, what="the held firing")[0]
         assert calls.snapshot() == [2.0] and monitor._dispatcher.messages == 1
         assert trace.success and trace.latency_s < 0.1  # measured from the wake, not from the message
+    finally:
+        monitor.destroy_node()
+
+
+def test_an_on_any_trace_carries_the_message_or_for_a_large_one_its_type_and_size(ros_context: Context,
+                                                                                  source: Node) -> None:
+    """OnAny reads the whole message: a small one is in the trace's values; one serialized beyond
+    TRACE_MESSAGE_BYTES is named by type and size only."""
+    from std_msgs.msg import Float32MultiArray
+
+    from ros_sugar_monitor.monitor import TRACE_MESSAGE_BYTES
+
+    small = Topic(name="/any_small", msg_type="std_msgs/msg/Float32")
+    large = Topic(name="/any_large", msg_type="std_msgs/msg/Float32MultiArray")
+    monitor = Monitor(events_actions={Event(small, name="small"): Action(lambda: True),
+                                      Event(large, name="large"): Action(lambda: True)})
+    monitor.init_node(context=ros_context)
+    traces = Recorder(source, EventTrace, "/sugar/events")
+    try:
+        with Spinning(ros_context, monitor, source):
+            _publish(source, "/any_small", [1.5], monitor)
+            pub = source.create_publisher(Float32MultiArray, "/any_large", 10)
+            wait_for(lambda: pub.get_subscription_count() > 0, WAIT, what="the monitor on /any_large")
+            pub.publish(Float32MultiArray(data=[0.5] * TRACE_MESSAGE_BYTES))
+            wait_for(lambda: len(traces.snapshot()) >= 2, WAIT, what="both traces")
+        by_name = {t.event_name: json.loads(t.values_json) for t in traces.snapshot()}
+        assert by_name["small"] == {"/any_small": {"$msg": "std_msgs/msg/Float32", "fields": {"data": 1.5}}}
+        large_value = by_name["large"]["/any_large"]
+        assert large_value["$msg"] == "std_msgs/msg/Float32MultiArray" and "fields" not in large_value
+        assert large_value["bytes"] > 4 * TRACE_MESSAGE_BYTES
+    finally:
+        monitor.destroy_node()
+
+
+def test_shutdown_all_without_a_launcher_fails_saying_so_and_the_monitor_goes_on(ros_context: Context,
+                                                                                source: Node) -> None:
+    """A process-level action with no Launcher listening: a failed trace naming why; later events still run."""
+    from ros_sugar import actions
+
+    calls = Calls()
+    level = Topic(name="/level_s", msg_type="std_msgs/msg/Float32")
+    monitor = Monitor(events_actions={Event(level.msg.data > 5.0, name="finish"): actions.shutdown_all(),
+                                      Event(level.msg.data < 5.0, name="low"): Action(lambda: calls.add("low"))})
+    monitor.init_node(context=ros_context)
+    traces = Recorder(source, EventTrace, "/sugar/events")
+    try:
+        with Spinning(ros_context, monitor, source):
+            _publish(source, "/level_s", [9.0, 1.0], monitor)
+            wait_for(lambda: len(traces.snapshot()) >= 2, WAIT, what="both traces")
+        finish = next(t for t in traces.snapshot() if t.event_name == "finish")
+        assert not finish.success and "nothing listens on '/sugar/shutdown'" in finish.outcome
+        assert calls.snapshot() == ["low"] and monitor.action_failures == 1
+    finally:
+        monitor.destroy_node()
+
+
+def test_a_component_the_launcher_says_it_started_gets_the_start_grace_again(ros_context: Context,
+                                                                            source: Node) -> None:
+    """A watched component never heard is NEVER_HEARD after its start grace; a `/sugar/started` with its
+    name (the Launcher started a new process) makes it STARTING again; a name not watched is ignored."""
+    from std_msgs.msg import String
+
+    from ros_sugar_monitor.health import Health, RestartPolicy
+    from ros_sugar_monitor.monitor import STARTED_TOPIC
+
+    monitor = Monitor(components={"ghost": 0.3},
+                      health_policy=RestartPolicy(start_grace=0.3, lifecycle_deadline=60.0, respawn=False))
+    monitor.init_node(context=ros_context)
+
+    def health() -> Health:
+        return Health(monitor.verdicts()[0].health)
+
+    try:
+        with Spinning(ros_context, monitor, source):
+            wait_for(lambda: health() is Health.NEVER_HEARD, WAIT, what="the ghost past its start grace")
+            pub = source.create_publisher(String, STARTED_TOPIC, 10)
+            wait_for(lambda: pub.get_subscription_count() > 0, WAIT, what="the monitor on /sugar/started")
+            pub.publish(String(data="someone_else"))
+            pub.publish(String(data="ghost"))
+            wait_for(lambda: health() is Health.STARTING, WAIT, what="the ghost STARTING again")
     finally:
         monitor.destroy_node()

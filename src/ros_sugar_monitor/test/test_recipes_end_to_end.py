@@ -255,39 +255,39 @@ def _assert_once_each(probe: Probe, recorded: list[list[Any]]) -> None:
     assert set(values) <= set(traced)
 
 
-def test_kill_9_of_a_component_and_of_the_monitor_respawns_and_events_resume(recipe_env: Path,
-                                                                              probe: Probe) -> None:
-    """Multi-process: kill -9 of the navigator -> respawned, ACTIVE again, pings reach the new process, each
-    action once per firing; kill -9 of the Monitor -> respawned, events resume, still once per firing."""
+RESPAWNS = 10  # kill -9s in a row, alternately of the navigator and of the Monitor
+
+
+def test_ten_kill_9s_in_a_row_respawn_and_each_action_still_fires_once_per_firing(recipe_env: Path,
+                                                                                   probe: Probe) -> None:
+    """Multi-process: kill -9 of the navigator, then of the Monitor, ten times in all, within one stable
+    period (so "in a row"): each is respawned (the navigator ACTIVE again), pings reach the new process, and
+    every ping fires once and runs once; then the recipe's own event still runs each action once."""
     launcher, _ = e2e_recipe.build(multiprocessing=True, activation_timeout=WAIT)
-    launcher.on_process_fail(max_retries=3, backoff=FAST)
+    launcher.on_process_fail(max_retries=RESPAWNS, backoff=FAST, stable_after=600.0)
     try:
         launcher.start()
         probe.wait_subscribed()
         _pings(probe, [1.0, 2.0, 3.0])
-        first = launcher.process("navigator")
-        assert first is not None
-        first.send_signal(signal.SIGKILL)
-        wait_for(lambda: (p := launcher.process("navigator")) is not None and p.pid != first.pid, WAIT,
-                 what="the navigator respawned")
-        wait_for(lambda: probe.state("navigator") == "active", WAIT, what="the new navigator ACTIVE")
-        second = launcher.process("navigator")
-        assert second is not None and not group_alive(first.pid)
-        assert probe.call("navigator", "pid") == second.pid
-        after = _reach(probe, 100.0, "a ping through the new navigator")
-        _pings(probe, [after + i for i in range(5)])
-        recorded = probe.call("navigator", "recorded")
-        assert all(v[1] >= 100.0 for v in recorded), recorded  # the new process: only pings after the respawn
-        _assert_once_each(probe, recorded)
-
-        old_monitor = launcher.process("monitor")
-        assert old_monitor is not None
-        old_monitor.send_signal(signal.SIGKILL)
-        wait_for(lambda: (p := launcher.process("monitor")) is not None and p.pid != old_monitor.pid, WAIT,
-                 what="the monitor respawned")
-        after = _reach(probe, 200.0, "a ping through the new monitor")
-        _pings(probe, [after + i for i in range(5)])
-        _assert_once_each(probe, probe.call("navigator", "recorded"))
+        for i in range(RESPAWNS):
+            name = ("navigator", "monitor")[i % 2]
+            old = launcher.process(name)
+            assert old is not None
+            old.send_signal(signal.SIGKILL)
+            wait_for(lambda n=name, o=old.pid: (p := launcher.process(n)) is not None and p.pid != o,  # type: ignore[misc]
+                     WAIT, what=f"respawn {i + 1}: the {name} respawned")
+            new = launcher.process(name)
+            assert new is not None and not group_alive(old.pid)
+            if name == "navigator":
+                wait_for(lambda: probe.state("navigator") == "active", WAIT, what=f"respawn {i + 1}: ACTIVE")
+                assert probe.call("navigator", "pid") == new.pid
+            after = _reach(probe, 100.0 * (i + 1), f"respawn {i + 1}: a ping through the new {name}")
+            _pings(probe, [after + k for k in range(3)])
+            recorded = probe.call("navigator", "recorded")
+            assert all(v[1] >= 100.0 * (i + 1 - i % 2) for v in recorded if v[0] == "ping"), recorded
+            _assert_once_each(probe, recorded)
+        assert launcher.respawn_state("navigator").crashes == RESPAWNS // 2
+        assert launcher.respawn_state("monitor").crashes == RESPAWNS // 2
         probe.battery.publish(Float32(data=10.0))  # the recipe's own event after both respawns: once each
         wait_for(lambda: len(e2e_recipe.alarms(str(recipe_env))) >= 1, WAIT, what="the alarm")
         probe.wait_fired("low_battery", 2)
@@ -312,6 +312,37 @@ def _diagnostic(diagnostics: Recorder, name: str) -> dict[str, str]:
             if status.name == name:
                 return {kv.key: kv.value for kv in status.values} | {"message": status.message}
     return {}
+
+
+@pytest.mark.parametrize("multiprocessing", [True, False], ids=["multiprocess", "threaded"])
+def test_process_level_actions_reach_the_launcher(multiprocessing: bool, recipe_env: Path, probe: Probe) -> None:
+    """`actions.respawn`: multi-process, a new navigator process, ACTIVE and reached; threaded, a lifecycle
+    restart of the same instance. `actions.shutdown_all`: `launcher.wait()` returns with its reason."""
+    launcher, _ = e2e_recipe.build(multiprocessing=multiprocessing, activation_timeout=WAIT)
+    try:
+        launcher.start()
+        probe.wait_subscribed()
+        first_pid = probe.call("navigator", "pid")
+        assert probe.call("navigator", "activated") == 1
+        probe.trigger.publish(Int32(data=5))
+        assert probe.wait_fired("respawn_asked", 1)[0].success
+        if multiprocessing:
+            wait_for(lambda: (p := launcher.process("navigator")) is not None and p.pid != first_pid, WAIT,
+                     what="the navigator respawned")
+            wait_for(lambda: probe.state("navigator") == "active", WAIT, what="the new navigator ACTIVE")
+            assert probe.call("navigator", "pid") != first_pid and not group_alive(first_pid)
+        else:
+            wait_for(lambda: probe.call("navigator", "activated") == 2, WAIT, what="a lifecycle restart")
+            assert probe.call("navigator", "pid") == first_pid == os.getpid()
+        assert probe.call("navigator", "activated") == (1 if multiprocessing else 2)
+        _reach(probe, 1.0, "a ping through the navigator after the respawn")
+        assert not launcher.wait(0.0) and launcher.shutdown_reason is None
+        probe.trigger.publish(Int32(data=9))
+        assert launcher.wait(WAIT), "shutdown_all did not reach the launcher"
+        assert launcher.shutdown_reason == "shutdown_all: 'trigger 9'"
+        assert probe.wait_fired("finish", 1)[0].success
+    finally:
+        launcher.stop()
 
 
 @pytest.mark.parametrize("multiprocessing", [True, False], ids=["multiprocess", "threaded"])

@@ -270,15 +270,20 @@ class Condition:
         return bool((func or op.func)(value, ref))
 
     def values_read(self, cache: Mapping[str, Any]) -> dict[str, Any]:
-        """``{"/topic.path": value}`` for every leaf that can be read now (for traces and logs)."""
+        """``{"/topic.path": value}`` for every leaf that can be read now (for traces and logs); an OnAny
+        leaf (no path) reads its whole message: ``{"/topic": msg}``."""
         out: dict[str, Any] = {}
         for leaf in self.leaves():
             assert leaf.topic is not None
             msg = cache.get(leaf.topic.name)
-            if msg is not None and leaf.path:
-                value = safe_reader(leaf.path)(msg)
-                if value is not MISSING:
-                    out[field_label(leaf.topic.name, leaf.path)] = value
+            if msg is None:
+                continue
+            if not leaf.path:
+                out[leaf.topic.name] = msg
+                continue
+            value = safe_reader(leaf.path)(msg)
+            if value is not MISSING:
+                out[field_label(leaf.topic.name, leaf.path)] = value
         return out
 
     # --- JSON -----------------------------------------------------------------------------
