@@ -271,3 +271,25 @@ def test_bad_parameters_in_a_params_file_are_refused_with_one_line(processes: Pr
     code = proc.wait(timeout=30.0)
     output = proc.output()
     assert code == 1 and fragment in output and "Traceback" not in output, output
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+def test_a_signal_during_a_transition_ends_the_process_with_0(ros_context: Context, processes: ProcessSupervisor,
+                                                              sig: signal.Signals) -> None:
+    """SIGINT/SIGTERM while a configure callback is still running (1.5 s): exit 0 in time, nothing left in
+    the process group."""
+    from ros_sugar_monitor.testing import group_alive
+
+    proc = _start(processes, "midcfg", "SlowConfigure")
+    node = Node("manager", context=ros_context)
+    with Spinning(ros_context, node):
+        client = node.create_client(ChangeState, "/midcfg/change_state")
+        assert client.wait_for_service(timeout_sec=20.0)
+        request = ChangeState.Request()
+        request.transition.label = "configure"
+        client.call_async(request)
+        wait_for(lambda: _state(node, "midcfg") == "configuring", 10.0, what="the configure under way")
+        code, took, output = _stopped_in_time(proc, sig)
+    node.destroy_node()
+    assert code == 0 and took < SIGNAL_DEADLINE, output
+    assert not group_alive(proc.pid) and "Traceback" not in output, output

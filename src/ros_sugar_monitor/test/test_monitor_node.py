@@ -262,3 +262,38 @@ def test_a_component_the_launcher_says_it_started_gets_the_start_grace_again(ros
             wait_for(lambda: health() is Health.STARTING, WAIT, what="the ghost STARTING again")
     finally:
         monitor.destroy_node()
+
+
+def test_a_1khz_burst_fires_every_edge_exactly_once_in_order(ros_context: Context, source: Node) -> None:
+    """1,000 messages at 1 kHz alternating 0, 1 (a rising edge every other message): the on_change event
+    fires exactly 500 times, and each firing's action gets the value of its own message: none lost, none
+    duplicated (actions of different firings run on a pool, so their order is not asserted)."""
+    from std_msgs.msg import Float32 as RosFloat32
+
+    from ros_sugar.io.qos import QoSConfig
+
+    calls = Calls()
+    signal_topic = Topic(name="/edges", msg_type="std_msgs/msg/Float32", qos_profile=QoSConfig(depth=1000))
+    rising = Event(signal_topic.msg.data > 0.5, on_change=True, name="rising")
+
+    def record(value: float) -> bool:
+        return calls.add(value)
+
+    monitor = Monitor(events_actions={rising: Action(record)})
+    monitor.init_node(context=ros_context)
+    try:
+        with Spinning(ros_context, monitor, source):
+            pub = source.create_publisher(RosFloat32, "/edges", 1000)
+            wait_for(lambda: pub.get_subscription_count() > 0, WAIT, what="the monitor on /edges")
+            period, next_at = 0.001, time.monotonic()
+            for i in range(1000):
+                # odd messages are the edges; each carries its index so that order and identity show
+                pub.publish(RosFloat32(data=float(i) if i % 2 else 0.0))
+                next_at += period
+                time.sleep(max(0.0, next_at - time.monotonic()))  # pacing the publisher, not a wait
+            wait_for(lambda: monitor._dispatcher.messages >= 1000, WAIT, what="all 1000 messages evaluated")
+            wait_for(lambda: len(calls.snapshot()) >= 500, WAIT, what="500 actions")
+        assert monitor._dispatcher.messages == 1000 and monitor._dispatcher.firings == 500
+        assert sorted(calls.snapshot()) == [float(i) for i in range(1, 1000, 2)]
+    finally:
+        monitor.destroy_node()

@@ -30,7 +30,7 @@ from ros_sugar.testing import Recorder, Spinning, wait_for
 from ros_sugar_monitor import Launcher
 from ros_sugar_monitor.health import RestartPolicy
 from ros_sugar_monitor.processes import ProcessSupervisor
-from ros_sugar_monitor.testing import group_alive, interrupt_and_expect_a_clean_exit
+from ros_sugar_monitor.testing import child_pids, group_alive, interrupt_and_expect_a_clean_exit
 from ros_sugar_msgs.msg import EventTrace
 from ros_sugar_msgs.srv import ExecuteMethod
 
@@ -391,6 +391,19 @@ def test_sigint_to_a_bringup_process_exits_0_and_leaves_no_process(recipe_env: P
     assert [a["level"] for a in e2e_recipe.alarms(str(recipe_env))] == [10.0]
     interrupt_and_expect_a_clean_exit(proc, children=3)
 
+
+
+def test_kill_9_of_the_launcher_leaves_no_process(recipe_env: Path, probe: Probe,
+                                                  processes: ProcessSupervisor) -> None:
+    """kill -9 of a running recipe (`python e2e_recipe.py`): its three children notice their parent is gone
+    and exit; nothing is left in any child's process group."""
+    proc = processes.start([sys.executable, str(_HERE / "e2e_recipe.py")], name="recipe")
+    wait_for(lambda: "component(s) up" in proc.output() or proc.poll() is not None, WAIT, what="the recipe up")
+    assert proc.poll() is None, proc.output()
+    kids = child_pids(proc.pid)
+    assert len(kids) == 3, proc.output()
+    proc.send_signal(signal.SIGKILL)
+    wait_for(lambda: not any(group_alive(pid) for pid in kids), WAIT, what="every child gone")
 
 
 def _percentiles(samples: list[float]) -> str:
