@@ -457,7 +457,8 @@ class Launcher:
         return []
 
     def _monitor_up(self, entry: _Process) -> list[str]:
-        """Wait for the Monitor's node in the graph (it has no lifecycle); [] or [why not] (its process exited)."""
+        """Wait for the Monitor to be ready (it has no lifecycle): its subscription to ``/sugar/started``, the
+        last one it makes, once its event and status subscriptions exist, is in the graph; [] or [why not]."""
         assert self._node is not None and entry.proc is not None
         proc, key = entry.proc, node_key(entry.name, self.namespace)
         deadline = time.monotonic() + self.activation_timeout
@@ -467,8 +468,8 @@ class Launcher:
                 tail = " | ".join(proc.output().strip().splitlines()[-3:])
                 return [f"the monitor did not come up: its process exited with {code}"
                         + (f" (last output: {tail})" if tail else "")]
-            names = {node_key(n, ns) for n, ns in self._node.get_node_names_and_namespaces()}
-            if key in names:
+            readers = self._node.get_subscriptions_info_by_topic(STARTED_TOPIC)
+            if any(node_key(r.node_name, r.node_namespace) == key for r in readers):
                 return []
             if time.monotonic() >= deadline:
                 return [f"the monitor did not come up within {self.activation_timeout:g} s"]

@@ -25,7 +25,8 @@ its callbacks are a few lines each and hand over to the engines.
   so a new process the Monitor has not discovered yet is not "silent".
 - **Diagnostics.** ``/diagnostics`` (``diagnostic_msgs/DiagnosticArray``) at 1 Hz: one status
   per component (``sugar/<name>``: level from its verdict, heartbeat age, restarts) and one
-  for the Monitor itself (``sugar/<monitor name>``: events, firings, actions, failures).
+  for the Monitor itself (``sugar/<monitor name>``: events, messages, firings, actions, failures,
+  and the evaluation cost: mean microseconds in the dispatcher per message).
 
 Parameters (`from_parameters`, docs/parameters.md): ``events``, ``actions``,
 ``allowed_functions``, ``components``, ``health_policy``, read once and declared read-only.
@@ -187,6 +188,7 @@ class Monitor(Node):
         self._counts_lock = threading.Lock()
         self.actions_run = 0
         self.action_failures = 0
+        self._evaluation_s = 0.0  # seconds spent in the dispatcher on messages, for /diagnostics
         self._runner = ActionRunner(f"{self.monitor_name}-actions", workers=4, queue_size=256, logger=logger)
         self._restart_runner = ActionRunner(f"{self.monitor_name}-restarts", workers=1,
                                             queue_size=max(8, len(self._components)), logger=logger)
@@ -217,10 +219,9 @@ class Monitor(Node):
                                      topic.qos_profile.to_profile())
         for name in self._components:
             self.create_subscription(ComponentStatus, f"{name}/status", self._on_status_of(name), 10)
-        if self._components:
-            from std_msgs.msg import String
+        from std_msgs.msg import String
 
-            self.create_subscription(String, STARTED_TOPIC, self._on_started, 10)
+        self.create_subscription(String, STARTED_TOPIC, self._on_started, 10)  # the last: the Launcher waits on it
         self.create_timer(DIAGNOSTICS_PERIOD, self._on_diagnostics_tick)
         self._check_health()
         logger.info(f"monitor '{self.monitor_name}' ready: {len(self.events)} event(s) on "
@@ -239,7 +240,10 @@ class Monitor(Node):
     def _on_message_of(self, topic_name: str) -> Callable[[Any], None]:
         def on_message(msg: Any) -> None:
             now = time.monotonic()
-            for firing in self._dispatcher.on_message(topic_name, msg, now):
+            began = time.perf_counter()
+            firings = self._dispatcher.on_message(topic_name, msg, now)
+            self._evaluation_s += time.perf_counter() - began  # the executor thread only: no lock
+            for firing in firings:
                 self._fired(firing)
             self._event_wake.at(self._dispatcher.wake_at())
 
@@ -405,10 +409,12 @@ class Monitor(Node):
         hung = self._runner.hung
         level = DiagnosticStatus.WARN if hung else DiagnosticStatus.OK
         message = f"{len(d.events)} events, {d.firings} firings, {failed} of {run} actions failed"
+        cost = f"{self._evaluation_s / d.messages * 1e6:.1f}" if d.messages else ""
         return DiagnosticStatus(level=level, name=f"sugar/{self.monitor_name}", hardware_id=self.monitor_name,
                                 message=message, values=_key_values(
                                     events=len(d.events), topics=len(d.topics), messages=d.messages,
-                                    evaluations=d.evaluations, firings=d.firings, actions_run=run,
+                                    evaluations=d.evaluations, evaluation_us_per_message=cost,
+                                    firings=d.firings, actions_run=run,
                                     action_failures=failed, actions_hung=hung, actions_queued=self._runner.queued))
 
 

@@ -120,7 +120,9 @@ def test_events_run_component_methods_in_their_process_and_are_traced(
         target, own = _status(diagnostics, "sugar/target"), _status(diagnostics, "sugar/monitor")
         assert target is not None and own is not None
         assert target.level == DiagnosticStatus.OK and target.message.startswith("ALIVE"), target.message
-        assert {kv.key for kv in own.values} >= {"events", "firings", "action_failures"}
+        values = {kv.key: kv.value for kv in own.values}
+        assert {"events", "firings", "action_failures"} <= set(values)
+        assert int(values["messages"]) > 0 and float(values["evaluation_us_per_message"]) > 0, values
     node.destroy_node()
     assert monitor.stop(signal.SIGINT, timeout=10.0) == 0, monitor.output()
     output = monitor.output()
