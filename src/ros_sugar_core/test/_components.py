@@ -11,7 +11,7 @@ from rclpy.node import Node
 
 from ros_sugar.core import Backoff, BaseComponentConfig
 from ros_sugar.core.base_component import BaseComponent
-from ros_sugar.testing import Recorder, Spinning, wait_for
+from ros_sugar.testing import Recorder, ServiceCaller, Spinning, wait_for
 from ros_sugar_msgs.msg import ComponentStatus
 from ros_sugar_msgs.srv import ExecuteMethod
 
@@ -38,23 +38,15 @@ def levels(recorder: Recorder) -> list[int]:
 
 
 class Caller:
-    """Calls <component>/execute_method from `node` and waits for the answer."""
+    """Calls <component>/execute_method from `node` and waits for the answer (sent once: calls change things)."""
 
     def __init__(self, node: Node, component: str) -> None:
-        self.client = node.create_client(ExecuteMethod, f"/{component}/execute_method")
+        self._services = ServiceCaller(node)
+        self._name = f"/{component}/execute_method"
 
     def __call__(self, name: str, kwargs_json: str = "") -> Any:
-        assert self.client.wait_for_service(timeout_sec=10.0)
-        future = self.client.call_async(ExecuteMethod.Request(name=name, kwargs_json=kwargs_json))
-        return wait_for(lambda: future.result() if future.done() else None, 10.0, what=f"answer to {name}")
-
-
-def call_service(node: Node, srv_type: Any, name: str, request: Any) -> Any:
-    """Call service `name` from `node` (spun elsewhere) and wait for the answer."""
-    client = node.create_client(srv_type, name)
-    assert client.wait_for_service(timeout_sec=10.0)
-    future = client.call_async(request)
-    return wait_for(lambda: future.result() if future.done() else None, 10.0, what=f"answer of {name}")
+        return self._services.call(ExecuteMethod, self._name, ExecuteMethod.Request(name=name, kwargs_json=kwargs_json),
+                                   10.0)
 
 
 def heartbeats_pass(status: Recorder, n: int) -> None:

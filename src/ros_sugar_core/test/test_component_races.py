@@ -9,7 +9,7 @@ from collections.abc import Iterator
 from typing import Any
 
 import pytest
-from _components import FAST, Caller, call_service, heartbeats_pass, running
+from _components import FAST, Caller, heartbeats_pass, running
 from lifecycle_msgs.srv import ChangeState, GetState
 from rclpy.context import Context
 from rclpy.lifecycle import LifecycleState, TransitionCallbackReturn
@@ -17,7 +17,7 @@ from rclpy.node import Node
 
 from ros_sugar.core import Action, BaseComponentConfig, ComponentFallbacks, Fallback, StatusLevel
 from ros_sugar.core.base_component import BaseComponent
-from ros_sugar.testing import Spinning, wait_for
+from ros_sugar.testing import Spinning, call_service, wait_for
 from ros_sugar.utils import component_action
 from ros_sugar_msgs.srv import ExecuteMethod
 

@@ -8,7 +8,7 @@ import threading
 from typing import Any
 
 import pytest
-from _components import FAST, Caller, call_service, heartbeats_pass, levels, running
+from _components import FAST, Caller, heartbeats_pass, levels, running
 from lifecycle_msgs.srv import ChangeState, GetState
 from rclpy.context import Context
 from rclpy.lifecycle import LifecycleState, TransitionCallbackReturn
@@ -17,7 +17,7 @@ from rclpy.node import Node
 from ros_sugar import actions
 from ros_sugar.core import Action, Backoff, BaseComponentConfig, ComponentFallbacks, Fallback, StatusLevel
 from ros_sugar.core.base_component import BaseComponent
-from ros_sugar.testing import Recorder, Spinning, wait_for
+from ros_sugar.testing import Recorder, Spinning, call_service, wait_for
 from ros_sugar.utils import component_action
 from ros_sugar_msgs.msg import ComponentStatus
 from ros_sugar_msgs.srv import ExecuteMethod

@@ -19,7 +19,7 @@ from std_msgs.msg import Header
 
 from ros_sugar.core import Action, ComponentFallbacks, Fallback
 from ros_sugar.io import Topic
-from ros_sugar.testing import Recorder, Spinning, wait_for
+from ros_sugar.testing import Recorder, Spinning, call_service, wait_for
 from ros_sugar_monitor.processes import ManagedProcess, ProcessSupervisor
 from ros_sugar_msgs.msg import ComponentStatus
 from ros_sugar_msgs.srv import ExecuteMethod
@@ -38,22 +38,15 @@ def _start(processes: ProcessSupervisor, name: str, cls: str | None = None, **co
     return processes.run_ros("ros_sugar_monitor", "component", *args, env=env)
 
 
-def _call(node: Node, srv_type: Any, name: str, request: Any, timeout: float = 10.0) -> Any:
-    client = node.create_client(srv_type, name)
-    assert client.wait_for_service(timeout_sec=20.0), f"{name} not available"
-    future = client.call_async(request)
-    return wait_for(lambda: future.result() if future.done() else None, timeout, what=f"answer of {name}")
-
-
 def _activate(node: Node, name: str) -> None:
     for label in ("configure", "activate"):
         request = ChangeState.Request()
         request.transition.label = label
-        assert _call(node, ChangeState, f"/{name}/change_state", request).success, label
+        assert call_service(node, ChangeState, f"/{name}/change_state", request).success, label
 
 
 def _state(node: Node, name: str) -> str:
-    return str(_call(node, GetState, f"/{name}/get_state", GetState.Request()).current_state.label)
+    return str(call_service(node, GetState, f"/{name}/get_state", GetState.Request(), retry=True).current_state.label)
 
 
 def _stopped_in_time(proc: ManagedProcess, sig: int) -> tuple[int, float, str]:
@@ -70,11 +63,11 @@ def test_a_hostile_request_does_not_kill_the_component_process(ros_context: Cont
     with Spinning(ros_context, node):
         _activate(node, "target")
         deep = ExecuteMethod.Request(name="broadcast_status", kwargs_json="[" * 100000 + "]" * 100000)
-        response = _call(node, ExecuteMethod, "/target/execute_method", deep)
+        response = call_service(node, ExecuteMethod, "/target/execute_method", deep)
         assert response.success is False and "the limit is 65536" in response.error_msg
         assert proc.poll() is None, proc.output()
         assert _state(node, "target") == "active"
-        assert _call(node, ExecuteMethod, "/target/execute_method",
+        assert call_service(node, ExecuteMethod, "/target/execute_method",
                      ExecuteMethod.Request(name="broadcast_status")).success
     node.destroy_node()
     code, _, output = _stopped_in_time(proc, signal.SIGTERM)
@@ -135,7 +128,7 @@ def test_a_busy_component_keeps_every_message_of_a_1khz_input(ros_context: Conte
             time.sleep(max(0.0, next_at - time.monotonic()))  # pacing the publisher, not waiting on a result
 
         def received() -> int:
-            return int(json.loads(_call(node, ExecuteMethod, "/busy/execute_method",
+            return int(json.loads(call_service(node, ExecuteMethod, "/busy/execute_method",
                                         ExecuteMethod.Request(name="count")).response_json))
 
         wait_for(lambda: received() >= 1000, 10.0, what="all 1000 messages to arrive")

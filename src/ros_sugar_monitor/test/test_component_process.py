@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import signal
-from typing import Any
 
 from lifecycle_msgs.msg import Transition
 from lifecycle_msgs.srv import ChangeState, GetState
@@ -12,16 +11,10 @@ from rclpy.node import Node
 
 from ros_sugar import actions
 from ros_sugar.core import ActionContext
-from ros_sugar.testing import Recorder, Spinning, wait_for
+from ros_sugar.testing import Recorder, ServiceCaller, Spinning, wait_for
 from ros_sugar_monitor.processes import ProcessSupervisor
 from ros_sugar_msgs.msg import ComponentStatus
 from ros_sugar_msgs.srv import ExecuteMethod
-
-
-def _call(client: Any, request: Any) -> Any:
-    assert client.wait_for_service(timeout_sec=20.0), f"{client.srv_name} not available"
-    future = client.call_async(request)
-    return wait_for(lambda: future.result() if future.done() else None, 10.0, what=f"{client.srv_name} answer")
 
 
 def test_lifecycle_driven_from_another_process(ros_context: Context, processes: ProcessSupervisor) -> None:
@@ -29,15 +22,15 @@ def test_lifecycle_driven_from_another_process(ros_context: Context, processes: 
     /lidar/status, an invalid transition refused with an answer; SIGTERM then exits 0."""
     proc = processes.run_ros("ros_sugar_monitor", "component", "--ros-args", "-r", "__node:=lidar")
     manager = Node("manager", context=ros_context)
-    change = manager.create_client(ChangeState, "/lidar/change_state")
-    get = manager.create_client(GetState, "/lidar/get_state")
+    services = ServiceCaller(manager)
     status = Recorder(manager, ComponentStatus, "/lidar/status")
 
     def state() -> str:
-        return str(_call(get, GetState.Request()).current_state.label)
+        return str(services.call(GetState, "/lidar/get_state", GetState.Request(), retry=True).current_state.label)
 
     def transition(transition_id: int) -> bool:
-        return bool(_call(change, ChangeState.Request(transition=Transition(id=transition_id))).success)
+        request = ChangeState.Request(transition=Transition(id=transition_id))
+        return bool(services.call(ChangeState, "/lidar/change_state", request).success)
 
     with Spinning(ros_context, manager):
         assert state() == "unconfigured"
@@ -50,8 +43,7 @@ def test_lifecycle_driven_from_another_process(ros_context: Context, processes: 
         assert actions.restart(component="lidar").execute(ActionContext(node=manager, timeout=10.0)) is True
         assert state() == "active"
         # and execute_method answers from the other process
-        response = _call(manager.create_client(ExecuteMethod, "/lidar/execute_method"),
-                         ExecuteMethod.Request(name="stop"))
+        response = services.call(ExecuteMethod, "/lidar/execute_method", ExecuteMethod.Request(name="stop"))
         assert response.success and state() == "inactive"
         wait_for(lambda: len(status.snapshot()) >= 3, 10.0, what="heartbeats from the component process")
         assert transition(Transition.TRANSITION_INACTIVE_SHUTDOWN) and state() == "finalized"

@@ -11,7 +11,6 @@ import sys
 import time
 from collections.abc import Iterator
 from pathlib import Path
-from typing import Any
 
 import pytest
 from lifecycle_msgs.srv import GetState
@@ -24,7 +23,7 @@ from ros_sugar.core import Action, Event
 from ros_sugar.core.base_component import BaseComponent
 from ros_sugar.core.config import Backoff, BaseComponentConfig
 from ros_sugar.io import Topic
-from ros_sugar.testing import Spinning, wait_for
+from ros_sugar.testing import Spinning, call_service, wait_for
 from ros_sugar_monitor import Launcher
 from ros_sugar_monitor.processes import ProcessSupervisor, group_members
 from ros_sugar_monitor.recipe_params import InvalidRecipe
@@ -34,35 +33,9 @@ _HERE = Path(__file__).resolve().parent
 FAST = Backoff(initial=0.2, factor=2.0, max_delay=1.0)
 
 
-def _call(node: Node, srv_type: Any, name: str, request: Any, timeout: float = 5.0) -> Any:
-    client = node.create_client(srv_type, name)
-    try:
-        assert client.wait_for_service(timeout_sec=10.0), f"{name} not available"
-        future = client.call_async(request)
-        return wait_for(lambda: future.result() if future.done() else None, timeout, what=f"answer of {name}")
-    finally:
-        node.destroy_client(client)
-
-
 def _state(node: Node, name: str, timeout: float = 10.0) -> str:
-    """The lifecycle state of `name`; asked again (1 s attempts) while the request finds no live server
-    (after a respawn, the dead process's service lingers in discovery and the new one matches late)."""
-    client = node.create_client(GetState, f"/{name}/get_state")
-    try:
-        assert client.wait_for_service(timeout_sec=timeout), f"/{name}/get_state not available"
-        deadline = time.monotonic() + timeout
-        while True:
-            future = client.call_async(GetState.Request())
-            try:
-                answer = wait_for(future.done, 1.0, what="get_state") and future.result()
-                return str(answer.current_state.label)
-            except TimeoutError:
-                client.remove_pending_request(future)
-                if time.monotonic() >= deadline:
-                    raise
-    finally:
-        node.destroy_client(client)
-
+    answer = call_service(node, GetState, f"/{name}/get_state", GetState.Request(), timeout, retry=True)
+    return str(answer.current_state.label)
 
 
 @pytest.fixture
@@ -90,7 +63,7 @@ def test_multiprocess_bringup_respawn_request_and_stop(launcher: Launcher, probe
     took = time.monotonic() - began
     assert _state(probe, "nav_a") == "active" and _state(probe, "nav_b") == "active", f"after {took:.2f}s"
     request = GetParameters.Request(names=["component_class", "config"])
-    values = _call(probe, GetParameters, "/nav_a/get_parameters", request).values
+    values = call_service(probe, GetParameters, "/nav_a/get_parameters", request, retry=True).values
     assert values[0].string_value == "ros_sugar.core.base_component:BaseComponent"
     assert json.loads(values[1].string_value)["loop_rate"] == 25.0
     old = launcher.process("nav_a")

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import json
 import threading
 import time
@@ -58,6 +59,18 @@ def source(ros_context: Context) -> Iterator[Node]:
     node.destroy_node()
 
 
+@contextlib.contextmanager
+def _running(ros_context: Context, monitor: Monitor, source: Node) -> Iterator[Recorder]:
+    """`monitor`'s node made and spun with `source`; yields the recorder of its traces; destroyed after."""
+    monitor.init_node(context=ros_context)
+    traces = Recorder(source, EventTrace, "/sugar/events")
+    try:
+        with Spinning(ros_context, monitor, source):
+            yield traces
+    finally:
+        monitor.destroy_node()
+
+
 def _publish(node: Node, topic: str, values: list[float], monitor: Monitor) -> None:
     pub = node.create_publisher(Float32, topic, 10)
     wait_for(lambda: pub.get_subscription_count() > 0, WAIT, what=f"the monitor on {topic}")
@@ -84,10 +97,8 @@ def test_local_function_coroutine_and_component_get_the_triggering_value(ros_con
     monitor = Monitor(events_actions={low: [Action(plain), Action(coro), Action(local.note, args=(level.msg.data,),
                                                                                    kwargs={"tag": "t"})]},
                       component_instances={"local_one": local})
-    monitor.init_node(context=ros_context)
-    traces = Recorder(source, EventTrace, "/sugar/events")
     try:
-        with Spinning(ros_context, monitor, source):
+        with _running(ros_context, monitor, source) as traces:
             _publish(source, "/level_a", [7.0, 4.0], monitor)
             wait_for(lambda: len(traces.snapshot()) >= 3, WAIT, what="three traces")
         items = calls.snapshot()
@@ -101,7 +112,6 @@ def test_local_function_coroutine_and_component_get_the_triggering_value(ros_con
                                                               "local_one.note"]
         assert all(t.success for t in traces.snapshot())
     finally:
-        monitor.destroy_node()
         local.destroy_node()
 
 
@@ -117,21 +127,16 @@ def test_stale_data_does_not_fire(ros_context: Context, source: Node) -> None:
         return calls.add((topics["/stale_a"].data, topics["/stale_b"].data))
 
     monitor = Monitor(events_actions={both: Action(hit)})
-    monitor.init_node(context=ros_context)
-    traces = Recorder(source, EventTrace, "/sugar/events")
-    try:
-        with Spinning(ros_context, monitor, source):
-            _publish(source, "/stale_a", [1.0], monitor)
-            wait_for(lambda: monitor._dispatcher.messages >= 1, WAIT, what="/stale_a received")
-            time.sleep(0.4)  # the passage of time is the input here: /stale_a goes stale
-            _publish(source, "/stale_b", [2.0], monitor)
-            wait_for(lambda: monitor._dispatcher.messages >= 2, WAIT, what="/stale_b received")
-            assert monitor._dispatcher.firings == 0
-            _publish(source, "/stale_a", [3.0], monitor)
-            wait_for(lambda: traces.snapshot(), WAIT, what="the firing once both are fresh")
-        assert calls.snapshot() == [(3.0, 2.0)]
-    finally:
-        monitor.destroy_node()
+    with _running(ros_context, monitor, source) as traces:
+        _publish(source, "/stale_a", [1.0], monitor)
+        wait_for(lambda: monitor._dispatcher.messages >= 1, WAIT, what="/stale_a received")
+        time.sleep(0.4)  # the passage of time is the input here: /stale_a goes stale
+        _publish(source, "/stale_b", [2.0], monitor)
+        wait_for(lambda: monitor._dispatcher.messages >= 2, WAIT, what="/stale_b received")
+        assert monitor._dispatcher.firings == 0
+        _publish(source, "/stale_a", [3.0], monitor)
+        wait_for(lambda: traces.snapshot(), WAIT, what="the firing once both are fresh")
+    assert calls.snapshot() == [(3.0, 2.0)]
 
 
 def test_a_timed_out_action_is_traced_and_the_next_one_runs(ros_context: Context, source: Node) -> None:
@@ -148,10 +153,8 @@ def test_a_timed_out_action_is_traced_and_the_next_one_runs(ros_context: Context
         return calls.add("after")
 
     monitor = Monitor(events_actions={Event(level, name="any"): [Action(stuck), Action(after)]}, action_timeout=0.2)
-    monitor.init_node(context=ros_context)
-    traces = Recorder(source, EventTrace, "/sugar/events")
     try:
-        with Spinning(ros_context, monitor, source):
+        with _running(ros_context, monitor, source) as traces:
             _publish(source, "/level_t", [1.0], monitor)
             wait_for(lambda: len(traces.snapshot()) >= 2, WAIT, what="two traces")
         first, second = traces.snapshot()[:2]
@@ -160,7 +163,6 @@ def test_a_timed_out_action_is_traced_and_the_next_one_runs(ros_context: Context
         assert monitor.action_failures == 1 and monitor.actions_run == 2
     finally:
         release.set()
-        monitor.destroy_node()
 
 
 def test_hold_for_fires_from_the_wake_timer_without_another_message(ros_context: Context, source: Node) -> None:
@@ -172,16 +174,11 @@ def test_hold_for_fires_from_the_wake_timer_without_another_message(ros_context:
         return calls.add(value)
 
     monitor = Monitor(events_actions={Event(level.msg.data > 0.0, hold_for=0.3, name="held"): Action(held)})
-    monitor.init_node(context=ros_context)
-    traces = Recorder(source, EventTrace, "/sugar/events")
-    try:
-        with Spinning(ros_context, monitor, source):
-            _publish(source, "/level_h", [2.0], monitor)
-            trace = wait_for(lambda: traces.snapshot(), WAIT, what="the held firing")[0]
-        assert calls.snapshot() == [2.0] and monitor._dispatcher.messages == 1
-        assert trace.success and trace.latency_s < 0.1  # measured from the wake, not from the message
-    finally:
-        monitor.destroy_node()
+    with _running(ros_context, monitor, source) as traces:
+        _publish(source, "/level_h", [2.0], monitor)
+        trace = wait_for(lambda: traces.snapshot(), WAIT, what="the held firing")[0]
+    assert calls.snapshot() == [2.0] and monitor._dispatcher.messages == 1
+    assert trace.success and trace.latency_s < 0.1  # measured from the wake, not from the message
 
 
 def test_an_on_any_trace_carries_the_message_or_for_a_large_one_its_type_and_size(ros_context: Context,
@@ -196,22 +193,17 @@ def test_an_on_any_trace_carries_the_message_or_for_a_large_one_its_type_and_siz
     large = Topic(name="/any_large", msg_type="std_msgs/msg/Float32MultiArray")
     monitor = Monitor(events_actions={Event(small, name="small"): Action(lambda: True),
                                       Event(large, name="large"): Action(lambda: True)})
-    monitor.init_node(context=ros_context)
-    traces = Recorder(source, EventTrace, "/sugar/events")
-    try:
-        with Spinning(ros_context, monitor, source):
-            _publish(source, "/any_small", [1.5], monitor)
-            pub = source.create_publisher(Float32MultiArray, "/any_large", 10)
-            wait_for(lambda: pub.get_subscription_count() > 0, WAIT, what="the monitor on /any_large")
-            pub.publish(Float32MultiArray(data=[0.5] * TRACE_MESSAGE_BYTES))
-            wait_for(lambda: len(traces.snapshot()) >= 2, WAIT, what="both traces")
-        by_name = {t.event_name: json.loads(t.values_json) for t in traces.snapshot()}
-        assert by_name["small"] == {"/any_small": {"$msg": "std_msgs/msg/Float32", "fields": {"data": 1.5}}}
-        large_value = by_name["large"]["/any_large"]
-        assert large_value["$msg"] == "std_msgs/msg/Float32MultiArray" and "fields" not in large_value
-        assert large_value["bytes"] > 4 * TRACE_MESSAGE_BYTES
-    finally:
-        monitor.destroy_node()
+    with _running(ros_context, monitor, source) as traces:
+        _publish(source, "/any_small", [1.5], monitor)
+        pub = source.create_publisher(Float32MultiArray, "/any_large", 10)
+        wait_for(lambda: pub.get_subscription_count() > 0, WAIT, what="the monitor on /any_large")
+        pub.publish(Float32MultiArray(data=[0.5] * TRACE_MESSAGE_BYTES))
+        wait_for(lambda: len(traces.snapshot()) >= 2, WAIT, what="both traces")
+    by_name = {t.event_name: json.loads(t.values_json) for t in traces.snapshot()}
+    assert by_name["small"] == {"/any_small": {"$msg": "std_msgs/msg/Float32", "fields": {"data": 1.5}}}
+    large_value = by_name["large"]["/any_large"]
+    assert large_value["$msg"] == "std_msgs/msg/Float32MultiArray" and "fields" not in large_value
+    assert large_value["bytes"] > 4 * TRACE_MESSAGE_BYTES
 
 
 def test_shutdown_all_without_a_launcher_fails_saying_so_and_the_monitor_goes_on(ros_context: Context,
@@ -223,17 +215,12 @@ def test_shutdown_all_without_a_launcher_fails_saying_so_and_the_monitor_goes_on
     level = Topic(name="/level_s", msg_type="std_msgs/msg/Float32")
     monitor = Monitor(events_actions={Event(level.msg.data > 5.0, name="finish"): actions.shutdown_all(),
                                       Event(level.msg.data < 5.0, name="low"): Action(lambda: calls.add("low"))})
-    monitor.init_node(context=ros_context)
-    traces = Recorder(source, EventTrace, "/sugar/events")
-    try:
-        with Spinning(ros_context, monitor, source):
-            _publish(source, "/level_s", [9.0, 1.0], monitor)
-            wait_for(lambda: len(traces.snapshot()) >= 2, WAIT, what="both traces")
-        finish = next(t for t in traces.snapshot() if t.event_name == "finish")
-        assert not finish.success and "nothing listens on '/sugar/shutdown'" in finish.outcome
-        assert calls.snapshot() == ["low"] and monitor.action_failures == 1
-    finally:
-        monitor.destroy_node()
+    with _running(ros_context, monitor, source) as traces:
+        _publish(source, "/level_s", [9.0, 1.0], monitor)
+        wait_for(lambda: len(traces.snapshot()) >= 2, WAIT, what="both traces")
+    finish = next(t for t in traces.snapshot() if t.event_name == "finish")
+    assert not finish.success and "nothing listens on '/sugar/shutdown'" in finish.outcome
+    assert calls.snapshot() == ["low"] and monitor.action_failures == 1
 
 
 def test_a_component_the_launcher_says_it_started_gets_the_start_grace_again(ros_context: Context,
@@ -247,21 +234,17 @@ def test_a_component_the_launcher_says_it_started_gets_the_start_grace_again(ros
 
     monitor = Monitor(components={"ghost": 0.3},
                       health_policy=RestartPolicy(start_grace=0.3, lifecycle_deadline=60.0, respawn=False))
-    monitor.init_node(context=ros_context)
 
     def health() -> Health:
         return Health(monitor.verdicts()[0].health)
 
-    try:
-        with Spinning(ros_context, monitor, source):
-            wait_for(lambda: health() is Health.NEVER_HEARD, WAIT, what="the ghost past its start grace")
-            pub = source.create_publisher(String, STARTED_TOPIC, 10)
-            wait_for(lambda: pub.get_subscription_count() > 0, WAIT, what="the monitor on /sugar/started")
-            pub.publish(String(data="someone_else"))
-            pub.publish(String(data="ghost"))
-            wait_for(lambda: health() is Health.STARTING, WAIT, what="the ghost STARTING again")
-    finally:
-        monitor.destroy_node()
+    with _running(ros_context, monitor, source):
+        wait_for(lambda: health() is Health.NEVER_HEARD, WAIT, what="the ghost past its start grace")
+        pub = source.create_publisher(String, STARTED_TOPIC, 10)
+        wait_for(lambda: pub.get_subscription_count() > 0, WAIT, what="the monitor on /sugar/started")
+        pub.publish(String(data="someone_else"))
+        pub.publish(String(data="ghost"))
+        wait_for(lambda: health() is Health.STARTING, WAIT, what="the ghost STARTING again")
 
 
 def test_a_1khz_burst_fires_every_edge_exactly_once_in_order(ros_context: Context, source: Node) -> None:
@@ -280,20 +263,16 @@ def test_a_1khz_burst_fires_every_edge_exactly_once_in_order(ros_context: Contex
         return calls.add(value)
 
     monitor = Monitor(events_actions={rising: Action(record)})
-    monitor.init_node(context=ros_context)
-    try:
-        with Spinning(ros_context, monitor, source):
-            pub = source.create_publisher(RosFloat32, "/edges", 1000)
-            wait_for(lambda: pub.get_subscription_count() > 0, WAIT, what="the monitor on /edges")
-            period, next_at = 0.001, time.monotonic()
-            for i in range(1000):
-                # odd messages are the edges; each carries its index so that order and identity show
-                pub.publish(RosFloat32(data=float(i) if i % 2 else 0.0))
-                next_at += period
-                time.sleep(max(0.0, next_at - time.monotonic()))  # pacing the publisher, not a wait
-            wait_for(lambda: monitor._dispatcher.messages >= 1000, WAIT, what="all 1000 messages evaluated")
-            wait_for(lambda: len(calls.snapshot()) >= 500, WAIT, what="500 actions")
-        assert monitor._dispatcher.messages == 1000 and monitor._dispatcher.firings == 500
-        assert sorted(calls.snapshot()) == [float(i) for i in range(1, 1000, 2)]
-    finally:
-        monitor.destroy_node()
+    with _running(ros_context, monitor, source):
+        pub = source.create_publisher(RosFloat32, "/edges", 1000)
+        wait_for(lambda: pub.get_subscription_count() > 0, WAIT, what="the monitor on /edges")
+        period, next_at = 0.001, time.monotonic()
+        for i in range(1000):
+            # odd messages are the edges; each carries its index so that order and identity show
+            pub.publish(RosFloat32(data=float(i) if i % 2 else 0.0))
+            next_at += period
+            time.sleep(max(0.0, next_at - time.monotonic()))  # pacing the publisher, not a wait
+        wait_for(lambda: monitor._dispatcher.messages >= 1000, WAIT, what="all 1000 messages evaluated")
+        wait_for(lambda: len(calls.snapshot()) >= 500, WAIT, what="500 actions")
+    assert monitor._dispatcher.messages == 1000 and monitor._dispatcher.firings == 500
+    assert sorted(calls.snapshot()) == [float(i) for i in range(1, 1000, 2)]

@@ -17,7 +17,7 @@ from std_msgs.msg import Float32, Int32, String
 from ros_sugar import actions
 from ros_sugar.core import Action, Event
 from ros_sugar.io import Topic
-from ros_sugar.testing import Recorder, Spinning, wait_for
+from ros_sugar.testing import Recorder, Spinning, call_service, wait_for
 from ros_sugar_monitor.processes import ManagedProcess, ProcessSupervisor
 from ros_sugar_msgs.msg import EventTrace
 from ros_sugar_msgs.srv import ExecuteMethod
@@ -52,10 +52,8 @@ def _component(processes: ProcessSupervisor, name: str, **config: Any) -> Manage
 
 
 def _call(node: Node, component: str, method: str) -> Any:
-    client = node.create_client(ExecuteMethod, f"/{component}/execute_method")
-    assert client.wait_for_service(timeout_sec=WAIT)
-    future = client.call_async(ExecuteMethod.Request(name=method))
-    response = wait_for(lambda: future.result() if future.done() else None, WAIT, what=f"{component}.{method}")
+    response = call_service(node, ExecuteMethod, f"/{component}/execute_method", ExecuteMethod.Request(name=method),
+                            WAIT, retry=True)  # getters only
     assert response.success, response.error_msg
     return json.loads(response.response_json)
 
@@ -120,9 +118,15 @@ def test_events_run_component_methods_in_their_process_and_are_traced(
         target, own = _status(diagnostics, "sugar/target"), _status(diagnostics, "sugar/monitor")
         assert target is not None and own is not None
         assert target.level == DiagnosticStatus.OK and target.message.startswith("ALIVE"), target.message
-        values = {kv.key: kv.value for kv in own.values}
-        assert {"events", "firings", "action_failures"} <= set(values)
-        assert int(values["messages"]) > 0 and float(values["evaluation_us_per_message"]) > 0, values
+        assert {kv.key for kv in own.values} >= {"events", "firings", "action_failures"}
+
+        def counted() -> dict[str, str]:  # a later /diagnostics than the messages (1 Hz)
+            status = _status(diagnostics, "sugar/monitor")
+            values = {kv.key: kv.value for kv in status.values} if status is not None else {}
+            return values if values.get("messages", "0") != "0" else {}
+
+        values = wait_for(counted, WAIT, what="the messages counted in /diagnostics")
+        assert float(values["evaluation_us_per_message"]) > 0, values
     node.destroy_node()
     assert monitor.stop(signal.SIGINT, timeout=10.0) == 0, monitor.output()
     output = monitor.output()

@@ -26,7 +26,7 @@ from std_msgs.msg import Float32, Int32
 
 from ros_sugar.core.base_component import BaseComponent
 from ros_sugar.core.config import Backoff, BaseComponentConfig
-from ros_sugar.testing import Recorder, Spinning, wait_for
+from ros_sugar.testing import Recorder, ServiceCaller, Spinning, wait_for
 from ros_sugar_monitor import Launcher
 from ros_sugar_monitor.health import RestartPolicy
 from ros_sugar_monitor.processes import ProcessSupervisor
@@ -59,7 +59,7 @@ class Probe:
         self.obstacle = node.create_publisher(Float32, e2e_recipe.obstacle_topic.name, 100)
         self.trigger = node.create_publisher(Int32, e2e_recipe.trigger_topic.name, 100)
         self.ping = node.create_publisher(Float32, e2e_recipe.ping_topic.name, 100)
-        self._clients: dict[str, Any] = {}
+        self.services = ServiceCaller(node)
 
     def wait_subscribed(self) -> None:
         for pub in (self.battery, self.obstacle, self.trigger, self.ping):
@@ -74,34 +74,13 @@ class Probe:
                  what=f"{count} trace(s) of event '{event}'" + (f" action '{action}'" if action else ""))
         return self.fired(event, action)
 
-    def _service(self, srv_type: Any, name: str, request: Any, timeout: float) -> Any:
-        """Call `name` until a live server answers or `timeout`: 2 s attempts, each on a client that the graph
-        shows matched; a client still unmatched after 2 s is made anew (a respawned server matches late, and
-        Fast DDS has been seen, once in ~1600 runs, never to match one client with a server that others reach)."""
-        deadline = time.monotonic() + timeout
-        while True:
-            client = self._clients.get(name)
-            if client is None:
-                client = self._clients[name] = self.node.create_client(srv_type, name)
-            attempt = min(2.0, max(0.1, deadline - time.monotonic()))
-            if client.wait_for_service(timeout_sec=attempt):
-                future = client.call_async(request)
-                try:
-                    wait_for(future.done, min(2.0, max(0.1, deadline - time.monotonic())), what=name)
-                    return future.result()
-                except TimeoutError:
-                    client.remove_pending_request(future)
-            else:
-                self.node.destroy_client(self._clients.pop(name))
-            if time.monotonic() >= deadline:
-                raise TimeoutError(f"{name}: no answer in {timeout} s")
-
     def state(self, name: str, timeout: float = WAIT) -> str:
-        return str(self._service(GetState, f"/{name}/get_state", GetState.Request(), timeout).current_state.label)
+        answer = self.services.call(GetState, f"/{name}/get_state", GetState.Request(), timeout, retry=True)
+        return str(answer.current_state.label)
 
     def call(self, component: str, method: str, timeout: float = WAIT) -> Any:
-        response = self._service(ExecuteMethod, f"/{component}/execute_method", ExecuteMethod.Request(name=method),
-                                 timeout)
+        response = self.services.call(ExecuteMethod, f"/{component}/execute_method",
+                                      ExecuteMethod.Request(name=method), timeout, retry=True)  # getters only
         assert response.success, response.error_msg
         return json.loads(response.response_json)
 

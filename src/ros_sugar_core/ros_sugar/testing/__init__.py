@@ -5,7 +5,8 @@ Child processes are product code (`ros_sugar_monitor.processes`); their fixture 
 ``from ros_sugar_monitor.testing import *``.
 """
 
+from .services import ServiceCaller, call_service
 from .spinning import Recorder, Spinning
 from .waiting import wait_for
 
-__all__ = ["Recorder", "Spinning", "wait_for"]
+__all__ = ["Recorder", "ServiceCaller", "Spinning", "call_service", "wait_for"]
