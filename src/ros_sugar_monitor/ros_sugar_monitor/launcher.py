@@ -14,16 +14,27 @@ log lines echoed as ``[name] line``. Each component is brought to ACTIVE through
 the `RespawnPolicy` back-off, up to ``on_process_fail(max_retries)`` crashes in a row, then
 configured and activated again; one that crashes more often is given up (logged). The Monitor
 process is supervised the same way (no lifecycle). A ``std_msgs/String`` with a component's name on
-``/sugar/respawn`` (the Monitor's request for a hung component) restarts that process at once.
+``/sugar/respawn`` (the Monitor's request for a hung component, or the ``respawn`` action) restarts
+that process at once.
 A component class must be importable by its process: a class of a module (``pkg.mod:Class``), or
 one defined in the recipe file itself, which the process then imports *by path* (the file's
 directory on its ``PYTHONPATH``); such a recipe must guard its bring-up under
 ``if __name__ == "__main__":``, and one that does not is refused before anything starts.
 
 Threaded mode: each component on a Context and single-threaded executor thread of its own in this
-process, brought up with `BaseComponent.drive_lifecycle`; the Monitor likewise, when
-``ros_sugar_monitor.Monitor`` exists (until then, events are not evaluated in threaded mode, and
-the launcher says so).
+process, brought up with `BaseComponent.drive_lifecycle`; the Monitor likewise, built from the
+recipe's objects as they are (lambdas and local functions work here), calling the components'
+methods on their instances.
+
+A component process the Launcher starts (at bring-up, after a crash) is announced on
+``/sugar/started`` (``std_msgs/String``, its name), so that the Monitor gives the new process its
+start grace instead of judging it silent before discovery has found it; and a respawn request for a
+component whose new process is still being brought up is ignored (logged).
+
+Process-level actions reach the Launcher as requests on topics its own node subscribes to, in both
+modes (the seed's InternalEvent; `ros_sugar.actions`): ``actions.respawn(component=)`` as above (in
+threaded mode, a lifecycle restart: there is no process to replace), ``actions.shutdown_all(reason=)``
+on ``/sugar/shutdown``, which ends `wait()` and so `bringup()`, as SIGINT does.
 
 Shutdown (both modes): each component is deactivated and shut down (lifecycle), then every
 process gets SIGINT, what is left after a deadline SIGTERM, then SIGKILL; everything is reaped.
@@ -59,6 +70,7 @@ from rclpy.signals import SignalHandlerOptions
 from rclpy.utilities import try_shutdown
 from std_msgs.msg import String
 
+from ros_sugar.actions import RESPAWN_TOPIC, SHUTDOWN_TOPIC
 from ros_sugar.core.action import Action
 from ros_sugar.core.base_component import BaseComponent
 from ros_sugar.core.config import Backoff
@@ -67,6 +79,7 @@ from ros_sugar.errors import SugarError
 
 from ._lifecycle_client import LifecycleClient
 from .health import RestartPolicy
+from .monitor import STARTED_TOPIC, Monitor
 from .processes import ManagedProcess, ProcessSupervisor, Respawn, RespawnPolicy, resolve_executable
 from .recipe_params import (
     CHILD_ENV,
@@ -87,7 +100,6 @@ from .recording import record_path
 __all__ = ["LaunchError", "Launcher"]
 
 _log = logging.getLogger(__name__)
-RESPAWN_TOPIC = "/sugar/respawn"
 DEFAULT_ACTIVATION_TIMEOUT = 30.0  # seconds for a component to become ACTIVE when activation_timeout is None
 WIND_DOWN_TIMEOUT = 5.0  # seconds for the lifecycle deactivate + shutdown of all components at stop
 SIGINT_TIMEOUT = 5.0  # seconds a process has after SIGINT, then after SIGTERM, before SIGKILL
@@ -139,6 +151,7 @@ class _Process:
         self.lifecycle, self.activate = lifecycle, activate
         self.proc: ManagedProcess | None = None
         self.replacing = False  # stopped on purpose to be started again (a respawn request)
+        self.bringing_up = False  # its (new) process is being configured and activated
 
 
 class Launcher:
@@ -177,6 +190,8 @@ class Launcher:
         self._fallback_rate: float | None = None
         self._started = False
         self._stopping = threading.Event()
+        self._shutdown_asked = threading.Event()
+        self.shutdown_reason: str | None = None  # why `wait()` returned: a signal, or a shutdown_all request
         self._lock = threading.Lock()
         # multi-process state
         self._supervisor: ProcessSupervisor | None = None
@@ -189,6 +204,7 @@ class Launcher:
         # ROS state (the launcher's own node, and the threaded mode's components)
         self._contexts: list[tuple[Context, SingleThreadedExecutor, threading.Thread]] = []
         self._node: Node | None = None
+        self._started_pub: Any = None
         self._local: list[BaseComponent] = []
         self._monitor_node: Node | None = None
 
@@ -293,24 +309,32 @@ class Launcher:
         """Start the system, block until SIGINT/SIGTERM, then shut it down in order and return."""
         if not logging.getLogger().handlers:
             logging.basicConfig(level=logging.INFO, format="[launcher] %(message)s", stream=sys.stdout)
-        signalled = threading.Event()
         previous: dict[signal.Signals, Any] = {}
         if threading.current_thread() is threading.main_thread():
             def handler(signum: int, _frame: FrameType | None) -> None:
-                signalled.set()
+                self._ask_shutdown(signal.Signals(signum).name)
 
             for sig in (signal.SIGINT, signal.SIGTERM):
                 previous[sig] = signal.signal(sig, handler)
         try:
             self.start()
-            if not signalled.is_set():
+            if not self._shutdown_asked.is_set():
                 _log.info("launcher: up; SIGINT or SIGTERM shuts it down")
-            signalled.wait()
-            _log.info("launcher: shutting down")
+            self.wait()
+            _log.info("launcher: shutting down (%s)", self.shutdown_reason)
         finally:
             self.stop()
             for sig, old in previous.items():
                 signal.signal(sig, old)
+
+    def wait(self, timeout: float | None = None) -> bool:
+        """Block until a shutdown is asked (a signal in `bringup`, a ``shutdown_all`` action); True if it was."""
+        return self._shutdown_asked.wait(timeout)
+
+    def _ask_shutdown(self, reason: str) -> None:
+        if not self._shutdown_asked.is_set():
+            self.shutdown_reason = reason
+            self._shutdown_asked.set()
 
     def start(self) -> None:
         """Check the recipe, start every process (or thread), bring each component to ACTIVE; return."""
@@ -322,20 +346,16 @@ class Launcher:
                 component.config = attrs.evolve(component.config, fallback_rate=self._fallback_rate)
         recipe = self.check()  # refusals first
         began = time.monotonic()
-        if recipe is not None:
-            self._started = True
-            try:
+        self._started = True
+        try:
+            self._start_launcher_node()
+            if recipe is not None:
                 self._start_processes(recipe)
-            except BaseException:
-                self.stop()
-                raise
-        else:
-            self._started = True
-            try:
+            else:
                 self._start_threads()
-            except BaseException:
-                self.stop()
-                raise
+        except BaseException:
+            self.stop()
+            raise
         _log.info("launcher: %d component(s) up in %.2f s (%s)", len(self.components), time.monotonic() - began,
                   "one process each" if self.multiprocessing else "threaded")
 
@@ -367,14 +387,43 @@ class Launcher:
         thread.start()
         self._contexts.append((context, executor, thread))
 
-    # --- multi-process mode ----------------------------------------------------------------------------
-    def _start_processes(self, recipe: Any) -> None:
-        self._tmp = Path(tempfile.mkdtemp(prefix="sugar-launch-"))
-        self._supervisor = ProcessSupervisor()
+    def _start_launcher_node(self) -> None:
+        """The launcher's own node: lifecycle clients, and the process-level requests it serves."""
         context = self._init_context()
         self._node = Node("sugar_launcher", context=context)
         self._node.create_subscription(String, RESPAWN_TOPIC, self._on_respawn_request, 10)
+        self._node.create_subscription(String, SHUTDOWN_TOPIC, self._on_shutdown_request, 10)
+        self._started_pub = self._node.create_publisher(String, STARTED_TOPIC, 10)
         self._spin(context, self._node, "launcher")
+
+    def _on_shutdown_request(self, msg: String) -> None:
+        reason = f"shutdown_all: {str(msg.data)[:200]!r}"
+        _log.warning("launcher: shutdown asked (%s)", reason)
+        self._ask_shutdown(reason)
+
+    def _on_respawn_request(self, msg: String) -> None:
+        if self.multiprocessing:
+            with self._lock:
+                self._requests.append(str(msg.data))
+            self._wake()
+            return
+        local = {c.component_name: c for c in self._local}.get(str(msg.data))
+        if local is None:
+            _log.warning("launcher: respawn request for %r, which is not a component of this launcher",
+                         str(msg.data)[:200])
+            return
+        _log.warning("launcher: respawn of component '%s' requested: one process, so a lifecycle restart",
+                     local.component_name)
+        worker = threading.Thread(target=local.drive_lifecycle, args=("restart",), daemon=True,
+                                  name=f"sugar-restart-{local.component_name}")
+        self._workers.append(worker)
+        worker.start()
+
+    # --- multi-process mode ----------------------------------------------------------------------------
+    def _start_processes(self, recipe: Any) -> None:
+        assert self._node is not None  # _start_launcher_node first
+        self._tmp = Path(tempfile.mkdtemp(prefix="sugar-launch-"))
+        self._supervisor = ProcessSupervisor()
         self._wake_r, self._wake_w = os.pipe()
         extra = ["--params-file", self.config_file] if self.config_file else []
         monitor_file = write_params_file(self._tmp / "monitor.yaml", MONITOR_NODE, recipe.monitor.params,
@@ -405,9 +454,18 @@ class Launcher:
         assert self._supervisor is not None
         entry.proc = self._supervisor.start(entry.argv, name=entry.name, echo=True, env=entry.env)
         entry.respawn.started(time.monotonic())
+        if entry.lifecycle is not None:
+            self._started_pub.publish(String(data=entry.name))  # the Monitor: start grace for the new process
 
     def _bring_up(self, entry: _Process) -> list[str]:
         """Bring `entry`'s component to ACTIVE (or INACTIVE if not activated on start); [] or [why not]."""
+        entry.bringing_up = True
+        try:
+            return self._bring_up_now(entry)
+        finally:
+            entry.bringing_up = False
+
+    def _bring_up_now(self, entry: _Process) -> list[str]:
         assert entry.lifecycle is not None and entry.proc is not None
         proc = entry.proc
         deadline = time.monotonic() + self.activation_timeout
@@ -426,7 +484,8 @@ class Launcher:
         return []
 
     def _monitor_up(self, entry: _Process) -> list[str]:
-        """Wait for the Monitor's node in the graph (it has no lifecycle); [] or [why not] (its process exited)."""
+        """Wait for the Monitor to be ready (it has no lifecycle): its subscription to ``/sugar/started``, the
+        last one it makes, once its event and status subscriptions exist, is in the graph; [] or [why not]."""
         assert self._node is not None and entry.proc is not None
         proc, key = entry.proc, node_key(entry.name, self.namespace)
         deadline = time.monotonic() + self.activation_timeout
@@ -436,18 +495,13 @@ class Launcher:
                 tail = " | ".join(proc.output().strip().splitlines()[-3:])
                 return [f"the monitor did not come up: its process exited with {code}"
                         + (f" (last output: {tail})" if tail else "")]
-            names = {node_key(n, ns) for n, ns in self._node.get_node_names_and_namespaces()}
-            if key in names:
+            readers = self._node.get_subscriptions_info_by_topic(STARTED_TOPIC)
+            if any(node_key(r.node_name, r.node_namespace) == key for r in readers):
                 return []
             if time.monotonic() >= deadline:
                 return [f"the monitor did not come up within {self.activation_timeout:g} s"]
             self._stopping.wait(0.02)  # the graph has no wait for a node name; a short poll with a deadline
         return []
-
-    def _on_respawn_request(self, msg: String) -> None:
-        with self._lock:
-            self._requests.append(str(msg.data))
-        self._wake()
 
     def _wake(self) -> None:
         if self._wake_w >= 0:
@@ -484,7 +538,12 @@ class Launcher:
             entry = self._processes.get(name)
             if entry is None or entry.lifecycle is None or entry.proc is None:
                 _log.warning("launcher: respawn request for %r, which is not a component process of this launcher",
-                             name)
+                             name[:200])
+                continue
+            if entry.bringing_up:
+                # a new process that the Monitor has not heard yet (after a crash, say): replacing it helps nothing
+                _log.info("launcher: respawn of component '%s' requested while its new process (pid %d) is being "
+                          "brought up: not replaced", name, entry.proc.pid)
                 continue
             _log.warning("launcher: respawn of component '%s' requested (pid %d)", name, entry.proc.pid)
             entry.replacing = True
@@ -519,6 +578,7 @@ class Launcher:
         self._launch(entry)
         _log.info("launcher: respawned '%s' (pid %d)", entry.name, entry.proc.pid if entry.proc else -1)
         if entry.lifecycle is not None:
+            entry.bringing_up = True  # from now: a respawn request handled before the worker runs sees it
             worker = threading.Thread(target=self._bring_up_logged, args=(entry,), name=f"sugar-up-{entry.name}",
                                       daemon=True)
             self._workers.append(worker)
@@ -565,10 +625,8 @@ class Launcher:
         self._monitor_node = monitor
         self._spin(context, monitor, MONITOR_NODE)
 
-    def _local_monitor(self) -> Any:
+    def _local_monitor(self) -> Monitor:
         """The threaded mode's Monitor, described (its node not made yet)."""
-        from .monitor import Monitor
-
         policy = attrs.evolve(self.health_policy or RestartPolicy(), respawn=False)  # one process: no respawn
         return Monitor(MONITOR_NODE, events_actions=dict(self.events_actions),
                        components={c.component_name: c.config.heartbeat_timeout for c in self.components},
