@@ -94,7 +94,8 @@ def test_replay_of_a_recording_equals_the_live_monitor_s_firings(ros_context: Co
     monitor.init_node(context=ros_context)
     watcher = Node("cli_eq_watcher", context=ros_context)
     traces = Recorder(watcher, EventTrace, "/sugar/events", depth=1000)
-    wave = [9.0, 4.0, 2.0, 2.5, 1.0, 2.0, 6.0, 2.0, 1.0, 1.5, 0.5, 1.0, 8.0, 9.0]
+    wave = [9.0, 4.0, 2.0, 2.5, 1.0, 2.0, 1.0, 2.0, 1.0, 2.0, 6.0,  # below 3 for 0.21 s: the 0.15 s hold completes
+            2.0, 1.0, 1.5, 0.5, 1.0, 2.0, 1.0, 2.0, 8.0, 9.0]
     feeds = [_Feed(source, level.name, wave * 2, 0.03), _Feed(source, other.name, [1.0, 0.0, 2.0] * 8, 0.025)]
     try:
         with Spinning(ros_context, monitor, source, watcher):
@@ -116,6 +117,18 @@ def test_replay_of_a_recording_equals_the_live_monitor_s_firings(ros_context: Co
     assert _replayed(result.timeline) == live
     assert _live(_recorded_traces(path)) == live
     assert any(e.topic is None for e in result.timeline if e.event == "held")  # a hold completed by a wake
+    assert _independently_decoded(path) == Counter(name for name, _ in live.elements())
+
+
+def _independently_decoded(path: Path) -> Counter[str]:
+    """The file's EventTraces decoded by mcap_ros2 (as Foxglove does, from the schemas in the file)."""
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+
+    with open(path, "rb") as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        return Counter(decoded.event_name for _, channel, _, decoded in reader.iter_decoded_messages()
+                       if channel.topic == "/sugar/events")
 
 
 def test_launcher_records_and_sugar_status_and_events_watch_it(tmp_path: Path, processes: ProcessSupervisor,
