@@ -10,8 +10,9 @@ standard ``lifecycle_msgs`` services; `update_parameter` likewise uses ``<name>/
 
 Process-level actions (`respawn`, `shutdown_all`) are requests to the `Launcher` (the seed's
 InternalEvent): a ``std_msgs/String`` on `RESPAWN_TOPIC` (a component's name) or `SHUTDOWN_TOPIC`
-(the reason), reliable, depth 10. One succeeds when it was published to a listening Launcher, and
-fails, saying so, when nothing listens there.
+(the reason), reliable, depth 10. Both names are relative: they resolve in the namespace of the node
+that publishes (the Monitor's, the Launcher's), so systems in different namespaces keep apart. One
+succeeds when it was published to a listening Launcher, and fails, saying so, when nothing listens.
 """
 
 from __future__ import annotations
@@ -356,8 +357,8 @@ def broadcast_status(*, component: Any) -> Action:
 
 
 # --- process-level requests to the Launcher ----------------------------------------------------------
-RESPAWN_TOPIC = "/sugar/respawn"
-SHUTDOWN_TOPIC = "/sugar/shutdown"
+RESPAWN_TOPIC = "sugar/respawn"  # relative: /<namespace>/sugar/respawn
+SHUTDOWN_TOPIC = "sugar/shutdown"
 _REQUEST_DEPTH = 10
 
 
@@ -381,8 +382,8 @@ def request_launcher(context: ActionContext, topic_name: str, text: str) -> bool
         raise InvalidAction(f"a request on '{topic_name}' needs a node in the action context")
     publisher = request_publisher(context, topic_name)
     if publisher.get_subscription_count() == 0:
-        raise InvalidState(f"nothing listens on '{topic_name}': a process-level action needs the recipe "
-                           "started by a Launcher")
+        raise InvalidState(f"nothing listens on '{publisher.topic_name}': a process-level action needs the "
+                           "recipe started by a Launcher")
     publisher.publish(String(data=text))
     return True
 

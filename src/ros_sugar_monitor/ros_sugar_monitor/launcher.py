@@ -14,7 +14,7 @@ log lines echoed as ``[name] line``. Each component is brought to ACTIVE through
 the `RespawnPolicy` back-off, up to ``on_process_fail(max_retries)`` crashes in a row, then
 configured and activated again; one that crashes more often is given up (logged). The Monitor
 process is supervised the same way (no lifecycle). A ``std_msgs/String`` with a component's name on
-``/sugar/respawn`` (the Monitor's request for a hung component, or the ``respawn`` action) restarts
+``sugar/respawn`` (the Monitor's request for a hung component, or the ``respawn`` action) restarts
 that process at once.
 A component class must be importable by its process: a class of a module (``pkg.mod:Class``), or
 one defined in the recipe file itself, which the process then imports *by path* (the file's
@@ -27,14 +27,14 @@ recipe's objects as they are (lambdas and local functions work here), calling th
 methods on their instances.
 
 A component process the Launcher starts (at bring-up, after a crash) is announced on
-``/sugar/started`` (``std_msgs/String``, its name), so that the Monitor gives the new process its
+``sugar/started`` (``std_msgs/String``, its name), so that the Monitor gives the new process its
 start grace instead of judging it silent before discovery has found it; and a respawn request for a
 component whose new process is still being brought up is ignored (logged).
 
 Process-level actions reach the Launcher as requests on topics its own node subscribes to, in both
 modes (the seed's InternalEvent; `ros_sugar.actions`): ``actions.respawn(component=)`` as above (in
 threaded mode, a lifecycle restart: there is no process to replace), ``actions.shutdown_all(reason=)``
-on ``/sugar/shutdown``, which ends `wait()` and so `bringup()`, as SIGINT does.
+on ``sugar/shutdown``, which ends `wait()` and so `bringup()`, as SIGINT does.
 
 Shutdown (both modes): each component is deactivated and shut down (lifecycle), then every
 process gets SIGINT, what is left after a deadline SIGTERM, then SIGKILL; everything is reaped.
@@ -188,6 +188,7 @@ class Launcher:
         self._tmp: Path | None = None
         self._processes: dict[str, _Process] = {}
         self._requests: list[str] = []
+        self._restarting: set[str] = set()  # threaded mode: components a requested restart is running for
         self._wake_r, self._wake_w = -1, -1
         self._watch: threading.Thread | None = None
         self._workers: list[threading.Thread] = []
@@ -385,10 +386,22 @@ class Launcher:
             _log.warning("launcher: respawn request for %r, which is not a component of this launcher",
                          str(msg.data)[:200])
             return
-        _log.warning("launcher: respawn of component '%s' requested: one process, so a lifecycle restart",
-                     local.component_name)
-        worker = threading.Thread(target=local.drive_lifecycle, args=("restart",), daemon=True,
-                                  name=f"sugar-restart-{local.component_name}")
+        name = local.component_name
+        with self._lock:
+            if name in self._restarting:
+                _log.info("launcher: respawn of component '%s' requested while it restarts: not queued", name)
+                return
+            self._restarting.add(name)
+        _log.warning("launcher: respawn of component '%s' requested: one process, so a lifecycle restart", name)
+
+        def restart() -> None:
+            try:
+                local.drive_lifecycle("restart")
+            finally:
+                with self._lock:
+                    self._restarting.discard(name)
+
+        worker = threading.Thread(target=restart, daemon=True, name=f"sugar-restart-{name}")
         self._workers.append(worker)
         worker.start()
 
@@ -457,7 +470,7 @@ class Launcher:
         return []
 
     def _monitor_up(self, entry: _Process) -> list[str]:
-        """Wait for the Monitor to be ready (it has no lifecycle): its subscription to ``/sugar/started``, the
+        """Wait for the Monitor to be ready (it has no lifecycle): its subscription to ``sugar/started``, the
         last one it makes, once its event and status subscriptions exist, is in the graph; [] or [why not]."""
         assert self._node is not None and entry.proc is not None
         proc, key = entry.proc, node_key(entry.name, self.namespace)
@@ -468,7 +481,7 @@ class Launcher:
                 tail = " | ".join(proc.output().strip().splitlines()[-3:])
                 return [f"the monitor did not come up: its process exited with {code}"
                         + (f" (last output: {tail})" if tail else "")]
-            readers = self._node.get_subscriptions_info_by_topic(STARTED_TOPIC)
+            readers = self._node.get_subscriptions_info_by_topic(self._node.resolve_topic_name(STARTED_TOPIC))
             if any(node_key(r.node_name, r.node_namespace) == key for r in readers):
                 return []
             if time.monotonic() >= deadline:
@@ -518,7 +531,12 @@ class Launcher:
                 _log.info("launcher: respawn of component '%s' requested while its new process (pid %d) is being "
                           "brought up: not replaced", name, entry.proc.pid)
                 continue
-            _log.warning("launcher: respawn of component '%s' requested (pid %d)", name, entry.proc.pid)
+            if not entry.respawn.requested(time.monotonic()):
+                _log.error("launcher: respawn of component '%s' requested: refused, %d respawn(s) in a row already "
+                           "(on_process_fail max_retries=%s)", name, entry.respawn.crashes, self._policy.max_retries)
+                continue
+            _log.warning("launcher: respawn of component '%s' requested (pid %d): respawn %d of %s", name,
+                         entry.proc.pid, entry.respawn.crashes, self._policy.max_retries)
             entry.replacing = True
             entry.proc.stop(signal.SIGTERM, timeout=2.0, kill_timeout=2.0)
             entry.replacing = False

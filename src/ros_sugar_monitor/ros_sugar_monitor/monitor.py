@@ -18,9 +18,9 @@ its callbacks are a few lines each and hand over to the engines.
   a `HealthWatch`; its restarts run on a runner of their own: a ``LIFECYCLE`` restart is the
   ``restart`` built-in (``lifecycle_msgs`` services, or the local instance's lifecycle in
   threaded mode); a ``RESPAWN`` is asked of the Launcher like the ``respawn`` built-in: a
-  ``std_msgs/String`` holding the component's name on ``/sugar/respawn`` (reliable, depth 10). It
+  ``std_msgs/String`` holding the component's name on ``sugar/respawn`` (reliable, depth 10). It
   counts as done when something subscribes there; the watch then judges it by the heartbeat.
-  The Launcher says on ``/sugar/started`` (``std_msgs/String``, a component's name) when it has
+  The Launcher says on ``sugar/started`` (``std_msgs/String``, a component's name) when it has
   started a component's process (a crash respawned): the watch gives it the start grace again,
   so a new process the Monitor has not discovered yet is not "silent".
 - **Diagnostics.** ``/diagnostics`` (``diagnostic_msgs/DiagnosticArray``) at 1 Hz: one status
@@ -59,7 +59,7 @@ from .health import Health, HealthWatch, Restart, RestartKind, RestartPolicy, Ve
 __all__ = ["EVENTS_TOPIC", "RESPAWN_TOPIC", "STARTED_TOPIC", "Monitor"]
 
 EVENTS_TOPIC = "/sugar/events"
-STARTED_TOPIC = "/sugar/started"
+STARTED_TOPIC = "sugar/started"  # relative, like the requests to the Launcher: /<namespace>/sugar/started
 DIAGNOSTICS_TOPIC = "/diagnostics"
 DIAGNOSTICS_PERIOD = 1.0  # seconds
 _NS = 1_000_000_000

@@ -397,6 +397,20 @@ class Respawn:
         self.respawn_at = now + self.policy.backoff.delay(self.crashes)
         return self.respawn_at
 
+    def requested(self, now: float) -> bool:
+        """A respawn asked from outside (the Monitor, a ``respawn`` action) of the running process: True when
+        the budget allows it, and then the caller replaces the process (and calls `started`). It counts like
+        a crash: at most `max_retries` in a row, the count reset by a run that lasted `stable_after`."""
+        if self.state is not RespawnState.RUNNING:
+            return False
+        if now - self._since >= self.policy.stable_after:
+            self.crashes = 0
+        if self.policy.max_retries is not None and self.crashes >= self.policy.max_retries:
+            return False
+        self.crashes += 1
+        self.respawns += 1
+        return True
+
     def stopped(self) -> None:
         """It was stopped on purpose (or the respawn is cancelled): it is not started again."""
         self.state, self.respawn_at = RespawnState.FINISHED, None

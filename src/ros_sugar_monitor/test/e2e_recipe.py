@@ -78,6 +78,7 @@ class Navigator(BaseComponent):
         super().__init__(name, **kwargs)
         self.stopped = 0
         self.activations = 0
+        self._slow_deactivate, self._slow_deactivate_on = threading.Event(), False  # never set: a timed wait
         self.values: list[list[Any]] = []  # [tag, value, monotonic time of the call]
         self._hang_steps = threading.Event()
 
@@ -111,6 +112,16 @@ class Navigator(BaseComponent):
     def on_activate(self, state: Any) -> Any:
         self.activations += 1
         return super().on_activate(state)
+
+    def on_deactivate(self, state: Any) -> Any:
+        self._slow_deactivate.wait(0.3 if self._slow_deactivate_on else 0.0)  # a transition that takes a while
+        return super().on_deactivate(state)
+
+    @component_action
+    def slow_transitions(self) -> bool:
+        """From now on a deactivate (so a restart) takes 0.3 s."""
+        self._slow_deactivate_on = True
+        return True
 
     @component_action
     def activated(self) -> bool:

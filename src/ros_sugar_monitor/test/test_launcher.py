@@ -11,14 +11,16 @@ import sys
 import time
 from collections.abc import Iterator
 from pathlib import Path
+from typing import Any
 
 import pytest
 from lifecycle_msgs.srv import GetState
 from rcl_interfaces.srv import GetParameters
 from rclpy.context import Context
 from rclpy.node import Node
-from std_msgs.msg import Float32, String
+from std_msgs.msg import Float32, Int32, String
 
+from ros_sugar import actions
 from ros_sugar.core import Action, Event
 from ros_sugar.core.base_component import BaseComponent
 from ros_sugar.core.config import Backoff, BaseComponentConfig
@@ -147,3 +149,50 @@ def test_threaded_mode_brings_components_up_and_down() -> None:
     finally:
         launcher.stop()
     assert a.lifecycle_state == "finalized"
+
+
+class _Counting(BaseComponent):
+    """Counts its activations (a lifecycle restart adds one)."""
+
+    def __init__(self, name: str) -> None:
+        super().__init__(name)
+        self.activations = 0
+
+    def on_activate(self, state: Any) -> Any:
+        self.activations += 1
+        return super().on_activate(state)
+
+
+def _namespaced_recipe(ns: str) -> tuple[Launcher, _Counting]:
+    worker = _Counting("worker")
+    trigger = Topic(name=f"/ns_test/{ns}/trigger", msg_type="std_msgs/msg/Int32", data_timeout=None)
+    launcher = Launcher(namespace=ns, activation_timeout=20.0)
+    launcher.add_pkg(components=[worker], events_actions={
+        Event(trigger.msg.data == 5, name=f"{ns}_respawn"): actions.respawn(component=worker),
+        Event(trigger.msg.data == 9, name=f"{ns}_finish"): actions.shutdown_all(reason=f"{ns} is done")})
+    return launcher, worker
+
+
+def test_process_level_actions_stay_in_their_launchers_namespace(ros_context: Context) -> None:
+    """Two recipes in two namespaces on one domain (threaded): robot_a's respawn and shutdown_all reach
+    robot_a's Launcher only (the requests' topics resolve in the namespace)."""
+    a, worker_a = _namespaced_recipe("robot_a")
+    b, worker_b = _namespaced_recipe("robot_b")
+    node = Node("ns_probe", context=ros_context)
+    trigger_a = node.create_publisher(Int32, "/ns_test/robot_a/trigger", 10)
+    try:
+        with Spinning(ros_context, node):
+            a.start()
+            b.start()
+            wait_for(lambda: trigger_a.get_subscription_count() > 0, 20.0, what="robot_a's monitor")
+            assert worker_a.activations == worker_b.activations == 1
+            trigger_a.publish(Int32(data=5))
+            wait_for(lambda: worker_a.activations == 2, 20.0, what="robot_a's worker restarted")
+            trigger_a.publish(Int32(data=9))
+            assert a.wait(20.0) and a.shutdown_reason == "shutdown_all: 'robot_a is done'"
+            assert not b.wait(1.0) and b.shutdown_reason is None  # absence: a bounded look, after a's has come
+            assert worker_b.activations == 1
+    finally:
+        a.stop()
+        b.stop()
+        node.destroy_node()

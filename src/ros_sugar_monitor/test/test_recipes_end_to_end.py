@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import functools
 import json
+import logging
 import os
 import signal
 import statistics
@@ -22,7 +23,7 @@ from geometry_msgs.msg import Twist
 from lifecycle_msgs.srv import GetState
 from rclpy.context import Context
 from rclpy.node import Node
-from std_msgs.msg import Float32, Int32
+from std_msgs.msg import Float32, Int32, String
 
 from ros_sugar.core.base_component import BaseComponent
 from ros_sugar.core.config import Backoff, BaseComponentConfig
@@ -294,10 +295,15 @@ def _diagnostic(diagnostics: Recorder, name: str) -> dict[str, str]:
 
 
 @pytest.mark.parametrize("multiprocessing", [True, False], ids=["multiprocess", "threaded"])
-def test_process_level_actions_reach_the_launcher(multiprocessing: bool, recipe_env: Path, probe: Probe) -> None:
-    """`actions.respawn`: multi-process, a new navigator process, ACTIVE and reached; threaded, a lifecycle
-    restart of the same instance. `actions.shutdown_all`: `launcher.wait()` returns with its reason."""
+def test_process_level_actions_reach_the_launcher(multiprocessing: bool, recipe_env: Path, probe: Probe,
+                                                  caplog: pytest.LogCaptureFixture) -> None:
+    """`actions.respawn`: multi-process, a new navigator process, ACTIVE and reached, and a second request
+    refused past on_process_fail(max_retries=1); threaded, a lifecycle restart of the same instance, and
+    requests arriving while it runs are not queued. `actions.shutdown_all`: `launcher.wait()` returns with
+    its reason."""
+    caplog.set_level(logging.INFO, logger="ros_sugar_monitor.launcher")
     launcher, _ = e2e_recipe.build(multiprocessing=multiprocessing, activation_timeout=WAIT)
+    launcher.on_process_fail(max_retries=1, stable_after=600.0)
     try:
         launcher.start()
         probe.wait_subscribed()
@@ -309,11 +315,19 @@ def test_process_level_actions_reach_the_launcher(multiprocessing: bool, recipe_
             wait_for(lambda: (p := launcher.process("navigator")) is not None and p.pid != first_pid, WAIT,
                      what="the navigator respawned")
             wait_for(lambda: probe.state("navigator") == "active", WAIT, what="the new navigator ACTIVE")
-            assert probe.call("navigator", "pid") != first_pid and not group_alive(first_pid)
+            second_pid = probe.call("navigator", "pid")
+            assert second_pid != first_pid and not group_alive(first_pid)
+            probe.trigger.publish(Int32(data=5))  # one respawn in a row is all max_retries=1 allows
+            wait_for(lambda: any("refused, 1 respawn(s) in a row" in r.getMessage() for r in caplog.records), WAIT,
+                     what="the second respawn refused")
+            assert launcher.process("navigator").pid == second_pid
         else:
-            wait_for(lambda: probe.call("navigator", "activated") == 2, WAIT, what="a lifecycle restart")
+            assert probe.call("navigator", "slow_transitions") is True
+            for _ in range(20):  # a flood, faster than a (0.3 s) restart: one restart runs, the rest are not queued
+                launcher._on_respawn_request(String(data="navigator"))
+            wait_for(lambda: probe.call("navigator", "activated") >= 3, WAIT, what="two lifecycle restarts")
             assert probe.call("navigator", "pid") == first_pid == os.getpid()
-        assert probe.call("navigator", "activated") == (1 if multiprocessing else 2)
+        assert probe.call("navigator", "activated") == (1 if multiprocessing else 3)
         _reach(probe, 1.0, "a ping through the navigator after the respawn")
         assert not launcher.wait(0.0) and launcher.shutdown_reason is None
         probe.trigger.publish(Int32(data=9))

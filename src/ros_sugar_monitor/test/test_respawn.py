@@ -115,3 +115,20 @@ def test_invalid_policy_is_refused(kwargs: dict[str, object]) -> None:
     """A policy outside its domain raises at construction, naming the field."""
     with pytest.raises((ValueError, TypeError), match=next(iter(kwargs))):
         RespawnPolicy(**kwargs)  # type: ignore[arg-type]
+
+
+def test_requested_respawns_count_like_crashes_in_a_row() -> None:
+    """A requested respawn of a running process is allowed up to max_retries in a row (with crashes), then
+    refused; a run that lasted resets the count; nothing is allowed of a process that is not running."""
+    respawn = Respawn(POLICY)
+    assert not respawn.requested(0.0)  # not started
+    respawn.started(0.0)
+    assert respawn.requested(1.0) and respawn.crashes == 1 and respawn.respawns == 1
+    respawn.started(1.0)
+    now = _crash_and_respawn(respawn, 1.0)  # crash 2
+    assert respawn.requested(now + 0.5) and respawn.crashes == 3
+    respawn.started(now + 0.5)
+    assert not respawn.requested(now + 1.0) and respawn.crashes == 3 and respawn.state is RespawnState.RUNNING
+    assert respawn.requested(now + 0.5 + 10.0) and respawn.crashes == 1  # that run lasted stable_after
+    respawn.stopped()
+    assert not respawn.requested(1e9)
