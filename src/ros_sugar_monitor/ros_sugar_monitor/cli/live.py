@@ -24,12 +24,21 @@ from typing import Any, TextIO
 from rclpy.context import Context
 from rclpy.node import Node
 
+from ros_sugar.core.status import StatusLevel
+
 from ..monitor import DIAGNOSTICS_TOPIC, EVENTS_TOPIC
 
 __all__ = ["EventsView", "StatusView", "trace_line"]
 
-_LEVELS = {0: "HEALTHY", 1: "ALGORITHM FAILURE", 2: "COMPONENT FAILURE", 3: "SYSTEM FAILURE", 4: "FAILURE"}
 _STATUS_TYPE = "ros_sugar_msgs/msg/ComponentStatus"
+
+
+def _level_name(value: int) -> str:
+    """A ComponentStatus level by its `StatusLevel` name (as the Monitor's diagnostics name it)."""
+    try:
+        return StatusLevel(value).name
+    except ValueError:
+        return str(value)
 
 
 def _cut(text: str, width: int) -> str:
@@ -103,7 +112,7 @@ class StatusView(Node):
         for name in self.names():
             heard = self._heard.get(name)
             diag = self._diag.get(name, {})
-            level = _LEVELS.get(heard[1].status, str(heard[1].status)) if heard else diag.get("status_level", "-")
+            level = _level_name(heard[1].status) if heard else diag.get("status_level", "-")
             message = heard[1].msg if heard else ""
             age = f"{now - heard[0]:.1f} s" if heard else (f"{float(diag['heartbeat_age_s']):.1f} s"
                                                            if diag.get("heartbeat_age_s") else "never")
