@@ -5,13 +5,18 @@
   is iterating the file's messages in log-time order with the same reader, decoding nothing. A second
   row compares that reader with the `mcap` package's own ordered iteration.
 - Memory: the replay's peak of Python allocations (tracemalloc) on a recording 4x longer, as a ratio
-  to the shorter one's: a streaming replay stays near 1.
+  to the shorter one's: a streaming replay stays near 1. And a 1 GB recording (100,000 incompressible
+  10 kB messages on a topic no event reads, 100,000 small ones on the event's topic) replayed in a
+  process of its own: its peak RSS against that process's RSS before the replay.
 
 ``run()`` returns the rows `bench/run.py` prints; ``python bench/replay.py`` prints them alone.
 """
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
 import tempfile
 import time
 import tracemalloc
@@ -91,6 +96,51 @@ def _peak(path: Path) -> int:
         tracemalloc.stop()
 
 
+def _write_gigabyte(path: Path) -> None:
+    from rclpy.serialization import serialize_message
+    from std_msgs.msg import Float32, UInt8MultiArray
+
+    from ros_sugar_monitor.recording import McapSink
+
+    sink = McapSink(path)
+    big = sink.channel("/bench/camera", UInt8MultiArray)
+    small = sink.channel("/bench/level", Float32)
+    blobs = [serialize_message(UInt8MultiArray(data=os.urandom(10_000))) for _ in range(1000)]
+    values = [serialize_message(Float32(data=float(v))) for v in range(20)]
+    for i in range(100_000):
+        sink.write(big, blobs[i % 1000], T0 + i * 1_000_000)
+        sink.write(small, values[i % 20], T0 + i * 1_000_000 + 500_000)
+    sink.finish()
+
+
+_RSS_CHILD = """
+import sys
+sys.path.insert(0, sys.argv[2])
+from replay import _recipe
+from ros_sugar_monitor.cli.replay import replay
+
+def peak_kb():  # VmHWM: this process image's peak RSS (ru_maxrss would count the parent's at fork)
+    with open("/proc/self/status") as f:
+        return next(int(line.split()[1]) for line in f if line.startswith("VmHWM:"))
+
+before = peak_kb()
+replay(_recipe(), sys.argv[1])
+print(before, peak_kb())
+"""
+
+
+def _gigabyte_rss(tmp: str) -> tuple[float, float, float]:
+    """(file size GB, peak RSS MB before the replay, peak RSS MB after) of a 1 GB recording's replay."""
+    path = Path(tmp) / "gigabyte.mcap"
+    _write_gigabyte(path)
+    out = subprocess.run([sys.executable, "-c", _RSS_CHILD, str(path), str(Path(__file__).parent)],
+                         capture_output=True, text=True, check=True, timeout=600)
+    before, after = (int(v) / 1e3 for v in out.stdout.split()[-2:])
+    size = path.stat().st_size / 1e9
+    path.unlink()
+    return size, before, after
+
+
 def run() -> list[dict[str, Any]]:
     from ros_sugar_monitor.cli.replay import replay
 
@@ -118,6 +168,10 @@ def run() -> list[dict[str, Any]]:
                      f"{MESSAGES // 4000}k messages (tracemalloc)",
                      "value": large / 1e6, "baseline": small / 1e6, "unit": "MB", "ratio": large / small,
                      "target": "<= 1.5x (streams)", "met": large / small <= 1.5})
+        size, before, after = _gigabyte_rss(tmp)
+        rows.append({"section": "replay", "figure": f"replay: peak RSS of a {size:.2f} GB recording vs before it",
+                     "value": after, "baseline": before, "unit": "MB", "ratio": after / before,
+                     "target": "<= +100 MB", "met": after - before <= 100})
     return rows
 
 
