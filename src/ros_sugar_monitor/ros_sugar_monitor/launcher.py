@@ -376,6 +376,8 @@ class Launcher:
         self._ask_shutdown(reason)
 
     def _on_respawn_request(self, msg: String) -> None:
+        if self._stopping.is_set():
+            return
         if self.multiprocessing:
             with self._lock:
                 self._requests.append(str(msg.data))
@@ -521,6 +523,8 @@ class Launcher:
         with self._lock:
             requests, self._requests = self._requests, []
         for name in requests:
+            if self._stopping.is_set():
+                return  # no process is started once stop() has begun
             entry = self._processes.get(name)
             if entry is None or entry.lifecycle is None or entry.proc is None:
                 _log.warning("launcher: respawn request for %r, which is not a component process of this launcher",
@@ -566,6 +570,8 @@ class Launcher:
                 self._respawn(entry)
 
     def _respawn(self, entry: _Process) -> None:
+        if self._stopping.is_set():
+            return  # no process is started once stop() has begun
         self._launch(entry)
         _log.info("launcher: respawned '%s' (pid %d)", entry.name, entry.proc.pid if entry.proc else -1)
         if entry.lifecycle is not None:
@@ -576,8 +582,15 @@ class Launcher:
             worker.start()
 
     def _bring_up_logged(self, entry: _Process) -> None:
-        for problem in self._bring_up(entry):
+        """A respawned component's bring-up: one that fails is a crash (killed, respawned by the budget)."""
+        problems = self._bring_up(entry)
+        for problem in problems:
             _log.error("launcher: %s", problem)
+        proc = entry.proc
+        if problems and not self._stopping.is_set() and proc is not None and proc.poll() is None:
+            _log.error("launcher: component '%s' (pid %d) did not come up after a respawn: killed, counted as a "
+                       "crash", entry.name, proc.pid)
+            proc.send_signal(signal.SIGKILL)
 
     # --- threaded mode -------------------------------------------------------------------------------
     def _start_threads(self) -> None:

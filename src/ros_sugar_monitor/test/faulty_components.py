@@ -98,3 +98,18 @@ class Recovering(BaseComponent):
     @component_action
     def recover(self) -> bool:
         return True
+
+
+class FailsActivationOnceRespawned(BaseComponent):
+    """Activates in its first process; every later process fails its activation (a device a killed process
+    left busy, say). The file named by $SUGAR_TEST_MARKER says that a first process has run."""
+
+    def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        import os
+
+        marker = os.environ["SUGAR_TEST_MARKER"]
+        if os.path.exists(marker):
+            return TransitionCallbackReturn.FAILURE
+        with open(marker, "w", encoding="utf-8") as f:
+            f.write(str(os.getpid()))
+        return super().on_activate(state)

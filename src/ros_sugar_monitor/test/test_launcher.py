@@ -196,3 +196,29 @@ def test_process_level_actions_stay_in_their_launchers_namespace(ros_context: Co
         a.stop()
         b.stop()
         node.destroy_node()
+
+
+def test_a_respawn_that_does_not_come_up_is_a_crash_then_given_up(launcher: Launcher, probe: Node, tmp_path: Path,
+                                                                  monkeypatch: pytest.MonkeyPatch,
+                                                                  caplog: pytest.LogCaptureFixture) -> None:
+    """A respawned process whose activation fails is not left INACTIVE: it is killed and counted as a crash,
+    respawned within the budget, then given up (logged)."""
+    monkeypatch.setenv("PYTHONPATH", f"{_HERE}{os.pathsep}{os.environ.get('PYTHONPATH', '')}")
+    monkeypatch.setenv("SUGAR_TEST_MARKER", str(tmp_path / "activated"))
+    sys.path.insert(0, str(_HERE))
+    import faulty_components
+
+    caplog.set_level(logging.INFO, logger="ros_sugar_monitor.launcher")
+    launcher.add_pkg(components=[faulty_components.FailsActivationOnceRespawned("driver")], multiprocessing=True)
+    launcher.on_process_fail(max_retries=2, backoff=FAST, stable_after=600.0)
+    launcher.start()
+    first = launcher.process("driver")
+    assert first is not None and _state(probe, "driver") == "active"
+    pub = probe.create_publisher(String, "/sugar/respawn", 10)
+    wait_for(lambda: pub.get_subscription_count() > 0, 10.0, what="the launcher's respawn subscription")
+    pub.publish(String(data="driver"))  # respawn 1 (requested); its process fails to activate: crash -> 2
+    wait_for(lambda: launcher.respawn_state("driver").gave_up, 60.0, what="the launcher to give up")
+    killed = [r for r in caplog.records if "did not come up after a respawn: killed" in r.getMessage()]
+    assert len(killed) == 2, [r.getMessage() for r in caplog.records]
+    assert any("crash 3 in a row: giving up" in r.getMessage() for r in caplog.records)
+    assert len([r for r in caplog.records if "respawned 'driver'" in r.getMessage()]) == 2
