@@ -46,6 +46,7 @@ from ros_sugar.core.action_runner import ActionRunner, Job, RunnerFull, Status
 from ros_sugar.errors import InvalidAction, InvalidConfig, InvalidState
 from ros_sugar.io.msg_json import to_json_value
 
+from ._log import HotLogger
 from ._monitor_params import PARAMETERS, monitor_arguments
 from ._routing import Route, route
 from .health import Health, HealthWatch, Restart, RestartKind, RestartPolicy, Verdict
@@ -178,6 +179,7 @@ class Monitor(Node):
         self._node_started = True
         self.monitor_name = self.get_name()
         logger = self.get_logger()
+        self._hot_log = HotLogger(logger)  # the lines of each firing: rclpy's logger costs 0.2 ms a line
         self._alive = True
         self._publish_lock = threading.Lock()
         self._counts_lock = threading.Lock()
@@ -244,7 +246,7 @@ class Monitor(Node):
     def _fired(self, firing: Firing) -> None:
         event = firing.event
         values = ", ".join(f"{k}={_json_text(v)}" for k, v in firing.values.items())
-        self.get_logger().info(f"event '{event.name}' fired" + (f": {values}" if values else ""))
+        self._hot_log.info(f"event '{event.name}' fired" + (f": {values}" if values else ""))
         routes = self._routes[event.id]
         if routes:
             context = ActionContext(node=self, topics=firing.data, timeout=self.action_timeout,
@@ -286,9 +288,9 @@ class Monitor(Node):
         line = f"event '{event.name}': action {outcome}" if job is not None else \
             f"event '{event.name}': action '{r.label}' not run: {outcome}"
         if success:
-            self.get_logger().info(f"{line} ({latency * 1e3:.1f} ms after the trigger)")
+            self._hot_log.info(f"{line} ({latency * 1e3:.1f} ms after the trigger)")
         else:
-            self.get_logger().error(line)
+            self._hot_log.error(line)
         trace = EventTrace(event_name=event.name, event_id=event.id, values_json=_values_json(firing.values),
                            action_name=r.label, success=success, outcome=outcome, latency_s=latency)
         trace.trigger_stamp = stamp
