@@ -1,137 +1,115 @@
-"""Sugar benchmarks: every figure is a ratio against a baseline measured in the same run.
+"""Sugar benchmarks (`make bench`): every figure is a ratio against a baseline measured in the same run.
 
-Condition evaluation is compared with a hand-written lambda doing the same lookup and
-comparison on the same message (the floor for Python evaluation). Run with `make bench`.
+One module per section, each with ``run() -> list[dict]`` (bench/_common.py says what a figure holds):
+
+    conditions  condition evaluation vs a hand-written lambda
+    dispatch    (b) per-message cost with 1 / 100 / 1,000 / 10,000 events, 1 of which reads the topic
+    latency     (a) publish -> action called through the Monitor vs raw rclpy across processes
+    throughput  (c) highest rate the Monitor sustains on one topic with 100 events, nothing dropped
+    delivery    (f) messages delivered to the Monitor and to a component's inputs at 1 and 2 kHz
+    bringup     (d) bring-up time and resident memory of 1, 5, 20 components, multi-process
+    recovery    (e) kill -9 of a component -> ACTIVE again; hung step -> restarted
+    replay      `sugar replay` (when bench/replay.py exists)
+
+``python bench/run.py [section ...]`` runs the sections named (default: all), prints one table and
+writes bench/results.json (with the machine it ran on). A target that is missed prints as MISSED;
+the exit code is 0 unless a section could not run.
 """
 
 from __future__ import annotations
 
-import timeit
-from collections.abc import Callable
+import importlib
+import json
+import os
+import platform
+import sys
+import time
+import traceback
+from pathlib import Path
 from typing import Any
 
-from nav_msgs.msg import Odometry as RosOdometry
-from sensor_msgs.msg import LaserScan as RosLaserScan
-from std_msgs.msg import Float32 as RosFloat32
+sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from ros_sugar.core import Event, EventIndex, TopicCache
-from ros_sugar.core.dispatch import EventDispatcher
-from ros_sugar.io import Topic
-from ros_sugar.io.supported_types import Float32, LaserScan, Odometry
+from _common import BENCH_DIR, Figure, ros_environment  # noqa: E402
 
-
-def per_call(fn: Callable[[], Any], number: int) -> float:
-    """Best-of-7 seconds per call."""
-    return min(timeit.repeat(fn, number=number, repeat=7)) / number
+SECTIONS = ["conditions", "dispatch", "latency", "throughput", "delivery", "bringup", "recovery"]
+if (BENCH_DIR / "replay.py").exists():
+    SECTIONS.append("replay")
 
 
-def row(label: str, ours: float, base: float, target: float) -> bool:
-    ratio = ours / base
-    ok = ratio <= target
-    print(f"{label:<52} {ours * 1e9:9.0f} ns  lambda {base * 1e9:8.0f} ns  {ratio:5.2f}x  "
-          f"(target <= {target}x) {'ok' if ok else 'MISSED'}")
-    return ok
+def machine() -> dict[str, Any]:
+    cpu = next((line.split(":", 1)[1].strip() for line in Path("/proc/cpuinfo").read_text().splitlines()
+                if line.startswith("model name")), platform.processor())
+    return {"nproc": os.cpu_count(), "cpu": cpu, "python": platform.python_version(),
+            "system": f"{platform.system()} {platform.release()}",
+            "load_average": [round(x, 2) for x in os.getloadavg()]}
 
 
-def main() -> int:
-    battery = Topic(name="/battery_level", msg_type=Float32)
-    odom = Topic(name="/odom", msg_type=Odometry)
-    scan = Topic(name="/scan", msg_type=LaserScan)
-    temp = Topic(name="/temperature", msg_type=Float32)
+def _number(value: float, unit: str) -> str:
+    if unit in ("ns", "Hz", "MiB") or abs(value) >= 100:
+        return f"{value:,.0f}"
+    return f"{value:.2f}" if abs(value) >= 1 else f"{value:.3f}"
 
-    odom_msg = RosOdometry()
-    odom_msg.pose.pose.position.x = 6.0
-    ranges = [float(i) / 10 for i in range(720)]
-    cache: dict[str, Any] = {
-        "/battery_level": RosFloat32(data=9.5),
-        "/temperature": RosFloat32(data=70.0),
-        "/odom": odom_msg,
-        "/scan": RosLaserScan(ranges=ranges),
-    }
-    timed = TopicCache(clock=lambda: 0.0)
-    for name, msg in cache.items():
-        timed.put(name, msg, received_at=0.0)
-    refs = [float(i) / 10 for i in (100, 200, 300, 710)]  # present, found late in the scan
 
-    leaf = battery.msg.data < 10.0
-    nested = odom.msg.pose.pose.position.x > 5.0
-    tree = ((battery.msg.data < 10.0) & (odom.msg.pose.pose.position.x > 5.0)) | ~(
-        (temp.msg.data > 80.0) | (battery.msg.data > 99.0))
-    arr = scan.msg.ranges.contains_all(refs)
+def print_table(figures: list[Figure]) -> None:
+    width = max(len(f["figure"]) for f in figures)
+    section = None
+    for f in figures:
+        if f["section"] != section:
+            section = f["section"]
+            print(f"\n{section}")
+            print(f"  {'figure':<{width}}  {'Sugar':>10}  {'baseline':>10}  {'unit':<4}  {'ratio':>7}  target")
+        verdict = "" if not f["target"] else ("ok" if f["met"] else "MISSED")
+        print(f"  {f['figure']:<{width}}  {_number(f['value'], f['unit']):>10}  {_number(f['baseline'], f['unit']):>10}"
+              f"  {f['unit']:<4}  {f['ratio']:>6.2f}x  {f['target']} {verdict}".rstrip())
 
-    n = 200_000
-    results = []
-    print("condition evaluation (plain dict cache; TopicCache adds the staleness check)")
-    cases: list[tuple[str, Any, Callable[[dict[str, Any]], bool], float, int]] = [
-        ("leaf  Float32.data < 10.0", leaf, lambda c: c["/battery_level"].data < 10.0, 3.0, n),
-        ("nested  Odometry.pose.pose.position.x > 5.0", nested,
-         lambda c: c["/odom"].pose.pose.position.x > 5.0, 3.0, n),
-        ("4-leaf AND/OR/NOT tree", tree,
-         lambda c: (c["/battery_level"].data < 10.0 and c["/odom"].pose.pose.position.x > 5.0)
-         or not (c["/temperature"].data > 80.0 or c["/battery_level"].data > 99.0), 3.0, n),
-        ("contains_all on 720-element LaserScan.ranges", arr,
-         lambda c: all(r in c["/scan"].ranges for r in refs), 1.0, 2_000),
-    ]
-    for label, cond, fn, target, number in cases:
-        assert cond.evaluate(cache) is fn(cache) is True, label
-        base = per_call(lambda fn=fn: fn(cache), number)
-        ours = per_call(lambda cond=cond: cond.evaluate(cache), number)
-        results.append(row(label, ours, base, target))
-        with_staleness = per_call(lambda cond=cond: cond.evaluate(timed, 0.5), number)
-        print(f"{'  ... on a TopicCache (staleness checked)':<52} {with_staleness * 1e9:9.0f} ns  "
-              f"{with_staleness / base:5.2f}x")
 
-    print("\ndispatch of one message through the topic index (index lookup + evaluate + trigger)")
-
-    def dispatch_cost(total_events: int) -> float:
-        events = [Event(battery.msg.data < 10.0, name="reads_battery")]
-        events += [Event(Topic(name=f"/other_{i}", msg_type=Float32).msg.data > float(i), name=f"other_{i}")
-                   for i in range(total_events - 1)]
-        index = EventIndex(events)
-        triggers = {e.id: e.trigger() for e in events}
-
-        def on_message() -> int:
-            timed.put("/battery_level", cache["/battery_level"], received_at=0.0)
-            fired = 0
-            for event in index.events_for("/battery_level"):
-                fired += triggers[event.id].update(0.0, event.condition.truth(timed, 0.0))
-            return fired
-
-        return per_call(on_message, n)
-
-    one = dispatch_cost(1)
-    many = dispatch_cost(10_000)
-    ratio = many / one
-    ok = ratio <= 1.2
-    results.append(ok)
-    print(f"{'10,000 events, 1 reads the topic, vs 1 event':<52} {many * 1e9:9.0f} ns  1-event {one * 1e9:7.0f} ns"
-          f"  {ratio:5.2f}x  (target <= 1.2x) {'ok' if ok else 'MISSED'}")
-
-    print("\nEventDispatcher.on_message (catch-up check + index + cache + evaluate + trigger + firing snapshot)")
-
-    def on_message_cost(total_events: int) -> float:
-        events = [Event(battery.msg.data < 10.0, name="reads_battery")]
-        events += [Event(Topic(name=f"/other_{i}", msg_type=Float32).msg.data > float(i), name=f"other_{i}")
-                   for i in range(total_events - 1)]
-        dispatcher = EventDispatcher(events, clock=lambda: 0.0)
-        msg = cache["/battery_level"]
-        assert len(dispatcher.on_message("/battery_level", msg, 0.0)) == 1
-        return per_call(lambda: dispatcher.on_message("/battery_level", msg, 0.0), n)
-
-    base = on_message_cost(1)
-    for total in (1, 100, 1_000, 10_000):
-        cost = base if total == 1 else on_message_cost(total)
-        ratio = cost / base
-        ok = ratio <= 1.2
-        results.append(ok)
-        print(f"{f'{total:,} events, 1 reads the topic, vs 1 event':<52} {cost * 1e9:9.0f} ns  1-event "
-              f"{base * 1e9:7.0f} ns  {ratio:5.2f}x  (target <= 1.2x) {'ok' if ok else 'MISSED'}")
-    unread = EventDispatcher([Event(battery.msg.data < 10.0)], clock=lambda: 0.0)
-    skip = per_call(lambda: unread.on_message("/nobody_reads_this", cache["/battery_level"], 0.0), n)
-    print(f"{'  ... a message on a topic no event reads':<52} {skip * 1e9:9.0f} ns")
-    print(f"\n{sum(results)} of {len(results)} targets met")
-    return 0
+def main(argv: list[str]) -> int:
+    names = argv or SECTIONS
+    unknown = [n for n in names if n not in SECTIONS]
+    if unknown:
+        print(f"bench: unknown section(s) {', '.join(unknown)}; the sections are: {', '.join(SECTIONS)}",
+              file=sys.stderr)
+        return 2
+    domain = ros_environment()
+    about = machine()
+    print(f"Sugar bench on {about['nproc']} x {about['cpu']}, Python {about['python']}, ROS_DOMAIN_ID {domain}, "
+          f"load average {about['load_average']}")
+    figures: list[Figure] = []
+    errors = []
+    began = time.monotonic()
+    for name in names:
+        t0 = time.monotonic()
+        print(f"running {name} ...", flush=True)
+        try:
+            rows = importlib.import_module(name).run()
+        except Exception as exc:
+            traceback.print_exc()
+            errors.append(f"{name}: {type(exc).__name__}: {exc}")
+            continue
+        figures.extend(rows)
+        print(f"  {name}: {len(rows)} figure(s) in {time.monotonic() - t0:.1f} s", flush=True)
+    if figures:
+        print_table(figures)
+    judged = [f for f in figures if f["target"]]
+    missed = [f for f in judged if not f["met"]]
+    print(f"\n{len(judged) - len(missed)} of {len(judged)} targets met"
+          + (f"; MISSED: {'; '.join(f['section'] + ': ' + f['figure'] for f in missed)}" if missed else "")
+          + f" ({time.monotonic() - began:.0f} s)")
+    for error in errors:
+        print(f"ERROR (section not run): {error}", file=sys.stderr)
+    out = BENCH_DIR / "results.json"
+    if argv:  # a partial run updates the sections it ran
+        try:
+            previous = json.loads(out.read_text())["figures"]
+        except (OSError, ValueError, KeyError):
+            previous = []
+        ran = {f["section"] for f in figures}
+        figures = [f for f in previous if f["section"] not in ran] + figures
+    out.write_text(json.dumps({"machine": about, "sections": names, "figures": figures}, indent=1) + "\n")
+    print(f"written: {out}")
+    return 1 if errors else 0
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    raise SystemExit(main(sys.argv[1:]))
