@@ -44,9 +44,9 @@ def _send(pub: object, msg_type: type, rate: int, offset: float) -> dict[float, 
 
 
 def run() -> list[Figure]:
+    from _recipe import STAMPS_ENV, Sink, stamp, stamps
     from std_msgs.msg import Float64
 
-    from _recipe import STAMPS_ENV, Sink, stamp, stamps
     from ros_sugar.core import Action, Event
     from ros_sugar.io import Topic
     from ros_sugar.io.qos import QoSConfig

@@ -54,6 +54,7 @@ class _ActiveLog(logging.Handler):
 def run() -> list[Figure]:
     from _recipe import Sink
     from bringup import raw_bringup
+
     from ros_sugar.core.config import Backoff, BaseComponentConfig
     from ros_sugar.testing import wait_for
     from ros_sugar_monitor import Launcher

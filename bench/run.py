@@ -30,7 +30,7 @@ from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from _common import BENCH_DIR, Figure, ros_environment  # noqa: E402
+from _common import BENCH_DIR, Figure, ros_environment
 
 SECTIONS = ["conditions", "dispatch", "latency", "throughput", "delivery", "bringup", "recovery"]
 if (BENCH_DIR / "replay.py").exists():

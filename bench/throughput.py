@@ -23,9 +23,9 @@ def _sustained(asked: int, achieved: float) -> float:
 
 
 def run() -> list[Figure]:
+    from _recipe import Sink
     from std_msgs.msg import Float64
 
-    from _recipe import Sink
     from ros_sugar import actions
     from ros_sugar.core import Event
     from ros_sugar.io import Topic
