@@ -22,7 +22,7 @@ from conditions import messages, per_call
 SECTION = "b dispatch"
 SIZES = (1, 100, 1_000, 10_000)
 N = 200_000
-ROUNDS = 7
+ROUNDS = 15
 
 
 def interleaved(calls: dict[int, Callable[[], Any]], number: int) -> dict[int, float]:
@@ -99,9 +99,9 @@ def run() -> list[Figure]:
             monitor.destroy_node()
 
     try:
-        for label, make, number in (("index + evaluate + trigger", index_call, N // 4),
-                                    ("EventDispatcher.on_message", on_message_call, N // 4),
-                                    ("Monitor subscription callback", monitor_call, N // 8)):
+        for label, make, number in (("index + evaluate + trigger", index_call, N // 8),
+                                    ("EventDispatcher.on_message", on_message_call, N // 8),
+                                    ("Monitor subscription callback", monitor_call, N // 16)):
             with ExitStack() as stack:
                 calls = {total: stack.enter_context(make(total)) for total in SIZES}
                 cost = interleaved(calls, number)
@@ -111,8 +111,8 @@ def run() -> list[Figure]:
         unread = EventDispatcher([Event(battery.msg.data < 10.0)], clock=lambda: 0.0)
         skip = per_call(lambda: unread.on_message("/nobody_reads_this", msg, 0.0), N)
         base = per_call(lambda: unread.on_message("/battery_level", msg, 0.0), N)
-        figures.append(figure(SECTION, "  a message on a topic no event reads, vs one it reads", skip * 1e9,
-                              base * 1e9, "ns", target=""))
+        figures.append(figure(SECTION, "EventDispatcher.on_message, a topic no event reads vs one it reads",
+                              skip * 1e9, base * 1e9, "ns", target=""))
     finally:
         try_shutdown(context=context)
     return figures

@@ -13,7 +13,8 @@ One module per section, each with ``run() -> list[dict]`` (bench/_common.py says
 
 ``python bench/run.py [section ...]`` runs the sections named (default: all), prints one table and
 writes bench/results.json (with the machine it ran on). A target that is missed prints as MISSED;
-the exit code is 0 unless a section could not run.
+the exit code is 0 unless a section could not run. ``python bench/run.py --markdown`` prints
+bench/results.json as the README's table.
 """
 
 from __future__ import annotations
@@ -64,7 +65,26 @@ def print_table(figures: list[Figure]) -> None:
               f"  {f['unit']:<4}  {f['ratio']:>6.2f}x  {f['target']} {verdict}".rstrip())
 
 
+def markdown(results: dict[str, Any]) -> str:
+    """bench/results.json as a Markdown table (the README's), with the machine it ran on."""
+    m = results["machine"]
+    lines = [f"Measured by `make bench` on {m['nproc']} cores ({m['cpu']}), Python {m['python']}, "
+             f"{m['system']}, load average {', '.join(map(str, m['load_average']))} at the start "
+             "(the machine is shared with other work).", "",
+             "| section | figure | Sugar | baseline | ratio | target | |", "|---|---|---:|---:|---:|---|---|"]
+    for f in results["figures"]:
+        verdict = "" if not f["target"] else ("ok" if f["met"] else "**MISSED**")
+        unit = f["unit"]
+        lines.append(f"| {f['section']} | {f['figure'].strip().lstrip('.').strip()} | "
+                     f"{_number(f['value'], unit)} {unit} | {_number(f['baseline'], unit)} {unit} | "
+                     f"{f['ratio']:.2f}x | {f['target']} | {verdict} |")
+    return "\n".join(lines)
+
+
 def main(argv: list[str]) -> int:
+    if argv == ["--markdown"]:
+        print(markdown(json.loads((BENCH_DIR / "results.json").read_text())))
+        return 0
     names = argv or SECTIONS
     unknown = [n for n in names if n not in SECTIONS]
     if unknown:
