@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from rcl_interfaces.msg import Log
 from rclpy.context import Context
-from rclpy.logging import LoggingSeverity
+from rclpy.impl.logging_severity import LoggingSeverity
 from rclpy.node import Node
 
 from ros_sugar.testing import Recorder, Spinning, wait_for
@@ -22,8 +22,12 @@ def test_lines_reach_rosout_with_the_node_name_level_and_caller_and_respect_the_
     def mine() -> list[Log]:
         return [m for m in rosout.snapshot() if m.name == "hot_logger_test" and m.msg.startswith("hot ")]
 
+    def probe() -> list[Log]:
+        log.info("hot probe")
+        return mine()
+
     with Spinning(ros_context, node, observer):
-        wait_for(lambda: (log.info("hot probe"), mine())[1], 10.0, what="a line on /rosout", poll=0.1)
+        wait_for(probe, 10.0, what="a line on /rosout", poll=0.1)
         node.get_logger().set_level(LoggingSeverity.WARN)
         log.info("hot hidden")
         log.warning("hot warning")
