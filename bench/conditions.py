@@ -73,6 +73,6 @@ def run() -> list[Figure]:
         ours = per_call(lambda cond=cond: cond.evaluate(cache), number)
         figures.append(figure(SECTION, f"{label} vs a lambda", ours * 1e9, base * 1e9, "ns", ratio_at_most=target))
         stale = per_call(lambda cond=cond: cond.evaluate(timed, 0.5), number)
-        figures.append(figure(SECTION, "  ... on a TopicCache (staleness checked)", stale * 1e9, base * 1e9, "ns",
-                              target=""))
+        figures.append(figure(SECTION, f"{label} on a TopicCache (staleness checked) vs a lambda", stale * 1e9,
+                              base * 1e9, "ns", target=""))
     return figures

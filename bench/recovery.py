@@ -6,8 +6,13 @@ A multi-process Launcher with one `Sink` component ("victim"); ``on_process_fail
 0.2 s back-off; the Monitor's `RestartPolicy` and the component's config as the hung-step test's:
 step_timeout 0.3 s, failure_timeout 0.3 s, lifecycle_deadline 1 s (the lifecycle restart, which
 cannot unstick a hung step, gets that long), then a respawn after a 0.2 s back-off.
-The time of "ACTIVE again" is when the Launcher logs ``component 'victim' active`` for the new process
-(the end of its configure + activate); get_state from outside confirms it.
+The hung step is measured first: a restart still within its deadline (one of the Monitor's after a
+kill -9, see below) holds back the next one (`HealthWatch`). The time of "ACTIVE again" is when the
+Launcher logs ``component 'victim' active`` for the new process (the end of its configure +
+activate); get_state from outside confirms it.
+After a kill -9 the Monitor, too, sees the heartbeat stop (heartbeat_timeout 1 s, the default) and
+asks for a lifecycle restart, then a respawn, while the Launcher respawns the process: the figure is
+what a recipe with these settings gets.
 Targets (the issue's "< 2 s plus the configured back-off"): kill -9: 2 s + 0.2 s;
 hung step: 2 s + what is configured before a respawn is asked (step_timeout + failure_timeout +
 lifecycle_deadline + back-off).
@@ -80,6 +85,14 @@ def run() -> list[Figure]:
             raw_s = min(raw_bringup(supervisor, obs, [f"raw_recovery_{i}"])[0] for i in range(3))
             launcher.start()
             try:
+                old = launcher.process("victim")
+                assert old is not None
+                assert obs.call("victim", "hang_next_step") is True
+                hung_at = time.monotonic()
+                at = wait_for(lambda: log.after(old.pid), WAIT, what="the hung victim respawned and ACTIVE")
+                hung = at - hung_at
+                wait_for(lambda: obs.state("victim") == "active", WAIT, what="the respawned victim ACTIVE (get_state)")
+                log.active.clear()
                 for _ in range(KILLS):
                     old = launcher.process("victim")
                     assert old is not None
@@ -90,13 +103,6 @@ def run() -> list[Figure]:
                     kills.append(at - killed)
                     wait_for(lambda: obs.state("victim") == "active", WAIT, what="the victim ACTIVE (get_state)")
                     log.active.clear()
-                old = launcher.process("victim")
-                assert old is not None
-                assert obs.call("victim", "hang_next_step") is True
-                hung_at = time.monotonic()
-                at = wait_for(lambda: log.after(old.pid), WAIT, what="the hung victim respawned and ACTIVE")
-                hung = at - hung_at
-                wait_for(lambda: obs.state("victim") == "active", WAIT, what="the respawned victim ACTIVE (get_state)")
             finally:
                 launcher.stop()
     finally:
