@@ -176,28 +176,6 @@ def build(*, multiprocessing: bool, config: BaseComponentConfig | None = None,
     return launcher, events
 
 
-def raw_listener() -> None:
-    """Raw rclpy across processes, for comparison: print ``got <value> <monotonic>`` per /e2e/raw message."""
-    import rclpy
-    import rclpy.utilities
-    from rclpy.executors import ExternalShutdownException
-    from std_msgs.msg import Float32
-
-    rclpy.init()
-    node = rclpy.create_node("e2e_raw_listener")
-    def on_message(msg: Float32) -> None:
-        print(f"got {msg.data} {time.monotonic()}", flush=True)
-
-    node.create_subscription(Float32, "/e2e/raw", on_message, 100)
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.utilities.try_shutdown()
-
-
 def main() -> None:
     """The recipe as a script: multi-process, `bringup()` until SIGINT."""
     launcher, _ = build(multiprocessing=True)

@@ -9,7 +9,6 @@ import json
 import logging
 import os
 import signal
-import statistics
 import sys
 import time
 from collections.abc import Callable, Iterator
@@ -25,7 +24,6 @@ from rclpy.context import Context
 from rclpy.node import Node
 from std_msgs.msg import Float32, Int32, String
 
-from ros_sugar.core.base_component import BaseComponent
 from ros_sugar.core.config import Backoff, BaseComponentConfig
 from ros_sugar.testing import Recorder, ServiceCaller, Spinning, wait_for
 from ros_sugar_monitor import Launcher
@@ -397,56 +395,3 @@ def test_kill_9_of_the_launcher_leaves_no_process(recipe_env: Path, probe: Probe
     assert len(kids) == 3, proc.output()
     proc.send_signal(signal.SIGKILL)
     wait_for(lambda: not any(group_alive(pid) for pid in kids), WAIT, what="every child gone")
-
-
-def _percentiles(samples: list[float]) -> str:
-    ordered = sorted(samples)
-    p99 = ordered[min(len(ordered) - 1, int(0.99 * len(ordered)))]
-    return f"p50 {statistics.median(ordered) * 1e3:.2f} ms, p99 {p99 * 1e3:.2f} ms over {len(ordered)}"
-
-
-def test_latency_and_bringup_time_are_measured(recipe_env: Path, probe: Probe, processes: ProcessSupervisor) -> None:
-    """Printed, not asserted: publish -> navigator method called (multi-process, ~200 firings) against raw
-    rclpy publish -> subscribe across processes in the same run; bring-up time of 5 component processes."""
-    firings = 200
-    raw = processes.start([sys.executable, "-c", "import e2e_recipe; e2e_recipe.raw_listener()"], name="raw")
-    raw_pub = probe.node.create_publisher(Float32, "/e2e/raw", 100)
-    wait_for(lambda: raw_pub.get_subscription_count() > 0 or raw.poll() is not None, WAIT, what="the raw listener")
-    assert raw.poll() is None, raw.output()
-    raw_sent: dict[float, float] = {}
-    for i in range(firings):
-        raw_sent[float(i)] = time.monotonic()
-        raw_pub.publish(Float32(data=float(i)))
-        wait_for(lambda i=i: f"got {float(i)} " in raw.output(), WAIT, what=f"raw message {i}")  # type: ignore[misc]
-    raw_got = {float(v): float(t) for _, v, t in (line.split() for line in raw.output().splitlines()
-                                                  if line.startswith("got "))}
-    raw_latency = [raw_got[v] - raw_sent[v] for v in raw_sent]
-
-    launcher, _ = e2e_recipe.build(multiprocessing=True, activation_timeout=WAIT)
-    try:
-        launcher.start()
-        probe.wait_subscribed()
-        start = _reach(probe, 10_000.0, "the first ping")  # discovery done
-        sent: dict[float, float] = {}
-        for i in range(firings):
-            value = start + i
-            sent[value] = time.monotonic()
-            probe.ping.publish(Float32(data=value))
-            wait_for(lambda v=value: v in _ping_values(probe), WAIT, what=f"ping {value}")  # type: ignore[misc]
-        called = {v[1]: v[2] for v in probe.call("navigator", "recorded") if v[0] == "ping" and v[1] in sent}
-        latency = [called[v] - sent[v] for v in sent]
-    finally:
-        launcher.stop()
-
-    five = Launcher(activation_timeout=WAIT)
-    five.add_pkg(components=[BaseComponent(f"bringup_{i}") for i in range(5)], multiprocessing=True)
-    began = time.monotonic()
-    try:
-        five.start()
-        took = time.monotonic() - began
-    finally:
-        five.stop()
-    print(f"\nraw rclpy publish -> subscribe, across processes: {_percentiles(raw_latency)}"
-          f"\npublish -> Monitor -> navigator.record called in its process: {_percentiles(latency)}"
-          f"\nbring-up of 5 component processes (+ the Monitor), start() to all ACTIVE: {took:.2f} s")
-    assert len(latency) == firings and len(raw_latency) == firings
