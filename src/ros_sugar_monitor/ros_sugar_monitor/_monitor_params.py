@@ -34,10 +34,10 @@ def _json(values: Mapping[str, Any], name: str, default: Any) -> Any:
     return J.loads(text, name)
 
 
-def _events(data: Any) -> list[Event]:
+def _events(data: Any, allowed: frozenset[str]) -> list[Event]:
     if not isinstance(data, list):
         raise SerializationError(f"events: expected a JSON list of events, got {type(data).__name__}")
-    return [Event.from_dict(item, f"events[{i}]") for i, item in enumerate(data)]
+    return [Event.from_dict(item, f"events[{i}]", allowed_functions=allowed) for i, item in enumerate(data)]
 
 
 def _actions(data: Any, events: list[Event], allowed: frozenset[str]) -> dict[str, list[Action]]:
@@ -85,7 +85,7 @@ def monitor_arguments(values: Mapping[str, Any]) -> dict[str, Any]:
         raise
     except SugarError as exc:
         raise SerializationError(f"allowed_functions: {exc}") from exc
-    events = _events(_json(values, "events", []))
+    events = _events(_json(values, "events", []), allowed)
     by_id = _actions(_json(values, "actions", {}), events, allowed)
     return {
         "events_actions": {e: by_id.get(e.id, []) for e in events},

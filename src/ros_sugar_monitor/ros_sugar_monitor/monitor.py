@@ -48,6 +48,7 @@ from ros_sugar.io.msg_json import to_json_value
 
 from ._monitor_params import PARAMETERS, monitor_arguments
 from ._routing import Route, route
+from .event_polling import EventPolling
 from .health import Health, HealthWatch, Restart, RestartKind, RestartPolicy, Verdict
 
 __all__ = ["EVENTS_TOPIC", "RESPAWN_TOPIC", "Monitor"]
@@ -124,7 +125,9 @@ class Monitor(Node):
         instances = dict(component_instances or {})
         self.allowed_functions = tuple(sorted(allowlist(list(allowed_functions))))
         recipe = {event: _actions_of(event, value) for event, value in events_actions.items()}
-        self._dispatcher = EventDispatcher(recipe)  # refuses an event twice, a topic of two types
+        self._dispatcher = EventDispatcher(e for e in recipe if not e.is_generic)  # refuses an event twice, a
+        self._polling = EventPolling(e for e in recipe if e.is_generic)  # topic of two types; generic: polled
+        self._topics = _merged_topics(self._dispatcher.topics, self._polling.poller.topics)
         self._routes: dict[str, tuple[Route, ...]] = {
             event.id: tuple(route(event, action, instances) for action in acts) for event, acts in recipe.items()}
         self._components = dict(components or {})
@@ -142,7 +145,7 @@ class Monitor(Node):
     # --- read-only views -----------------------------------------------------------------------------
     @property
     def events(self) -> tuple[Event, ...]:
-        return self._dispatcher.events
+        return self._dispatcher.events + self._polling.events
 
     def routes(self, event: Event) -> tuple[Route, ...]:
         """Where each action of `event` runs (a description: nothing runs)."""
@@ -207,15 +210,18 @@ class Monitor(Node):
         self._health = HealthWatch(self._components, started_at=time.monotonic(), policy=self._policy)
         self._event_wake = _WakeTimer(self, self._on_event_wake)
         self._health_wake = _WakeTimer(self, self._check_health)
-        for topic in self._dispatcher.topics.values():
+        for topic in self._topics.values():
             self.create_subscription(topic.msg_type, topic.name, self._on_message_of(topic.name),
                                      topic.qos_profile.to_profile())
         for name in self._components:
             self.create_subscription(ComponentStatus, f"{name}/status", self._on_status_of(name), 10)
         self.create_timer(DIAGNOSTICS_PERIOD, self._on_diagnostics_tick)
+        self._polling.attach(self, on_firing=self._fired, timeout=self.action_timeout,
+                             make_wake=lambda tick: _WakeTimer(self, tick), resources=self.action_context.resources)
+        self._polling.start()
         self._check_health()
         logger.info(f"monitor '{self.monitor_name}' ready: {len(self.events)} event(s) on "
-                    f"{len(self._dispatcher.topics)} topic(s), {len(self._components)} component(s) watched")
+                    f"{len(self._topics)} topic(s), {len(self._components)} component(s) watched")
 
     def destroy_node(self) -> None:
         if not self._node_started:
@@ -224,12 +230,14 @@ class Monitor(Node):
             self._alive = False
         self._runner.shutdown()
         self._restart_runner.shutdown()
+        self._polling.shutdown()
         super().destroy_node()
 
     # --- events: callbacks hand over to the dispatcher -------------------------------------------------
     def _on_message_of(self, topic_name: str) -> Callable[[Any], None]:
         def on_message(msg: Any) -> None:
             now = time.monotonic()
+            self._polling.on_message(topic_name, msg, now)
             for firing in self._dispatcher.on_message(topic_name, msg, now):
                 self._fired(firing)
             self._event_wake.at(self._dispatcher.wake_at())
@@ -410,6 +418,18 @@ def _component_status(verdict: Verdict) -> Any:
                                 health=verdict.health.name, status_level=verdict.level.name,
                                 heartbeat_age_s=age, restarts=verdict.restarts, attempts=verdict.attempts,
                                 gave_up=verdict.gave_up))
+
+
+def _merged_topics(*groups: Mapping[str, Any]) -> dict[str, Any]:
+    """Every topic some event or check reads, once; one name read as two types is refused."""
+    merged: dict[str, Any] = {}
+    for group in groups:
+        for name, topic in group.items():
+            known = merged.setdefault(name, topic)
+            if known.msg_type is not topic.msg_type:
+                raise InvalidConfig(f"topic '{name}' is read as {known.type_name} by an event and as "
+                                    f"{topic.type_name} by the check of another")
+    return merged
 
 
 def _key_values(**values: Any) -> list[Any]:

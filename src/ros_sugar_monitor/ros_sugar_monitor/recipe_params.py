@@ -201,6 +201,24 @@ def by_path(action: Action, where: str) -> tuple[Action, tuple[str, ...]]:
     return Action.imported(ref, function, action.args, dict(action.kwargs)), python_path
 
 
+def _check_by_path(event: Event) -> tuple[Event, tuple[str, ...]]:
+    """A generic event whose check is a function of the recipe run as ``__main__``, as the Monitor imports it
+    (`by_path`): a new Event of the same id and options; other events as they are."""
+    if event.check is None:
+        return event, ()
+    check, python_path = by_path(event.check, f"event '{event.name}': check")
+    if check is event.check:
+        return event, ()
+    return Event(check, check_rate=event.check_rate, name=event.name, event_id=event.id, **event.options()), python_path
+
+
+def _event_dict(event: Event) -> dict[str, Any]:
+    try:
+        return event.to_dict()
+    except SugarError as exc:
+        raise InvalidRecipe(str(exc)) from exc
+
+
 def guard_against_child_bringup() -> None:
     """Refuse to bring a system up inside a process that imported the recipe by path."""
     if os.environ.get(CHILD_ENV):
@@ -286,18 +304,22 @@ def recipe_params(components: Sequence[BaseComponent], events_actions: Sequence[
     python_path: list[str] = []
     loaded: list[tuple[Event, list[Action]]] = []
     for event, acts in pairs:
+        event, dirs = _check_by_path(event)
+        python_path.extend(d for d in dirs if d not in python_path)
         loaded.append((event, []))
         for action in acts:
             action, dirs = by_path(action, f"event '{event.name}'")
             loaded[-1][1].append(action)
             python_path.extend(d for d in dirs if d not in python_path)
     pairs = loaded
-    events = [event.to_dict() for event, _ in pairs]
+    events = [_event_dict(event) for event, _ in pairs]
+    checks = [event.check for event, _ in pairs if event.check is not None]
     actions = {event.id: [_action_dict(a, f"event '{event.name}'") for a in acts] for event, acts in pairs}
     monitor = {
         "events": _json(events, "monitor events"),
         "actions": _json(actions, "monitor actions"),
-        "allowed_functions": _json(_functions(a for _, acts in pairs for a in acts), "monitor allowed_functions"),
+        "allowed_functions": _json(_functions([*(a for _, acts in pairs for a in acts), *checks]),
+                                   "monitor allowed_functions"),
         "components": _json({c.component_name: {"heartbeat_timeout": c.config.heartbeat_timeout}
                              for c in components}, "monitor components"),
     }

@@ -106,13 +106,13 @@ class Action:
 
     __slots__ = ("args", "builtin", "component", "imported_by_name", "kind", "kwargs", "method", "name")
 
-    def __init__(self, method: Callable[..., Any], args: tuple[Any, ...] | list[Any] = (),
+    def __init__(self, method: Callable[..., Any], args: tuple[Any, ...] | list[Any] | Any = (),
                  kwargs: dict[str, Any] | None = None) -> None:
         if not callable(method):
             raise InvalidAction(f"Action takes a callable (a component method, function or coroutine), "
                                 f"got {method!r}")
-        if not isinstance(args, (tuple, list)):
-            raise InvalidAction(f"action {method!r}: args must be a tuple or list, got {args!r}")
+        if not isinstance(args, (tuple, list)):  # Sugarcoat's Union[Tuple, List, Any]: one argument
+            args = (args,)
         if kwargs is not None and not isinstance(kwargs, dict):
             raise InvalidAction(f"action {method!r}: kwargs must be a dict, got {kwargs!r}")
         not_str = [k for k in (kwargs or {}) if not isinstance(k, str)]

@@ -131,6 +131,41 @@ class BaseComponent(LifecycleNode):
             raise InvalidConfig(f"component '{self.component_name}': fallbacks are read-only once the node started")
         self._fallbacks = self._with_default(value)
 
+    def _set_fallback(self, slot: str, action: Action | list[Action], max_retries: int | None) -> None:
+        try:
+            fallback = Fallback(action, max_retries=max_retries)
+        except InvalidAction as exc:
+            raise InvalidAction(f"component '{self.component_name}': {slot}: {exc}") from exc
+        self.fallbacks = attrs.evolve(self._fallbacks, **{slot: fallback})
+
+    def on_fail(self, action: Action | list[Action], max_retries: int | None = None) -> None:
+        """Sugarcoat's setter of ``fallbacks.on_any_fail`` (the fallback of any failure level without its own)."""
+        self._set_fallback("on_any_fail", action, max_retries)
+
+    def on_system_fail(self, action: Action | list[Action], max_retries: int | None = None) -> None:
+        """Set ``fallbacks.on_system_fail``."""
+        self._set_fallback("on_system_fail", action, max_retries)
+
+    def on_component_fail(self, action: Action | list[Action], max_retries: int | None = None) -> None:
+        """Set ``fallbacks.on_component_fail``."""
+        self._set_fallback("on_component_fail", action, max_retries)
+
+    def on_algorithm_fail(self, action: Action | list[Action], max_retries: int | None = None) -> None:
+        """Set ``fallbacks.on_algorithm_fail``."""
+        self._set_fallback("on_algorithm_fail", action, max_retries)
+
+    def on_giveup(self, action: Action | list[Action], max_retries: int | None = 1) -> None:
+        """Set ``fallbacks.on_giveup``: what runs once every fallback of a failure is exhausted."""
+        self._set_fallback("on_giveup", action, max_retries)
+
+    @property
+    def status_topic(self) -> Topic:
+        """``<name>/status`` (``ComponentStatus``, the heartbeat), for events on this component's health:
+        ``Event(component.status_topic.msg.status == ComponentStatus.STATUS_FAILURE_ALGORITHM_LEVEL)``.
+        Its data goes stale after ``config.heartbeat_timeout``, so a silent component's last status is unknown."""
+        return Topic(name=f"{self.component_name}/status", msg_type=ComponentStatus,
+                     data_timeout=self.config.heartbeat_timeout)
+
     # --- node set-up ---------------------------------------------------------------------------
     def init_node(self, *, context: Any = None, **node_kwargs: Any) -> None:
         """Create the ROS node (in `context`); the component is then UNCONFIGURED."""

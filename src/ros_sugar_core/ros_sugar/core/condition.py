@@ -123,6 +123,8 @@ class Condition:
         return cls(logic=logic, conditions=tuple(conditions))
 
     def _combine(self, logic: ConditionLogicOp, other: Any) -> Condition:
+        if isinstance(other, Topic):  # a Topic in a condition tree is its OnAny leaf
+            other = other.any()
         if not isinstance(other, Condition):
             return NotImplemented  # type: ignore[no-any-return]
         parts: list[Condition] = []

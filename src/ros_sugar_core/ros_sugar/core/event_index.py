@@ -19,6 +19,9 @@ class EventIndex:
             self.add(event)
 
     def add(self, event: Event) -> None:
+        if event.is_generic:
+            raise InvalidCondition(f"event '{event.name}' is polled from a function (check_rate): an EventPoller "
+                                   "runs it, not the index of events evaluated on messages")
         if event.id in self._events:
             raise InvalidCondition(f"event '{event.name}' (id {event.id}) is already indexed")
         topics = event.topics

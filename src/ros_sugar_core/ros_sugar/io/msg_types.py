@@ -102,8 +102,21 @@ def resolve_msg_type(msg_type: Any) -> type:
         if is_message_class(resolved):
             return resolved  # type: ignore[no-any-return]
     if isinstance(msg_type, str):
-        return import_msg_type(msg_type)
+        return import_msg_type(msg_type if "/" in msg_type else supported_type_name(msg_type))
     raise UnknownMessageType(
         f"unknown message type {msg_type!r}: expected a ROS message class, a ros_sugar.io.supported_types "
-        "wrapper or a 'pkg/msg/Type' string"
+        "wrapper, the name of one (\"Float32\") or a 'pkg/msg/Type' string"
     )
+
+
+def supported_type_name(name: str) -> str:
+    """``pkg/msg/Type`` of a bare `ros_sugar.io.supported_types` name (Sugarcoat's ``msg_type="Float32"``)."""
+    from . import supported_types  # its wrappers import this module
+
+    wrapper = getattr(supported_types, name, None) if name in supported_types.__all__ else None
+    if not isinstance(wrapper, type) or not issubclass(wrapper, supported_types.SupportedType) \
+            or wrapper is supported_types.SupportedType:
+        accepted = ", ".join(n for n in supported_types.__all__ if n != "SupportedType")
+        raise UnknownMessageType(f"unknown message type {name!r}: a bare name is one of ros_sugar.io.supported_types "
+                                 f"({accepted}); any other type is written 'pkg/msg/Type'")
+    return wrapper.ros_type_name

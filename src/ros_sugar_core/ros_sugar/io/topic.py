@@ -15,6 +15,7 @@ from .names import topic_name_error
 from .qos import QoSConfig
 
 if TYPE_CHECKING:
+    from ..core.condition import Condition
     from ..core.condition_builder import MsgConditionBuilder
 
 def _check_name(_inst: Any, _attribute: Any, value: Any) -> None:
@@ -59,6 +60,25 @@ class Topic:
         from ..core.condition_builder import MsgConditionBuilder  # core builds on io: imported late
 
         return MsgConditionBuilder(self, (), self.field_type)
+
+    def any(self) -> Condition:
+        """OnAny as a condition leaf: TRUE while this topic has fresh data (UNKNOWN when it has none, or stale).
+
+        A Topic composes with conditions as this leaf: ``status_topic & (topic.msg.data == 1)``,
+        ``topic_a | topic_b``, ``~topic`` (FALSE while fresh, UNKNOWN otherwise: never TRUE).
+        """
+        from ..core.condition import Condition  # core builds on io: imported late
+
+        return Condition.leaf(self, (), "any")
+
+    def __and__(self, other: Any) -> Condition:
+        return self.any() & other
+
+    def __or__(self, other: Any) -> Condition:
+        return self.any() | other
+
+    def __invert__(self) -> Condition:
+        return ~self.any()
 
     @property
     def field_type(self) -> FieldType:
