@@ -135,7 +135,7 @@ HOSTILE = [
     (_mutate(["condition", "tree"], {"logic": "not", "conditions": []}), "NOT takes exactly one"),
     (_mutate(["condition", "tree"], {"logic": "and", "conditions": "abc"}), "conditions: expected list"),
     (_mutate(["condition", "schema"], "evil"), "schema: expected 'ros_sugar/condition'"),
-    (_mutate(["version"], 2), "reads version 1, got 2"),
+    (_mutate(["version"], 3), "reads versions 1 (an event on a condition) and 2 (an event on a check), got 3"),
     (_mutate(["version"], True), "version: expected int"),
     (_mutate(["name"], KeyError), "missing field 'name'"),
     (_mutate(["options", "hold_for"], -3), "hold_for must be a number of seconds >= 0"),

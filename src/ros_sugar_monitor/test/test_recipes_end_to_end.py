@@ -4,7 +4,6 @@ EventTrace of /sugar/events, the file `alarm` writes)."""
 
 from __future__ import annotations
 
-import functools
 import json
 import os
 import signal
@@ -18,8 +17,8 @@ from typing import Any
 import e2e_recipe
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray
+from e2e_probe import WAIT, GraphProbe
 from geometry_msgs.msg import Twist
-from lifecycle_msgs.srv import GetState
 from rclpy.context import Context
 from rclpy.node import Node
 from std_msgs.msg import Float32, Int32
@@ -31,11 +30,8 @@ from ros_sugar_monitor import Launcher
 from ros_sugar_monitor.health import RestartPolicy
 from ros_sugar_monitor.processes import ProcessSupervisor
 from ros_sugar_monitor.testing import group_alive, interrupt_and_expect_a_clean_exit
-from ros_sugar_msgs.msg import EventTrace
-from ros_sugar_msgs.srv import ExecuteMethod
 
 _HERE = Path(__file__).resolve().parent
-WAIT = 20.0  # seconds: discovery and process start-up on a loaded 2-core machine
 FAST = Backoff(initial=0.2, factor=2.0, max_delay=1.0)
 
 
@@ -48,62 +44,16 @@ def recipe_env(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
     return alarms
 
 
-class Probe:
-    """The outside observer: publishers of the recipe's topics, the traces, get_state and execute_method."""
+class Probe(GraphProbe):
+    """The outside observer, with publishers of the recipe's topics."""
 
     def __init__(self, node: Node) -> None:
-        self.node = node
-        self.traces = Recorder(node, EventTrace, "/sugar/events", depth=1000)
+        super().__init__(node)
         self.cmd_vel = Recorder(node, Twist, e2e_recipe.cmd_topic.name)
-        self.battery = node.create_publisher(Float32, e2e_recipe.battery_topic.name, 100)
-        self.obstacle = node.create_publisher(Float32, e2e_recipe.obstacle_topic.name, 100)
-        self.trigger = node.create_publisher(Int32, e2e_recipe.trigger_topic.name, 100)
-        self.ping = node.create_publisher(Float32, e2e_recipe.ping_topic.name, 100)
-        self._clients: dict[str, Any] = {}
-
-    def wait_subscribed(self) -> None:
-        for pub in (self.battery, self.obstacle, self.trigger, self.ping):
-            wait_for(functools.partial(_subscribed, pub), WAIT, what=f"a subscriber of {pub.topic_name}")
-
-    def fired(self, event: str, action: str | None = None) -> list[EventTrace]:
-        return [t for t in self.traces.snapshot()
-                if t.event_name == event and (action is None or t.action_name == action)]
-
-    def wait_fired(self, event: str, count: int, action: str | None = None) -> list[EventTrace]:
-        wait_for(lambda: len(self.fired(event, action)) >= count, WAIT,
-                 what=f"{count} trace(s) of event '{event}'" + (f" action '{action}'" if action else ""))
-        return self.fired(event, action)
-
-    def _service(self, srv_type: Any, name: str, request: Any, timeout: float) -> Any:
-        """Call `name` until a live server answers or `timeout`: 2 s attempts, each on a client that the graph
-        shows matched; a client still unmatched after 2 s is made anew (a respawned server matches late, and
-        Fast DDS has been seen, once in ~1600 runs, never to match one client with a server that others reach)."""
-        deadline = time.monotonic() + timeout
-        while True:
-            client = self._clients.get(name)
-            if client is None:
-                client = self._clients[name] = self.node.create_client(srv_type, name)
-            attempt = min(2.0, max(0.1, deadline - time.monotonic()))
-            if client.wait_for_service(timeout_sec=attempt):
-                future = client.call_async(request)
-                try:
-                    wait_for(future.done, min(2.0, max(0.1, deadline - time.monotonic())), what=name)
-                    return future.result()
-                except TimeoutError:
-                    client.remove_pending_request(future)
-            else:
-                self.node.destroy_client(self._clients.pop(name))
-            if time.monotonic() >= deadline:
-                raise TimeoutError(f"{name}: no answer in {timeout} s")
-
-    def state(self, name: str, timeout: float = WAIT) -> str:
-        return str(self._service(GetState, f"/{name}/get_state", GetState.Request(), timeout).current_state.label)
-
-    def call(self, component: str, method: str, timeout: float = WAIT) -> Any:
-        response = self._service(ExecuteMethod, f"/{component}/execute_method", ExecuteMethod.Request(name=method),
-                                 timeout)
-        assert response.success, response.error_msg
-        return json.loads(response.response_json)
+        self.battery = self.publisher(Float32, e2e_recipe.battery_topic.name)
+        self.obstacle = self.publisher(Float32, e2e_recipe.obstacle_topic.name)
+        self.trigger = self.publisher(Int32, e2e_recipe.trigger_topic.name)
+        self.ping = self.publisher(Float32, e2e_recipe.ping_topic.name)
 
 
 @pytest.fixture
@@ -113,11 +63,6 @@ def probe(ros_context: Context) -> Iterator[Probe]:
     with Spinning(ros_context, node):
         yield probe
     node.destroy_node()
-
-
-def _subscribed(pub: Any) -> bool:
-    return bool(pub.get_subscription_count() > 0)
-
 
 
 def _recorded(probe: Probe, launcher: Launcher, tag: str) -> list[list[Any]]:

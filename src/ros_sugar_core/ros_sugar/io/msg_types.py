@@ -102,7 +102,7 @@ def resolve_msg_type(msg_type: Any) -> type:
         if is_message_class(resolved):
             return resolved  # type: ignore[no-any-return]
     if isinstance(msg_type, str):
-        return import_msg_type(msg_type if "/" in msg_type else supported_type_name(msg_type))
+        return import_msg_type(supported_type_name(msg_type) if msg_type.isidentifier() else msg_type)
     raise UnknownMessageType(
         f"unknown message type {msg_type!r}: expected a ROS message class, a ros_sugar.io.supported_types "
         "wrapper, the name of one (\"Float32\") or a 'pkg/msg/Type' string"

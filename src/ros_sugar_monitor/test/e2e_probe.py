@@ -1,0 +1,87 @@
+"""The outside observer of the end-to-end tests: a node on the test's Context that reads what a running recipe
+does (the Monitor's EventTraces on /sugar/events, get_state, execute_method answers) and publishes its inputs."""
+
+from __future__ import annotations
+
+import functools
+import json
+import time
+from typing import Any
+
+from lifecycle_msgs.srv import GetState
+from rclpy.node import Node
+
+from ros_sugar.testing import Recorder, wait_for
+from ros_sugar_msgs.msg import EventTrace
+from ros_sugar_msgs.srv import ExecuteMethod
+
+WAIT = 20.0  # seconds: discovery and process start-up on a loaded 2-core machine
+
+
+def subscribed(pub: Any) -> bool:
+    return bool(pub.get_subscription_count() > 0)
+
+
+class GraphProbe:
+    """Traces of /sugar/events, the publishers a test made (`publisher`), get_state and execute_method."""
+
+    def __init__(self, node: Node) -> None:
+        self.node = node
+        self.traces = Recorder(node, EventTrace, "/sugar/events", depth=1000)
+        self.publishers: list[Any] = []
+        self._clients: dict[str, Any] = {}
+
+    def publisher(self, msg_type: Any, name: str) -> Any:
+        """A publisher of `name` that `wait_subscribed` waits on."""
+        pub = self.node.create_publisher(msg_type, name, 100)
+        self.publishers.append(pub)
+        return pub
+
+    def wait_subscribed(self) -> None:
+        for pub in self.publishers:
+            wait_for(functools.partial(subscribed, pub), WAIT, what=f"a subscriber of {pub.topic_name}")
+
+    def fired(self, event: str, action: str | None = None) -> list[EventTrace]:
+        return [t for t in self.traces.snapshot()
+                if t.event_name == event and (action is None or t.action_name == action)]
+
+    def wait_fired(self, event: str, count: int, action: str | None = None) -> list[EventTrace]:
+        wait_for(lambda: len(self.fired(event, action)) >= count, WAIT,
+                 what=f"{count} trace(s) of event '{event}'" + (f" action '{action}'" if action else ""))
+        return self.fired(event, action)
+
+    def _service(self, srv_type: Any, name: str, request: Any, timeout: float) -> Any:
+        """Call `name` until a live server answers or `timeout`: 2 s attempts, each on a client that the graph
+        shows matched; a client still unmatched after 2 s is made anew (a respawned server matches late, and
+        Fast DDS has been seen, once in ~1600 runs, never to match one client with a server that others reach)."""
+        deadline = time.monotonic() + timeout
+        while True:
+            client = self._clients.get(name)
+            if client is None:
+                client = self._clients[name] = self.node.create_client(srv_type, name)
+            attempt = min(2.0, max(0.1, deadline - time.monotonic()))
+            if client.wait_for_service(timeout_sec=attempt):
+                future = client.call_async(request)
+                try:
+                    wait_for(future.done, min(2.0, max(0.1, deadline - time.monotonic())), what=name)
+                    return future.result()
+                except TimeoutError:
+                    client.remove_pending_request(future)
+            else:
+                self.node.destroy_client(self._clients.pop(name))
+            if time.monotonic() >= deadline:
+                raise TimeoutError(f"{name}: no answer in {timeout} s")
+
+    def state(self, name: str, timeout: float = WAIT) -> str:
+        return str(self._service(GetState, f"/{name}/get_state", GetState.Request(), timeout).current_state.label)
+
+    def execute(self, component: str, method: str, kwargs: dict[str, Any] | None = None,
+                timeout: float = WAIT) -> Any:
+        """The raw ExecuteMethod response of `component`'s `method`."""
+        request = ExecuteMethod.Request(name=method, kwargs_json=json.dumps(kwargs or {}))
+        return self._service(ExecuteMethod, f"/{component}/execute_method", request, timeout)
+
+    def call(self, component: str, method: str, timeout: float = WAIT) -> Any:
+        response = self.execute(component, method, timeout=timeout)
+        assert response.success, response.error_msg
+        return json.loads(response.response_json)
