@@ -10,8 +10,9 @@ topic events, at the granularity of the checks). The caller runs the check (off 
 a check is user code that may be slow) and reports the result; `check_truth` reads a return.
 
 - A check runs at most once at a time: a check still running when its next one is due skips
-  that one (counted in `skipped`); due times stay on the event's grid (``start + k / rate``),
-  and a caller late by more than a period does not get a burst of catch-up checks.
+  that one (counted in `skipped`); due times stay on the event's grid (``start + k / rate``,
+  computed, so they do not drift), and a caller late by more than a period gets one check (at
+  the last due time passed), not a burst of catch-up checks.
 - A poll's logical time is its due time: the trigger sees the due times, however late the
   check ran, so the firings do not depend on the caller's timer precision.
 - UNKNOWN (None) is what a check that returned None, raised, timed out or lacked its data
@@ -52,8 +53,10 @@ class Poll:
 class _Slot:
     event: Event
     trigger: EventTrigger
-    period: float
+    rate: float
     topics: tuple[str, ...]
+    start: float = 0.0
+    k: int = 0  # the next due time is start + k / rate (computed, not accumulated: no drift)
     next_due: float | None = None
     busy: bool = False
 
@@ -77,7 +80,7 @@ class EventPoller:
                     raise InvalidCondition(f"event '{event.name}' reads '{name}' as {topic.type_name}, but another "
                                            f"event reads it as {known.type_name}")
             assert event.check_rate is not None
-            self._slots[event.id] = _Slot(event, event.trigger(), 1.0 / event.check_rate, tuple(topics))
+            self._slots[event.id] = _Slot(event, event.trigger(), event.check_rate, tuple(topics))
         self._cache = TopicCache()
         self.checks = 0   # checks handed out
         self.skipped = 0  # checks not handed out: the previous one was still running
@@ -95,7 +98,7 @@ class EventPoller:
     def start(self, now: float) -> None:
         """Every check due at once (the first check runs at start-up, then one per period)."""
         for slot in self._slots.values():
-            slot.next_due = now
+            slot.start, slot.k, slot.next_due = now, 0, now
 
     def on_message(self, topic_name: str, msg: Any, now: float) -> None:
         """Store `msg` if a check reads `topic_name` (it is read when a check is due)."""
@@ -107,20 +110,25 @@ class EventPoller:
         polls: list[Poll] = []
         messages = self._cache.messages
         for slot in self._slots.values():
-            at = slot.next_due
-            if at is None or at > now:
+            if slot.next_due is None or slot.next_due > now:
                 continue
-            missed = math.floor((now - at) / slot.period)  # due times passed over while late
-            slot.next_due = at + (missed + 1) * slot.period
-            if slot.next_due <= now:  # rounding: never hand back a due time in the past
-                slot.next_due = math.nextafter(now, math.inf)
+            k, start, rate = slot.k, slot.start, slot.rate
+            if start + (k + 1) / rate <= now:  # late: the last due time at or before now (no burst)
+                k = max(k, math.floor((now - start) * rate))
+                while k > slot.k and start + k / rate > now:
+                    k -= 1
+                while start + (k + 1) / rate <= now:
+                    k += 1
+            at = start + k / rate
+            slot.k = k + 1
+            slot.next_due = start + slot.k / rate
             if slot.busy:
                 self.skipped += 1
                 continue
             slot.busy = True
             self.checks += 1
             data = {name: messages[name] for name in slot.topics if name in messages}
-            polls.append(Poll(slot.event, at + missed * slot.period, types.MappingProxyType(data)))
+            polls.append(Poll(slot.event, at, types.MappingProxyType(data)))
         return polls
 
     def done(self, poll: Poll, truth: bool | None) -> Firing | None:
