@@ -83,9 +83,9 @@ def test_a_topic_composes_only_with_conditions_and_topics() -> None:
     """Topic & 3, Topic | "x", and `and`/`or` on a composition raise TypeError."""
     for bad in (3, "x", None, 1.5):
         with pytest.raises(TypeError):
-            status & bad  # noqa: B018
+            status & bad
         with pytest.raises(TypeError):
-            status | bad  # noqa: B018
+            status | bad
     with pytest.raises(TypeError):
         bool(status & EQ)
 

@@ -83,7 +83,8 @@ class EventPolling:
 
     def _run(self, poll: Poll) -> None:
         context = ActionContext(node=self._node, topics=poll.data, timeout=self._timeout, resources=self._resources)
-        label = f"check of event '{poll.event.name}'"
+        assert poll.event.check is not None
+        label = f"check {poll.event.check.label}"
         try:
             job = self._runner.submit(lambda: check_truth(poll.event, context), label=label, timeout=self._timeout)
         except RunnerFull as exc:

@@ -16,7 +16,8 @@ from typing import Any
 from std_msgs.msg import Float32
 
 from ros_sugar import actions
-from ros_sugar.core import Action, BaseComponent, Event
+from ros_sugar.core import Action, Event
+from ros_sugar.core.base_component import BaseComponent
 from ros_sugar.io import Topic
 from ros_sugar.utils import component_action
 from ros_sugar_monitor import Launcher

@@ -7,7 +7,7 @@ from __future__ import annotations
 import os
 from collections.abc import Iterator
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import pytest
 import sugarcoat_recipe as sc
@@ -47,7 +47,8 @@ def probe(ros_context: Context, monkeypatch: pytest.MonkeyPatch) -> Iterator[Pro
 
 
 def _records(probe: Probe, launcher: Launcher, worker: sc.Worker) -> list[list[Any]]:
-    return probe.call(sc.WORKER, "recorded") if launcher.multiprocessing else list(worker.values)
+    records = probe.call(sc.WORKER, "recorded") if launcher.multiprocessing else worker.values
+    return cast("list[list[Any]]", list(records))
 
 
 def _tagged(records: list[list[Any]], tag: str) -> list[Any]:

@@ -72,10 +72,12 @@ class Topic:
         return Condition.leaf(self, (), "any")
 
     def __and__(self, other: Any) -> Condition:
-        return self.any() & other
+        composed: Condition = self.any() & other
+        return composed
 
     def __or__(self, other: Any) -> Condition:
-        return self.any() | other
+        composed: Condition = self.any() | other
+        return composed
 
     def __invert__(self) -> Condition:
         return ~self.any()
