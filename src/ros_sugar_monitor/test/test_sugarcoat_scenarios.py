@@ -56,8 +56,9 @@ def _tagged(records: list[list[Any]], tag: str) -> list[Any]:
 
 
 def _wait_records(probe: Probe, launcher: Launcher, worker: sc.Worker, tag: str, count: int) -> list[Any]:
-    return wait_for(lambda: len(found := _tagged(_records(probe, launcher, worker), tag)) >= count and found,
-                    WAIT, what=f"{count} record(s) '{tag}'")
+    found: list[Any] = wait_for(lambda: len(got := _tagged(_records(probe, launcher, worker), tag)) >= count and got,
+                                WAIT, what=f"{count} record(s) '{tag}'")
+    return found
 
 
 @pytest.mark.parametrize("multiprocessing", [True, False], ids=["multiprocess", "threaded"])
