@@ -246,4 +246,5 @@ def test_a_poll_carries_a_snapshot_of_the_topics_its_check_reads() -> None:
     assert check_truth(event, ActionContext(topics=poll.data)) is True
     firing = poller.done(poll, True)
     assert firing is not None and firing.data["/level"].data == 7.0 and firing.now == 0.0 and firing.topic is None
+    assert dict(firing.values) == {"/level.data": 7.0}  # what the check read, for the trace
     assert poller.topics == {"/level": level} and poller.firings == 1

@@ -65,6 +65,7 @@ def test_checks_that_raise_hang_or_answer_junk_are_unknown_and_the_monitor_goes_
             wait_for(lambda: out.snapshot(), WAIT, what="the firing's action")
             (trace,) = wait_for(lambda: traces.snapshot(), WAIT, what="the trace")
             assert (trace.event_name, trace.action_name, trace.success) == ("high", "publish_message", True)
+            assert json.loads(trace.values_json) == {"/gm/level.data": 7.0}
             checked = len(_THREADS)
             wait_for(lambda: len(_THREADS) > checked + 3, WAIT, what="more checks of 7")
             assert len(traces.snapshot()) == 1 and monitor._polling.poller.firings == 1

@@ -31,7 +31,9 @@ from typing import Any
 import attrs
 
 from ..errors import InvalidCondition
+from ..io.fields import MISSING, field_label, safe_reader
 from ..io.topic import Topic
+from .condition_builder import MsgConditionBuilder
 from .dispatch import Firing
 from .event import Event
 from .event_trigger import EventTrigger
@@ -140,7 +142,7 @@ class EventPoller:
         if not slot.trigger.update(poll.at, truth):
             return None
         self.firings += 1
-        return Firing(poll.event, poll.at, poll.data, types.MappingProxyType({}), None)
+        return Firing(poll.event, poll.at, poll.data, types.MappingProxyType(_values_read(poll)), None)
 
     def wake_at(self) -> float | None:
         """The next due time of any check, or None before `start` (and after `reset`)."""
@@ -152,3 +154,16 @@ class EventPoller:
         for slot in self._slots.values():
             slot.trigger.reset()
             slot.next_due = None
+
+
+def _values_read(poll: Poll) -> dict[str, Any]:
+    """``{"/topic.path": value}`` of the check's topic-filled arguments, as the check read them (for the trace)."""
+    assert poll.event.check is not None
+    out: dict[str, Any] = {}
+    for arg in (*poll.event.check.args, *poll.event.check.kwargs.values()):
+        if isinstance(arg, MsgConditionBuilder):
+            msg = poll.data.get(arg.topic.name)
+            value = MISSING if msg is None else safe_reader(arg.path)(msg)
+            if value is not MISSING:
+                out[field_label(arg.topic.name, arg.path)] = value
+    return out
