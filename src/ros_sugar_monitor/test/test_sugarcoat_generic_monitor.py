@@ -96,3 +96,20 @@ def test_a_generic_event_crosses_the_parameters_with_its_function_allowed() -> N
 def _fresh_threads() -> Iterator[None]:
     _THREADS.clear()
     yield
+
+
+def test_a_check_defined_in_the_recipe_script_is_written_under_the_name_its_process_imports() -> None:
+    """A check of ``__main__`` (the recipe run as a script) crosses by the recipe's module name, as its actions
+    do; the event keeps its id, options and rate, and the allowlist names the check."""
+    def check() -> bool:
+        return True
+
+    check.__module__, check.__qualname__ = "__main__", "check"
+    event = Event(check, check_rate=3.0, on_change=True, name="main_check")
+    monitor = recipe_params([], [(event, [actions.log(msg="x")])]).monitor
+    (written,) = json.loads(monitor.params["events"])
+    ref = written["check"]["action"]["function"]
+    assert ref.endswith(":check") and not ref.startswith("__main__:"), ref
+    assert json.loads(monitor.params["allowed_functions"]) == [ref]
+    assert (written["id"], written["options"]["on_change"], written["check"]["check_rate"]) == (event.id, True, 3.0)
+    assert event.check is not None and event.check.name == "__main__:check"  # the recipe's object is untouched

@@ -91,11 +91,16 @@ def test_sugarcoat_scenarios_run_unchanged(multiprocessing: bool, probe: Probe) 
         assert _tagged(records, "parsed") == [sc.CHAINED_VALUE, sc.CHAINED_VALUE], records
 
         # execute_method: every kind of return, through an event (traces) and called directly
-        kinds = probe.wait_fired("kinds", 2 * (len(sc.RETURN_KINDS) + 1))[: len(sc.RETURN_KINDS) + 1]
-        assert [(t.action_name, t.success) for t in kinds] == [
-            (f"{sc.WORKER}.returns_{kind}", kind != "false") for kind in sc.RETURN_KINDS
-        ] + [(f"{sc.WORKER}.raises", False)], kinds
-        assert "on purpose" in kinds[-1].outcome, kinds[-1]
+        traces = probe.wait_fired("kinds", 2 * (len(sc.RETURN_KINDS) + 1))
+        firings: dict[tuple[int, int], list[Any]] = {}  # the two firings' actions may interleave: one per stamp
+        for t in traces:
+            firings.setdefault((t.trigger_stamp.sec, t.trigger_stamp.nanosec), []).append(t)
+        assert len(firings) == 2, traces
+        for kinds in firings.values():
+            assert [(t.action_name, t.success) for t in kinds] == [
+                (f"{sc.WORKER}.returns_{kind}", kind != "false") for kind in sc.RETURN_KINDS
+            ] + [(f"{sc.WORKER}.raises", False)], kinds
+            assert "on purpose" in kinds[-1].outcome, kinds[-1]
         answers = {kind: probe.execute(sc.WORKER, f"returns_{kind}") for kind in sc.RETURN_KINDS}
         assert {k: (a.success, a.response_json) for k, a in answers.items()} == {
             "none": (True, "null"), "true": (True, "true"), "false": (False, "false"), "int": (True, "42"),
