@@ -59,6 +59,8 @@ class Event:
     """``Event(topic.msg.data < 10.0)``, or ``Event(topic)`` to fire on any fresh message (OnAny).
 
     ``Event([topic_a, topic_b])`` is OnAny over several topics: it fires once all have fresh data.
+    ``Event(check, check_rate=1.0)`` (a function, or an `Action` of one with topic-filled arguments)
+    is a generic event: the Monitor polls the check at ``check_rate`` Hz (see the module doc).
 
     Options: ``on_change`` (fire on transitions into TRUE), ``handle_once`` (at most once per
     bringup), ``keep_event_delay`` (seconds without re-firing), ``hold_for`` (seconds the
@@ -82,7 +84,7 @@ class Event:
     ) -> None:
         if isinstance(event_condition, (Topic, list, tuple)):
             event_condition = on_any(event_condition)
-        self.check: Action | None = None  # a generic event's check (then `condition` is None)
+        self.check: Action | None = None  # a generic event's check (it has no `condition`)
         self.check_rate: float | None = None
         self._condition: Condition | None = None
         if isinstance(event_condition, Condition):
@@ -140,7 +142,7 @@ class Event:
 
     def evaluate(self, cache: Mapping[str, Any], now: float | None = None) -> bool:
         """Whether the condition is TRUE on `cache` (no edge/throttle state: see `trigger`); a generic event
-        runs its check here, with its arguments read from `cache`."""
+        runs its check here, with its arguments read from `cache` (and raises as the check does)."""
         if self.check is None:
             return self.condition.evaluate(cache, now)
         return check_truth(self, ActionContext(topics=cache)) is True
