@@ -45,7 +45,10 @@ class EventPolling:
 
     def attach(self, node: Any, *, on_firing: Callable[[Firing], None], timeout: float,
                make_wake: Callable[[Callable[[], None]], WakeTimer], resources: dict[Any, Any]) -> None:
-        """Bind to the Monitor's `node`: its runner and wake timer are made here (nothing is polled yet)."""
+        """Bind to the Monitor's `node`: its runner and wake timer are made here (nothing is polled yet); with no
+        generic event, nothing is made."""
+        if not self.poller.events:
+            return
         self._node = node
         self._on_firing = on_firing
         self._timeout = timeout
