@@ -5,13 +5,12 @@ from __future__ import annotations
 
 import functools
 import json
-import time
 from typing import Any
 
 from lifecycle_msgs.srv import GetState
 from rclpy.node import Node
 
-from ros_sugar.testing import Recorder, wait_for
+from ros_sugar.testing import Recorder, ServiceCaller, wait_for
 from ros_sugar_msgs.msg import EventTrace
 from ros_sugar_msgs.srv import ExecuteMethod
 
@@ -29,7 +28,7 @@ class GraphProbe:
         self.node = node
         self.traces = Recorder(node, EventTrace, "/sugar/events", depth=1000)
         self.publishers: list[Any] = []
-        self._clients: dict[str, Any] = {}
+        self.services = ServiceCaller(node)
 
     def publisher(self, msg_type: Any, name: str) -> Any:
         """A publisher of `name` that `wait_subscribed` waits on."""
@@ -50,38 +49,19 @@ class GraphProbe:
                  what=f"{count} trace(s) of event '{event}'" + (f" action '{action}'" if action else ""))
         return self.fired(event, action)
 
-    def _service(self, srv_type: Any, name: str, request: Any, timeout: float) -> Any:
-        """Call `name` until a live server answers or `timeout`: 2 s attempts, each on a client that the graph
-        shows matched; a client still unmatched after 2 s is made anew (a respawned server matches late, and
-        Fast DDS has been seen, once in ~1600 runs, never to match one client with a server that others reach)."""
-        deadline = time.monotonic() + timeout
-        while True:
-            client = self._clients.get(name)
-            if client is None:
-                client = self._clients[name] = self.node.create_client(srv_type, name)
-            attempt = min(2.0, max(0.1, deadline - time.monotonic()))
-            if client.wait_for_service(timeout_sec=attempt):
-                future = client.call_async(request)
-                try:
-                    wait_for(future.done, min(2.0, max(0.1, deadline - time.monotonic())), what=name)
-                    return future.result()
-                except TimeoutError:
-                    client.remove_pending_request(future)
-            else:
-                self.node.destroy_client(self._clients.pop(name))
-            if time.monotonic() >= deadline:
-                raise TimeoutError(f"{name}: no answer in {timeout} s")
-
     def state(self, name: str, timeout: float = WAIT) -> str:
-        return str(self._service(GetState, f"/{name}/get_state", GetState.Request(), timeout).current_state.label)
+        answer = self.services.call(GetState, f"/{name}/get_state", GetState.Request(), timeout, retry=True)
+        return str(answer.current_state.label)
 
     def execute(self, component: str, method: str, kwargs: dict[str, Any] | None = None,
                 timeout: float = WAIT) -> Any:
-        """The raw ExecuteMethod response of `component`'s `method`."""
+        """The raw ExecuteMethod response of `component`'s `method`, sent once (it may change something)."""
         request = ExecuteMethod.Request(name=method, kwargs_json=json.dumps(kwargs or {}))
-        return self._service(ExecuteMethod, f"/{component}/execute_method", request, timeout)
+        return self.services.call(ExecuteMethod, f"/{component}/execute_method", request, timeout)
 
     def call(self, component: str, method: str, timeout: float = WAIT) -> Any:
-        response = self.execute(component, method, timeout=timeout)
+        """A getter's answer (JSON-decoded), asked again until one comes (a getter may run twice)."""
+        response = self.services.call(ExecuteMethod, f"/{component}/execute_method",
+                                      ExecuteMethod.Request(name=method), timeout, retry=True)
         assert response.success, response.error_msg
         return json.loads(response.response_json)

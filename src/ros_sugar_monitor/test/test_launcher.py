@@ -18,13 +18,14 @@ from lifecycle_msgs.srv import GetState
 from rcl_interfaces.srv import GetParameters
 from rclpy.context import Context
 from rclpy.node import Node
-from std_msgs.msg import Float32, String
+from std_msgs.msg import Float32, Int32, String
 
+from ros_sugar import actions
 from ros_sugar.core import Action, Event
 from ros_sugar.core.base_component import BaseComponent
 from ros_sugar.core.config import Backoff, BaseComponentConfig
 from ros_sugar.io import Topic
-from ros_sugar.testing import Spinning, wait_for
+from ros_sugar.testing import Spinning, call_service, wait_for
 from ros_sugar_monitor import Launcher
 from ros_sugar_monitor.processes import ProcessSupervisor, group_members
 from ros_sugar_monitor.recipe_params import InvalidRecipe
@@ -34,35 +35,9 @@ _HERE = Path(__file__).resolve().parent
 FAST = Backoff(initial=0.2, factor=2.0, max_delay=1.0)
 
 
-def _call(node: Node, srv_type: Any, name: str, request: Any, timeout: float = 5.0) -> Any:
-    client = node.create_client(srv_type, name)
-    try:
-        assert client.wait_for_service(timeout_sec=10.0), f"{name} not available"
-        future = client.call_async(request)
-        return wait_for(lambda: future.result() if future.done() else None, timeout, what=f"answer of {name}")
-    finally:
-        node.destroy_client(client)
-
-
 def _state(node: Node, name: str, timeout: float = 10.0) -> str:
-    """The lifecycle state of `name`; asked again (1 s attempts) while the request finds no live server
-    (after a respawn, the dead process's service lingers in discovery and the new one matches late)."""
-    client = node.create_client(GetState, f"/{name}/get_state")
-    try:
-        assert client.wait_for_service(timeout_sec=timeout), f"/{name}/get_state not available"
-        deadline = time.monotonic() + timeout
-        while True:
-            future = client.call_async(GetState.Request())
-            try:
-                answer = wait_for(future.done, 1.0, what="get_state") and future.result()
-                return str(answer.current_state.label)
-            except TimeoutError:
-                client.remove_pending_request(future)
-                if time.monotonic() >= deadline:
-                    raise
-    finally:
-        node.destroy_client(client)
-
+    answer = call_service(node, GetState, f"/{name}/get_state", GetState.Request(), timeout, retry=True)
+    return str(answer.current_state.label)
 
 
 @pytest.fixture
@@ -90,7 +65,7 @@ def test_multiprocess_bringup_respawn_request_and_stop(launcher: Launcher, probe
     took = time.monotonic() - began
     assert _state(probe, "nav_a") == "active" and _state(probe, "nav_b") == "active", f"after {took:.2f}s"
     request = GetParameters.Request(names=["component_class", "config"])
-    values = _call(probe, GetParameters, "/nav_a/get_parameters", request).values
+    values = call_service(probe, GetParameters, "/nav_a/get_parameters", request, retry=True).values
     assert values[0].string_value == "ros_sugar.core.base_component:BaseComponent"
     assert json.loads(values[1].string_value)["loop_rate"] == 25.0
     old = launcher.process("nav_a")
@@ -174,3 +149,50 @@ def test_threaded_mode_brings_components_up_and_down() -> None:
     finally:
         launcher.stop()
     assert a.lifecycle_state == "finalized"
+
+
+class _Counting(BaseComponent):
+    """Counts its activations (a lifecycle restart adds one)."""
+
+    def __init__(self, name: str) -> None:
+        super().__init__(name)
+        self.activations = 0
+
+    def on_activate(self, state: Any) -> Any:
+        self.activations += 1
+        return super().on_activate(state)
+
+
+def _namespaced_recipe(ns: str) -> tuple[Launcher, _Counting]:
+    worker = _Counting("worker")
+    trigger = Topic(name=f"/ns_test/{ns}/trigger", msg_type="std_msgs/msg/Int32", data_timeout=None)
+    launcher = Launcher(namespace=ns, activation_timeout=20.0)
+    launcher.add_pkg(components=[worker], events_actions={
+        Event(trigger.msg.data == 5, name=f"{ns}_respawn"): actions.respawn(component=worker),
+        Event(trigger.msg.data == 9, name=f"{ns}_finish"): actions.shutdown_all(reason=f"{ns} is done")})
+    return launcher, worker
+
+
+def test_process_level_actions_stay_in_their_launchers_namespace(ros_context: Context) -> None:
+    """Two recipes in two namespaces on one domain (threaded): robot_a's respawn and shutdown_all reach
+    robot_a's Launcher only (the requests' topics resolve in the namespace)."""
+    a, worker_a = _namespaced_recipe("robot_a")
+    b, worker_b = _namespaced_recipe("robot_b")
+    node = Node("ns_probe", context=ros_context)
+    trigger_a = node.create_publisher(Int32, "/ns_test/robot_a/trigger", 10)
+    try:
+        with Spinning(ros_context, node):
+            a.start()
+            b.start()
+            wait_for(lambda: trigger_a.get_subscription_count() > 0, 20.0, what="robot_a's monitor")
+            assert worker_a.activations == worker_b.activations == 1
+            trigger_a.publish(Int32(data=5))
+            wait_for(lambda: worker_a.activations == 2, 20.0, what="robot_a's worker restarted")
+            trigger_a.publish(Int32(data=9))
+            assert a.wait(20.0) and a.shutdown_reason == "shutdown_all: 'robot_a is done'"
+            assert not b.wait(1.0) and b.shutdown_reason is None  # absence: a bounded look, after a's has come
+            assert worker_b.activations == 1
+    finally:
+        a.stop()
+        b.stop()
+        node.destroy_node()

@@ -119,7 +119,8 @@ def test_sugarcoat_scenarios_run_unchanged(multiprocessing: bool, probe: Probe) 
 
         # fallbacks set with on_algorithm_fail / on_giveup: the failure is seen on the status topic (an event on
         # it fires), recover() fails once, then succeeds, and the status is HEALTHY again
-        assert probe.call(sc.WORKER, "fail_algorithm") is True
+        failed = probe.execute(sc.WORKER, "fail_algorithm")
+        assert failed.success and failed.response_json == "true", failed
         assert _wait_records(probe, launcher, worker, "status_failed", 1) == [
             ComponentStatus.STATUS_FAILURE_ALGORITHM_LEVEL]
         assert _wait_records(probe, launcher, worker, "recover", 2) == [1, 2]
