@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import math
 import threading
+import time
 from collections.abc import Callable, Mapping
 from types import MappingProxyType
 from typing import Any
@@ -83,18 +84,22 @@ def service_client(context: ActionContext, srv_type: Any, srv_name: str) -> Any:
 
 
 def call_service(context: ActionContext, srv_type: Any, srv_name: str, request: Any) -> Any:
-    """Call `srv_name` and wait up to ``context.timeout`` (the node must be spinning elsewhere)."""
+    """Call `srv_name` once and wait for the answer, ``context.timeout`` in all (the node must be spinning
+    elsewhere). The graph's word that the service is there is waited for half of that at most, then the
+    request goes anyway: after a kill -9, rmw_fastrtps can say "not available" for ~20 s while the live
+    server has matched (a dead server's endpoints, unevenly counted, linger until their lease ends)."""
     if context.node is None:
         raise InvalidAction(f"calling '{srv_name}' needs a node in the action context")
     client = _client(context, srv_type, srv_name)
-    if not client.wait_for_service(timeout_sec=context.timeout):
-        raise ServiceTimeout(f"service '{srv_name}' not available after {context.timeout}s")
+    deadline = time.monotonic() + context.timeout
+    seen = client.service_is_ready() or client.wait_for_service(timeout_sec=context.timeout / 2)
     done = threading.Event()
     future = client.call_async(request)
     future.add_done_callback(lambda _f: done.set())
-    if not done.wait(context.timeout):
-        future.cancel()
-        raise ServiceTimeout(f"service '{srv_name}' did not answer within {context.timeout}s")
+    if not done.wait(max(0.0, deadline - time.monotonic())):
+        client.remove_pending_request(future)
+        raise ServiceTimeout(f"service '{srv_name}' " + ("did not answer" if seen else "not available: no answer")
+                             + f" within {context.timeout}s")
     return future.result()
 
 

@@ -1,8 +1,11 @@
 """The Launcher's side of a remote lifecycle node: readiness, get_state and change_state with deadlines.
 
 A node's services are "ready" in the graph before its process answers, and after a kill -9
-the dead process's endpoints linger in discovery for a while; so readiness is a `get_state`
-that gets an answer (retried with short attempts until the deadline), not only a graph look-up.
+the dead process's endpoints linger in discovery for a while: rmw_fastrtps then says "not
+available" as long as the graph counts a dead server's request reader and reply writer unevenly
+(until its lease ends, ~20 s), even when the live server has matched. So readiness is a
+`get_state` that gets an answer, sent again every `_PROBE_ATTEMPT` until the deadline, with no
+graph look-up first.
 Calls wait on their future's done callback (the launcher's node spins on an executor thread
 of its own): no executor per call.
 """
@@ -19,8 +22,8 @@ from typing import Any
 from lifecycle_msgs.srv import ChangeState, GetState
 from rclpy.node import Node
 
-_GRAPH_POLL = 0.01  # seconds between looks at the local graph cache while a service is not there yet
 _PROBE_ATTEMPT = 0.5  # seconds one get_state probe waits for an answer before it is sent again
+_GRAPH_POLL = 0.01  # seconds between looks at the answer and at the graph during a probe
 
 
 class LifecycleClient:
@@ -47,14 +50,20 @@ class LifecycleClient:
         return future.result()
 
     def wait_ready(self, deadline: float, alive: Callable[[], bool]) -> bool:
-        """True once the node answers get_state; False at `deadline`, or as soon as `alive()` is False."""
-        while not self._change.service_is_ready():
-            if time.monotonic() >= deadline or not alive():
-                return False
-            time.sleep(_GRAPH_POLL)
+        """True once the node answers get_state; False at `deadline`, or as soon as `alive()` is False.
+        A probe is sent again after `_PROBE_ATTEMPT`, or at once when the graph starts to show the service
+        (the probe sent before went nowhere)."""
         while alive() and time.monotonic() < deadline:
-            if self.state(min(deadline, time.monotonic() + _PROBE_ATTEMPT)) is not None:
+            seen = self._get.service_is_ready()
+            future = self._get.call_async(GetState.Request())
+            attempt_end = min(deadline, time.monotonic() + _PROBE_ATTEMPT)
+            while not future.done() and time.monotonic() < attempt_end and alive():
+                if not seen and self._get.service_is_ready():
+                    break
+                time.sleep(_GRAPH_POLL)
+            if future.done():
                 return True
+            self._get.remove_pending_request(future)
         return False
 
     def state(self, deadline: float) -> str | None:

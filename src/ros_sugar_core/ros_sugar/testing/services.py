@@ -1,15 +1,17 @@
 """Service calls from a test's node (spun on another thread), with deadlines.
 
-Discovery can be late, and wrong for a while: after a kill -9 the dead server's endpoints linger,
-so ``wait_for_service`` may say yes before the live server has matched this client; and Fast DDS
-has been seen (once in ~1600 runs) never to match one client with a server other clients reach.
-So a client that is still unmatched after `ATTEMPT` seconds is made anew, and a call with
-``retry=True`` (for queries: get_state, a getter) is sent again every `ATTEMPT` seconds until an
-answer comes. A request that changes something (a transition) is sent once: ``retry=False``.
+The graph's word that a service is there can be wrong for a while: after a kill -9 the dead
+server's endpoints linger, and rmw_fastrtps then says "not available" (a dead server's request
+reader and reply writer counted unevenly) for up to ~20 s, while the live server has matched and
+would answer. So the graph is not a gate here: a call with ``retry=True`` (for queries: get_state,
+a getter) is sent, and sent again every `ATTEMPT` seconds (or at once when the graph starts to show
+the service) until an answer comes; a request that changes something (a transition) is sent once,
+after waiting for the graph at most `ATTEMPT` seconds: ``retry=False``.
 """
 
 from __future__ import annotations
 
+import functools
 import time
 from typing import Any
 
@@ -32,23 +34,30 @@ class ServiceCaller:
     def call(self, srv_type: Any, name: str, request: Any, timeout: float = 20.0, *, retry: bool = False) -> Any:
         """The answer of `name` to `request` within `timeout` seconds, else TimeoutError naming it."""
         deadline = time.monotonic() + timeout
+        client = self._clients.get(name)
+        if client is None:
+            client = self._clients[name] = self.node.create_client(srv_type, name)
+        if not retry:
+            if not client.service_is_ready():
+                client.wait_for_service(timeout_sec=min(ATTEMPT, timeout / 2))
+            future = client.call_async(request)
+            try:
+                wait_for(future.done, max(0.1, deadline - time.monotonic()), what=f"an answer of {name}")
+            except TimeoutError:
+                client.remove_pending_request(future)
+                raise
+            return future.result()
         while True:
-            client = self._clients.get(name)
-            if client is None:
-                client = self._clients[name] = self.node.create_client(srv_type, name)
-            left = deadline - time.monotonic()
-            if client.wait_for_service(timeout_sec=max(0.1, min(ATTEMPT, left))):
-                future = client.call_async(request)
-                wait = min(ATTEMPT, left) if retry else left
-                try:
-                    wait_for(future.done, max(0.1, wait), what=f"an answer of {name}")
-                    return future.result()
-                except TimeoutError:
-                    client.remove_pending_request(future)
-                    if not retry:
-                        raise
-            else:
-                self.node.destroy_client(self._clients.pop(name))
+            seen = client.service_is_ready()
+            future = client.call_async(request)
+            try:
+                wait_for(functools.partial(_answered_or_seen, future, seen, client),
+                         max(0.1, min(ATTEMPT, deadline - time.monotonic())), what=f"an answer of {name}")
+            except TimeoutError:
+                pass
+            if future.done():
+                return future.result()
+            client.remove_pending_request(future)
             if time.monotonic() >= deadline:
                 raise TimeoutError(f"{name}: no answer within {timeout:g} s")
 
@@ -56,6 +65,11 @@ class ServiceCaller:
         for client in self._clients.values():
             self.node.destroy_client(client)
         self._clients.clear()
+
+
+def _answered_or_seen(future: Any, seen: bool, client: Any) -> bool:
+    """The answer is in, or the graph shows the service that it did not show when the request went."""
+    return bool(future.done() or (not seen and client.service_is_ready()))
 
 
 def call_service(node: Node, srv_type: Any, name: str, request: Any, timeout: float = 20.0, *,
