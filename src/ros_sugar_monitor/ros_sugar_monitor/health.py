@@ -203,9 +203,10 @@ class HealthWatch:
 
     def started(self, name: str, now: float) -> None:
         """`name` was (re)started from outside the watch (bringup, a Launcher respawn): it gets the start
-        grace again and what it said before is forgotten; its episode goes on."""
+        grace again and what it said before is forgotten; its episode goes on, but the verdict pending on
+        the last restart is dropped (a new process is judged by its own start grace)."""
         c = self._get(name)
-        c.expected_at, c.stopped = now, False
+        c.expected_at, c.stopped, c.judge_at, c.unhelped = now, False, None, False
         c.last_heard, c.level, c.msg, c.failing_since, c.ok_since = None, StatusLevel.HEALTHY, "", None, None
 
     def stopped(self, name: str) -> None:
@@ -316,7 +317,7 @@ class HealthWatch:
             if now < c.judge_at:
                 return None  # the last restart still has time to help
             c.judge_at = None
-            c.unhelped = health is not Health.ALIVE
+            c.unhelped = health not in (Health.ALIVE, Health.STARTING)
         if health is Health.ALIVE:
             c.unhelped = False
         elif reason is None and c.unhelped:

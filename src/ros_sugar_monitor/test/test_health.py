@@ -297,3 +297,16 @@ def test_bad_policy_is_refused(kwargs: dict[str, object], fragment: str) -> None
     with pytest.raises(InvalidConfig, match=fragment):
         RestartPolicy(**kwargs)  # type: ignore[arg-type]
 
+
+
+def test_a_process_started_during_a_restarts_judging_window_gets_its_own_grace() -> None:
+    """A lifecycle restart is under judgement (deadline 1 s) when the Launcher starts a new process (a crash
+    respawned): that restart's verdict is dropped, and the new process is not "unhelped" while STARTING:
+    no respawn is asked within its start grace; past it, never heard, the next restart is due."""
+    w = watch()
+    beat(w, "nav", 0.0, 1.0)
+    assert kinds(w.due_restarts(2.0)) == [("nav", LIFECYCLE, 1)]  # silent: judged at 3.0
+    w.started("nav", 2.5)
+    assert [r for t in (3.0, 3.5, 4.0, 4.49) for r in w.due_restarts(t)] == []  # its grace: until 4.5
+    assert health(w, "nav", 4.49) is Health.STARTING
+    assert kinds(w.due_restarts(4.5)) == [("nav", RESPAWN, 2)]  # the episode went on
