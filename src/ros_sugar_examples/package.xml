@@ -12,6 +12,10 @@
   <exec_depend>lifecycle_msgs</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>std_msgs</exec_depend>
+  <exec_depend>geometry_msgs</exec_depend>
+  <exec_depend>nav_msgs</exec_depend>
+  <exec_depend>python3-attrs</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>ros_sugar_msgs</exec_depend>
   <test_depend>python3-pytest</test_depend>
 

@@ -21,6 +21,8 @@ setup(
     entry_points={
         "console_scripts": [
             "demo = ros_sugar_examples.demo:main",
+            "demo_threaded = ros_sugar_examples.demo_threaded:main",
+            "tool_listing = ros_sugar_examples.tool_listing:main",
         ],
     },
 )

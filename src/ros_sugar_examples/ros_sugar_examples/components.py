@@ -1,68 +1,51 @@
-"""Example components of the flagship recipe: a lidar driver whose filter fails, a draining battery, a navigator.
+"""The simulated robot of the flagship recipe: a draining battery, odometry, a navigator, a flaky lidar driver.
 
 Each is a `BaseComponent` subclass of an importable module, so that the Launcher can run it in a
 process of its own (``component_class: ros_sugar_examples.components:<Class>``). Their knobs are
 class attributes, not constructor arguments: a component process is built from the recipe's
-config, inputs and outputs only (docs/parameters.md).
+config, inputs and outputs only (docs/parameters.md). Topics are the recipe's: each class says
+which of its ``inputs``/``outputs`` it reads and writes, by position.
+
+The scenario starts when a message arrives on the go topic (an input of the battery and of the
+lidar driver): the demo sends it once everything watching the run has found everything it
+watches, however slow DDS discovery is. The lidar driver's faults are scripted in seconds since
+that message; a driver process started after it (a respawn) never heard it, and runs clean.
 """
 
 from __future__ import annotations
 
+import math
+import os
+import threading
+import time
 from typing import Any
+
+from geometry_msgs.msg import Twist
+from nav_msgs.msg import Odometry as OdometryMsg
+from rclpy.lifecycle import LifecycleState, TransitionCallbackReturn
 
 from ros_sugar.core.base_component import BaseComponent
 from ros_sugar.utils import component_action
 
-GO_TOPIC = "/demo/go"
-"""The scenario starts when a message arrives here (an input of the simulated parts): the demo sends
-it once everything watching the run has found everything it watches, however slow DDS discovery is."""
+CRASH_EXIT_CODE = 3  # what the lidar driver's process exits with when it "crashes"
 
 
-def _started(component: BaseComponent) -> bool:
-    return GO_TOPIC in component.topics
-
-
-class LidarDriver(BaseComponent):
-    """Its scan filter fails `FAULT_AFTER` steps after the go; a reset does not clear the fault, a restart does."""
-
-    FAULT_AFTER = 10  # steps (0.5 s at 20 Hz)
-
-    def __init__(self, component_name: str, **kwargs: Any) -> None:
-        super().__init__(component_name, **kwargs)
-        self.steps_since_start = 0
-        self.resets = 0
-        self.faulty = True
-
-    def _execution_step(self) -> None:
-        if not _started(self):
-            return
-        self.steps_since_start += 1
-        if self.faulty and self.steps_since_start == self.FAULT_AFTER:
-            self.health_status.set_fail_algorithm(algorithm_names=["scan_filter"])
-
-    @component_action
-    def reset_algorithm(self) -> bool:
-        """Reset the scan filter (this fault needs more than a reset: returns False)."""
-        self.resets += 1
-        self.get_logger().info(f"lidar driver: reset #{self.resets} of the scan filter did not help")
-        return False
-
-    @component_action
-    def restart(self) -> bool:
-        """Restart the driver; the fault is cleared by the power cycle."""
-        self.faulty = False
-        self.steps_since_start = 0
-        return super().restart()
+def _since_go(component: BaseComponent) -> float | None:
+    """Seconds since the go message reached `component` (its first input), None before it (or without it)."""
+    if not component.inputs:
+        return None
+    received = component.topics.received.get(component.inputs[0].name)
+    return None if received is None else time.monotonic() - received
 
 
 class BatterySimulator(BaseComponent):
-    """A battery draining while ACTIVE: publishes its level (std_msgs/Float32) on its first output.
+    """A battery draining from the go on: publishes its level (std_msgs/Float32) on its first output.
 
-    From `START` it loses `DRAIN` per step (at ``config.loop_rate``), from the go on, down to `FLOOR`.
+    From `START` it loses `DRAIN` per step (at ``config.loop_rate``), down to `FLOOR`. Input: the go topic.
     """
 
     START = 20.0
-    DRAIN = 0.5
+    DRAIN = 0.25
     FLOOR = 5.0
 
     def __init__(self, component_name: str, **kwargs: Any) -> None:
@@ -70,24 +53,180 @@ class BatterySimulator(BaseComponent):
         self.level = self.START
 
     def _execution_step(self) -> None:
-        if not self.outputs:
-            self.health_status.set_fail_component(component_names=[self.component_name])
-            return
-        topic = self.outputs[0]
-        publisher = self.publishers_dict.get(topic.name)
+        publisher = self.publishers_dict.get(self.outputs[0].name) if self.outputs else None
         if publisher is None:
-            return  # not configured (yet)
-        publisher.publish(topic.msg_type(data=self.level))
-        if _started(self):
+            self.health_status.set_fail_component(msg="battery: no output topic to publish the level on")
+            return
+        publisher.publish(self.outputs[0].msg_type(data=self.level))
+        if _since_go(self) is not None:
             self.level = max(self.FLOOR, self.level - self.DRAIN)
 
 
-class Navigator(BaseComponent):
-    """Drives while ACTIVE; the recipe stops it when the battery is low."""
+class Odometry(BaseComponent):
+    """Integrates the velocity commands of its first input (geometry_msgs/Twist) into a pose, published
+    as nav_msgs/Odometry on its first output at every step. The robot starts at (0, 0)."""
 
     def __init__(self, component_name: str, **kwargs: Any) -> None:
         super().__init__(component_name, **kwargs)
-        self.steps = 0
+        self.x = self.y = 0.0
+        self._last: float | None = None
 
     def _execution_step(self) -> None:
-        self.steps += 1
+        now = time.monotonic()
+        dt, self._last = (0.0 if self._last is None else now - self._last), now
+        cmd = self.topics.get(self.inputs[0].name) if self.inputs else None
+        if cmd is not None:
+            self.x += cmd.linear.x * dt
+            self.y += cmd.linear.y * dt
+        publisher = self.publishers_dict.get(self.outputs[0].name) if self.outputs else None
+        if publisher is not None:
+            msg = OdometryMsg()
+            msg.header.stamp = self.get_clock().now().to_msg()
+            msg.pose.pose.position.x, msg.pose.pose.position.y = self.x, self.y
+            if cmd is not None:
+                msg.twist.twist = cmd
+            publisher.publish(msg)
+
+
+class Navigator(BaseComponent):
+    """Drives (holonomic, straight line) to its goal at its speed: velocity commands (geometry_msgs/Twist)
+    on its first output at every step, from the pose (nav_msgs/Odometry) on its first input.
+
+    Its `stop` is the robot's stop (zero velocity), as in Sugarcoat's example: not the lifecycle
+    stop, which stays the built-in ``actions.stop(component=...)``."""
+
+    CRUISE = 1.0  # m/s
+    SLOW = 0.3  # m/s
+    ARRIVED = 0.05  # m
+
+    def __init__(self, component_name: str, **kwargs: Any) -> None:
+        super().__init__(component_name, **kwargs)
+        self.goal: tuple[float, float] | None = None
+        self.speed = 0.0
+
+    def _execution_step(self) -> None:
+        twist = Twist()
+        odom = self.topics.get(self.inputs[0].name) if self.inputs else None
+        if self.goal is not None and odom is not None:
+            dx = self.goal[0] - odom.pose.pose.position.x
+            dy = self.goal[1] - odom.pose.pose.position.y
+            distance = math.hypot(dx, dy)
+            if distance < self.ARRIVED:
+                self.goal = None
+                self.get_logger().info("navigator: arrived")
+            else:
+                v = min(self.speed, distance * self.config.loop_rate)
+                twist.linear.x, twist.linear.y = v * dx / distance, v * dy / distance
+        self._publish(twist)
+
+    def _publish(self, twist: Twist) -> None:
+        publisher = self.publishers_dict.get(self.outputs[0].name) if self.outputs else None
+        if publisher is not None:
+            publisher.publish(twist)
+
+    @component_action(description={
+        "type": "function",
+        "function": {
+            "name": "navigate_to",
+            "description": "Drive the robot to the point (x, y) of the map frame, in metres, at cruise speed.",
+            "parameters": {"type": "object",
+                           "properties": {"x": {"type": "number", "description": "metres"},
+                                          "y": {"type": "number", "description": "metres"}},
+                           "required": ["x", "y"]},
+        },
+    })
+    def navigate_to(self, *, x: float, y: float) -> bool:
+        self.goal, self.speed = (float(x), float(y)), self.CRUISE
+        self.get_logger().info(f"navigator: navigating to ({x:g}, {y:g}) at {self.speed:g} m/s")
+        return True
+
+    @component_action
+    def slow_down(self) -> bool:
+        """Drive on at the slow speed (0.3 m/s)."""
+        self.speed = min(self.speed, self.SLOW)
+        self.get_logger().info(f"navigator: slowing down to {self.speed:g} m/s")
+        return True
+
+    @component_action
+    def stop(self) -> bool:
+        """Stop the robot now (zero velocity) and drop the goal; the component stays ACTIVE."""
+        self.goal, self.speed = None, 0.0
+        self._publish(Twist())
+        self.get_logger().info("navigator: robot stopped")
+        return True
+
+
+class DeviceLost(RuntimeError):
+    """The lidar driver lost its device (its crash, in a process shared with other components)."""
+
+
+class LidarDriver(BaseComponent):
+    """A flaky lidar driver. Input: the go topic. Its faults, in seconds since the go:
+
+    - `ALGORITHM_FAULT_AT`: its scan filter diverges (an algorithm-level failure); the first reset of
+      the filter does not help, the second does (the recipe's fallbacks retry it, backing off);
+    - `HANG_AT`: a step blocks on a device read that never returns; deactivating the driver closes
+      the device, which ends the read (so a lifecycle restart recovers it);
+    - `CRASH_AT`: the device is lost: with ``crash_exits_process`` (the default, one process per
+      component) the driver's process exits with `CRASH_EXIT_CODE`; without it (threaded mode, where
+      an exit would end the whole robot), every step raises `DeviceLost` until the driver is
+      reactivated.
+    """
+
+    ALGORITHM_FAULT_AT = 0.5
+    HANG_AT = 2.5
+    CRASH_AT = 5.5
+    READ_TIMEOUT = 60.0  # the blocked read's own limit, far beyond any step_timeout
+
+    def __init__(self, component_name: str, **kwargs: Any) -> None:
+        super().__init__(component_name, **kwargs)
+        self.crash_exits_process = True
+        self.resets = 0
+        self.crashed = False
+        self._done: set[str] = set()  # the faults already injected (each happens once)
+        self._device_closed = threading.Event()
+
+    def _execution_step(self) -> None:
+        if self.crashed:
+            raise DeviceLost("lidar driver: device lost")
+        since = _since_go(self)
+        if since is None:
+            return
+        if since >= self.ALGORITHM_FAULT_AT and self._once("algorithm"):
+            self.health_status.set_fail_algorithm(algorithm_names=["scan_filter"])
+        elif since >= self.HANG_AT and self._once("hang"):
+            self.get_logger().warning("lidar driver: a read from the device blocks")
+            self._device_closed.wait(self.READ_TIMEOUT)
+            self.get_logger().info("lidar driver: the blocked read ended (device closed)")
+        elif since >= self.CRASH_AT and self._once("crash"):
+            if self.crash_exits_process:
+                self.get_logger().error(f"lidar driver: device lost: exiting with {CRASH_EXIT_CODE}")
+                os._exit(CRASH_EXIT_CODE)
+            self.get_logger().error("lidar driver: device lost (steps raise until it is reactivated)")
+            self.crashed = True
+
+    def _once(self, fault: str) -> bool:
+        if fault in self._done:
+            return False
+        self._done.add(fault)
+        return True
+
+    def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self._device_closed.clear()  # the device is open again
+        if self.crashed:
+            self.crashed = False
+            self.health_status.set_healthy()
+        return super().on_activate(state)
+
+    def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self._device_closed.set()  # closing the device ends a blocked read
+        return super().on_deactivate(state)
+
+    @component_action
+    def reset_algorithm(self) -> bool:
+        """Reset the scan filter; True once it converged again (the first reset of a fault does not help)."""
+        self.resets += 1
+        ok = self.resets % 2 == 0
+        self.get_logger().info(f"lidar driver: reset #{self.resets} of the scan filter "
+                               + ("cleared the fault" if ok else "did not help"))
+        return ok

@@ -1,179 +1,85 @@
-"""`make demo`: the flagship recipe on the real Launcher, one process per component; exits 0 when the
-robot behaved as written.
+"""`make demo`: the flagship recipe on the real Launcher, one process per component.
 
-The recipe is `recipe()`: a lidar driver whose scan filter fails (its fallbacks reset it three
-times, backing off, then restart it), a battery draining on ``/battery_level``, a navigator, and
-one event, ``low_battery``, whose actions log and stop the navigator. The Launcher runs the
-Monitor and each component in a process of its own (their log lines echoed as ``[name] ...``).
+A simulated robot (components.py): a battery draining on ``/battery_level``, odometry on ``/odom``
+integrating the navigator's ``/cmd_vel``, a navigator, and a flaky lidar driver. What the recipe
+says:
 
-`main()` is the demo around it: it brings the recipe up with ``launcher.start()`` (the first half
-of ``launcher.bringup()``), watches it from outside through a `Probe` (status topics, the Monitor's
-``/sugar/events`` traces, ``/rosout``, ``get_state``), shuts it down with ``launcher.stop()``, prints
-the timeline and checks it against the recipe. Exit code 0 when every expectation held, 1 naming
-each that did not; SIGINT or SIGTERM (128 + the signal) shuts the Launcher down first.
+- the mission (a goal on ``/demo/go``) sends the navigator there (`navigate_to`, its arguments
+  read from the message);
+- entering the zone (3 m <= x <= 5 m) fires once (``on_change``) and logs;
+- a low battery (< 15) slows the navigator down, a critical one (< 10) stops it (its own
+  `stop`: zero velocity; the component stays ACTIVE);
+- the lidar driver's scan filter failures are reset by its fallbacks (retried, backing off);
+- a hung step (over ``step_timeout``) is reported, and the Monitor's health policy restarts it;
+- a crashed process is respawned and brought to ACTIVE again (``on_process_fail``).
+
+`main()` runs it and checks it from outside (ros_sugar_examples.harness): a timeline, a summary
+table, ``demo-output/timeline.json`` and ``demo-output/timeline.png``; exit 0 when the robot behaved
+as written, 1 otherwise, 128 + the signal on SIGINT/SIGTERM (everything shut down first).
 """
 
 from __future__ import annotations
 
-import io
-import logging
-import signal
 import sys
-import time
-from types import FrameType
-from typing import TextIO
-
-from std_msgs.msg import Float32 as RosFloat32
 
 from ros_sugar import actions
 from ros_sugar.core import Action, Backoff, BaseComponentConfig, ComponentFallbacks, Event, Fallback
 from ros_sugar.io import Topic
 from ros_sugar.io.supported_types import Float32
 from ros_sugar_monitor import Launcher
+from ros_sugar_monitor.health import RestartPolicy
 
-from .components import GO_TOPIC, BatterySimulator, LidarDriver, Navigator
-from .probe import Probe
+from .components import BatterySimulator, LidarDriver, Navigator, Odometry
 
-COMPONENTS = ("lidar_driver", "battery", "navigator")
-DEADLINE = 20.0  # seconds, from start, for everything the recipe says to have happened
+ZONE = (3.0, 5.0)  # metres along x
 
 
-def recipe() -> Launcher:
-    """The flagship recipe, as a user writes it."""
-    config = BaseComponentConfig(loop_rate=20, status_rate=4, fallback_backoff=Backoff(initial=0.2, max_delay=1.0))
+def recipe(*, multiprocessing: bool = True) -> Launcher:
+    """The flagship recipe, as a user writes it (`multiprocessing=False`: every component in this process)."""
+    go = Topic(name="/demo/go", msg_type="geometry_msgs/msg/Point", data_timeout=None)
     battery_level = Topic(name="/battery_level", msg_type=Float32)
-    go = Topic(name=GO_TOPIC, msg_type="std_msgs/msg/Empty", data_timeout=None)  # the demo starts the scenario
+    odom = Topic(name="/odom", msg_type="nav_msgs/msg/Odometry")
+    cmd_vel = Topic(name="/cmd_vel", msg_type="geometry_msgs/msg/Twist")
+
+    steady = BaseComponentConfig(loop_rate=20, status_rate=5)
     battery = BatterySimulator("battery", config=BaseComponentConfig(loop_rate=5), inputs=[go],
                                outputs=[battery_level])
-    navigator = Navigator("navigator", config=config)
-    lidar = LidarDriver("lidar_driver", config=config, inputs=[go])
+    odometry = Odometry("odometry", config=steady, inputs=[cmd_vel], outputs=[odom])
+    navigator = Navigator("navigator", config=steady, inputs=[odom], outputs=[cmd_vel])
+    # a hung step counts after 0.5 s; a silence after 6 s (longer than a respawn takes: the Launcher's job)
+    lidar = LidarDriver("lidar_driver", inputs=[go], config=BaseComponentConfig(
+        loop_rate=20, status_rate=5, step_timeout=0.5, heartbeat_timeout=6.0,
+        fallback_backoff=Backoff(initial=0.2, max_delay=1.0)))
     lidar.fallbacks = ComponentFallbacks(on_algorithm_fail=Fallback(
-        [Action(lidar.reset_algorithm), Action(lidar.restart)], max_retries=3))
+        [Action(lidar.reset_algorithm), Action(lidar.restart)], max_retries=2))
+    if not multiprocessing:
+        lidar.crash_exits_process = False  # one process for all: the driver's crash cannot end it
 
-    low_battery = Event(battery_level.msg.data < 10.0, on_change=True, name="low_battery")
-    launcher = Launcher()
-    launcher.add_pkg(components=[lidar, battery, navigator], multiprocessing=True,
-                     events_actions={low_battery: [actions.log(msg="battery low: stopping the navigator"),
-                                                   actions.stop(component=navigator)]})
-    launcher.on_process_fail(max_retries=3)
+    x = odom.msg.pose.pose.position.x
+    mission = Event(go.msg.x > 0.0, handle_once=True, name="mission")
+    zone_entered = Event((x >= ZONE[0]) & (x <= ZONE[1]), on_change=True, name="zone_entered")
+    low_battery = Event(battery_level.msg.data < 15.0, on_change=True, name="low_battery")
+    battery_critical = Event(battery_level.msg.data < 10.0, on_change=True, name="battery_critical")
+
+    # the Monitor restarts a component that reports a failure for 1 s (its fallbacks did not fix it)
+    launcher = Launcher(health_policy=RestartPolicy(failure_timeout=1.0, lifecycle_deadline=3.0, stable_after=1.0,
+                                                    backoff=Backoff(initial=0.5, max_delay=2.0)))
+    launcher.add_pkg(components=[battery, odometry, navigator, lidar], multiprocessing=multiprocessing,
+                     events_actions={
+                         mission: Action(navigator.navigate_to, kwargs={"x": go.msg.x, "y": go.msg.y}),
+                         zone_entered: actions.log(msg="entered the inspection zone"),
+                         low_battery: Action(navigator.slow_down),
+                         battery_critical: [actions.log(msg="battery critical: stopping the robot"),
+                                            Action(navigator.stop)],
+                     })
+    launcher.on_process_fail(max_retries=3, backoff=Backoff(initial=0.5, max_delay=2.0), stable_after=2.0)
     return launcher
 
 
-# --- the demo around the recipe: watch it, then check it ---------------------------------------------
-def _resets(probe: Probe) -> int:
-    return sum(1 for name, line in probe.logs if name == "lidar_driver" and "reset #" in line)
-
-
-def _lidar_recovered(probe: Probe) -> bool:
-    return probe.levels["lidar_driver"][-2:] == ["ALGORITHM FAILURE", "HEALTHY"]
-
-
-def _navigator_stopped(probe: Probe) -> bool:
-    return any(f.event == "low_battery" and any(a[0].startswith("stop") for a in f.actions) for f in probe.firings)
-
-
-def _battery_drained(probe: Probe) -> bool:
-    return BatterySimulator.FLOOR in probe.data["/battery_level"]
-
-
-def _watch(launcher: Launcher, probe: Probe) -> list[str]:
-    """Start the system, wait for what the recipe says will happen; the problems seen (none: [])."""
-    launcher.start()
-    pids = ", ".join(f"{name} (pid {p.pid})" for name in ("monitor", *COMPONENTS) if (p := launcher.process(name)))
-    print(f"demo: up in {time.monotonic() - probe.t0:.1f} s: {pids}")
-    probe.note("launcher.start() returned: every component ACTIVE")
-    problem = probe.go(GO_TOPIC, DEADLINE / 2)
-    if problem is not None:
-        return [problem]
-    deadline = probe.t0 + DEADLINE
-    problems = [p for p in (
-        probe.until(lambda: _lidar_recovered(probe), deadline - time.monotonic(),
-                    "lidar_driver status HEALTHY -> ALGORITHM FAILURE -> HEALTHY"),
-        probe.until(lambda: _navigator_stopped(probe), deadline - time.monotonic(),
-                    "event 'low_battery' firing and its stop action"),
-        # once the battery sits at its floor, every level below 10 has been published: a second
-        # low_battery firing would have come by the time the navigator answers get_state
-        probe.until(lambda: _battery_drained(probe), deadline - time.monotonic(),
-                    f"the battery drained to {BatterySimulator.FLOOR}"),
-    ) if p is not None]
-    state = probe.lifecycle_state("navigator")
-    probe.note(f"navigator lifecycle state: {state}")
-    if state != "inactive":
-        problems.append(f"the navigator is {state}, not inactive")
-    return problems
-
-
-def _check(probe: Probe, launcher: Launcher) -> list[str]:
-    """What the recipe says, against what the probe saw."""
-    problems: list[str] = []
-    levels = " -> ".join(probe.levels["lidar_driver"])
-    if levels != "HEALTHY -> ALGORITHM FAILURE -> HEALTHY":
-        problems.append(f"lidar_driver status went {levels or 'unheard'}, not HEALTHY -> ALGORITHM FAILURE -> HEALTHY")
-    if _resets(probe) != 3:
-        problems.append(f"lidar_driver was reset {_resets(probe)} times, not 3 (max_retries=3) before its restart")
-    firings = [f for f in probe.firings if f.event == "low_battery"]
-    if len(firings) != 1:
-        problems.append(f"low_battery fired {len(firings)} times, not once")
-    for firing in firings:
-        if firing.values.get("/battery_level.data") != 9.5:
-            problems.append(f"low_battery fired on {firing.values}, not at the first level below 10 (9.5)")
-        names = [a[0].split("(")[0] for a in firing.actions]
-        failed = [a[0] for a in firing.actions if not a[1]]
-        if names != ["log", "stop"] or failed:
-            problems.append(f"low_battery ran {names} ({'failed: ' + ', '.join(failed) if failed else 'ok'}), "
-                            "not log then stop")
-    for name in ("monitor", *COMPONENTS):
-        proc = launcher.process(name)
-        code = proc.poll() if proc is not None else None
-        if code != 0:
-            problems.append(f"process {name} ended with {code}, not 0")
-    return problems
-
-
-def _print_timeline(probe: Probe, out: TextIO) -> None:
-    print("\ndemo: timeline (seconds since start)", file=out)
-    for t, text in probe.timeline:
-        print(f"  {t:6.2f}  {text}", file=out)
-
-
-class _Interrupted(SystemExit):
-    pass
-
-
-def _interrupt(signum: int, _frame: FrameType | None) -> None:
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, signal.SIG_IGN)  # one is enough: the shutdown below has deadlines of its own
-    print(f"demo: {signal.Signals(signum).name}: shutting the system down", flush=True)
-    raise _Interrupted(128 + signum)
-
-
 def main() -> int:
-    if isinstance(sys.stdout, io.TextIOWrapper):
-        sys.stdout.reconfigure(line_buffering=True)  # the children's echoed lines and ours, in order
-    logging.basicConfig(level=logging.INFO, format="[launcher] %(message)s", stream=sys.stdout)
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, _interrupt)
-    probe = Probe("demo_probe")
-    launcher = recipe()
-    try:
-        probe.watch_status("lidar_driver")
-        probe.watch_data("/battery_level", RosFloat32)
-        probe.watch_log("lidar_driver", "reset #", "fallback 'lidar_driver.restart'")
-        print("demo: bringing up the recipe: monitor, " + ", ".join(COMPONENTS) + " (one process each)")
-        problems = _watch(launcher, probe)
-        launcher.stop()
-        probe.note("launcher stopped")
-        problems += _check(probe, launcher)
-    finally:
-        launcher.stop()  # nothing to do if already stopped; the clean-up on an interrupt or an error
-        probe.close()
-    _print_timeline(probe, sys.stdout)
-    took = probe.timeline[-1][0] if probe.timeline else 0.0
-    if problems:
-        print(f"\ndemo: the robot did NOT behave as the recipe says ({took:.1f} s):", *problems, sep="\n  - ")
-        return 1
-    print(f"\ndemo: the robot behaved as the recipe says ({took:.1f} s); every process exited with 0")
-    return 0
+    from .harness import run
+
+    return run(recipe(multiprocessing=True), argv=sys.argv[1:])
 
 
 if __name__ == "__main__":

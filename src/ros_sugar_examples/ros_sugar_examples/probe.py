@@ -1,20 +1,23 @@
 """The demo's observer: a node on a Context of its own that watches a running recipe from outside.
 
 It reads what any ROS 2 tool could read: ``<component>/status`` (`ComponentStatus`), the Monitor's
-``/sugar/events`` (`EventTrace`), a topic's data, ``/rosout`` (the components' log lines), and a
-component's lifecycle state (``<name>/get_state``). Every change it sees goes on a `timeline`
-(seconds since the probe started); `until(predicate, timeout, what)` waits on its messages (woken
-by each one, no polling) and says what it was waiting for when the deadline passes.
+``/sugar/events`` (`EventTrace`), topic data, ``/rosout`` (the components' and the Monitor's log
+lines), and a component's lifecycle state (``<name>/get_state``). Every change it sees goes on a
+`timeline` of `Entry`s (seconds since the probe started, a kind, a line of text, fields);
+`until(predicate, timeout, what)` waits on its messages (woken by each one, no polling) and says
+what it was waiting for when the deadline passes.
 """
 
 from __future__ import annotations
 
 import json
+import operator
 import threading
 import time
 from collections.abc import Callable
 from typing import Any
 
+import attrs
 import rclpy
 from lifecycle_msgs.srv import GetState
 from rcl_interfaces.msg import Log
@@ -24,24 +27,34 @@ from rclpy.node import Node
 from rclpy.qos import QoSDurabilityPolicy, QoSProfile, QoSReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 from rclpy.utilities import try_shutdown
-from std_msgs.msg import Empty
 
 from ros_sugar_monitor.monitor import EVENTS_TOPIC
 from ros_sugar_msgs.msg import ComponentStatus, EventTrace
 
-__all__ = ["LEVELS", "Firing", "Probe"]
+__all__ = ["LEVELS", "Entry", "Firing", "Probe"]
 
 LEVELS = {0: "HEALTHY", 1: "ALGORITHM FAILURE", 2: "COMPONENT FAILURE", 3: "SYSTEM FAILURE", 4: "FAILURE"}
+SILENCE = 1.0  # seconds without a status message that count as a gap in a component's heartbeat
 # what rcl publishes /rosout with (reliable, transient local, depth 1000): lines logged before we matched arrive too
 _ROSOUT_QOS = QoSProfile(depth=1000, reliability=QoSReliabilityPolicy.RELIABLE,
                          durability=QoSDurabilityPolicy.TRANSIENT_LOCAL)
 
 
+@attrs.frozen
+class Entry:
+    """One line of the timeline: `kind` is note, status, event, action, log or launcher."""
+
+    t: float
+    kind: str
+    text: str
+    fields: dict[str, Any] = attrs.field(factory=dict)
+
+
 class Firing:
     """One firing of an event, as its EventTraces tell it (one trace per action)."""
 
-    def __init__(self, event: str, stamp: tuple[int, int], values: dict[str, Any]) -> None:
-        self.event, self.stamp, self.values = event, stamp, values
+    def __init__(self, event: str, stamp: tuple[int, int], values: dict[str, Any], t: float) -> None:
+        self.event, self.stamp, self.values, self.t = event, stamp, values, t
         self.actions: list[tuple[str, bool, str, float]] = []  # (name, success, outcome, latency s)
 
 
@@ -50,12 +63,13 @@ class Probe:
 
     def __init__(self, name: str) -> None:
         self.t0 = time.monotonic()
-        self.timeline: list[tuple[float, str]] = []
+        self.timeline: list[Entry] = []
         self._changed = threading.Condition(threading.RLock())
         self.levels: dict[str, list[str]] = {}  # component -> its status levels, repeats collapsed
+        self.heard: dict[str, float] = {}  # component -> when its last status arrived (probe time)
         self.firings: list[Firing] = []
         self.logs: list[tuple[str, str]] = []  # (logger name, line)
-        self.data: dict[str, list[Any]] = {}  # topic -> values seen
+        self.series: dict[str, list[tuple[float, float]]] = {}  # topic -> (probe time, value)
         self._log_marks: dict[str, tuple[str, ...]] = {}  # logger -> the substrings that put a line on the timeline
         self.context = Context()
         rclpy.init(context=self.context, signal_handler_options=SignalHandlerOptions.NO)
@@ -67,6 +81,9 @@ class Probe:
         self._thread = threading.Thread(target=self._spin, name=f"spin-{name}", daemon=True)
         self._thread.start()
 
+    def now(self) -> float:
+        return time.monotonic() - self.t0
+
     # --- what it watches --------------------------------------------------------------------------
     def watch_status(self, component: str) -> None:
         self.levels[component] = []
@@ -74,76 +91,91 @@ class Probe:
                                       lambda msg: self._on_status(component, msg), 100)
 
     def watch_data(self, topic: str, msg_type: Any, field: str = "data") -> None:
-        self.data[topic] = []
-        self.node.create_subscription(msg_type, topic, lambda msg: self._on_data(topic, getattr(msg, field)), 100)
+        """Record `field` (a dotted path) of every message on `topic` in `series[topic]`."""
+        self.series[topic] = []
+        get = operator.attrgetter(field)
+        self.node.create_subscription(msg_type, topic, lambda msg: self._on_data(topic, float(get(msg))), 100)
 
     def watch_log(self, logger: str, *marks: str) -> None:
-        """Put `logger`'s ``/rosout`` lines that contain one of `marks` on the timeline (all are kept in `logs`)."""
+        """Put `logger`'s lines that contain one of `marks` on the timeline (all are kept in `logs`)."""
         self._log_marks[logger] = marks
 
-    def note(self, text: str) -> None:
+    def note(self, text: str, kind: str = "note", **fields: Any) -> None:
         with self._changed:
-            self.timeline.append((time.monotonic() - self.t0, text))
+            self.timeline.append(Entry(self.now(), kind, text, fields))
+            self._changed.notify_all()
+
+    def log_line(self, name: str, line: str, kind: str = "log") -> None:
+        """A log line of `name` (from ``/rosout``, or handed in by the caller: the Launcher logs in this process)."""
+        with self._changed:
+            self.logs.append((name, line))
+            if any(mark in line for mark in self._log_marks.get(name, ())):
+                self.note(f"{name}: {line}", kind, logger=name, line=line)
             self._changed.notify_all()
 
     def _on_status(self, component: str, msg: Any) -> None:
         level = LEVELS.get(int(msg.status), f"status {msg.status}")
         with self._changed:
+            now = self.now()
+            last = self.heard.get(component)
+            self.heard[component] = now
+            if last is not None and now - last > SILENCE:
+                self.note(f"{component} status: heard again after {now - last:.1f} s of silence", "status",
+                          component=component, level=level, silence_s=round(now - last, 3))
             seen = self.levels[component]
             if seen and seen[-1] == level:
                 return
             seen.append(level)
-            detail = f" ({', '.join(msg.src_algorithms)})" if msg.src_algorithms else ""
-            self.note(f"{component} status: {level}{detail}")
+            detail = msg.msg or ", ".join(msg.src_algorithms)
+            self.note(f"{component} status: {level}" + (f" ({detail})" if detail else ""), "status",
+                      component=component, level=level)
 
     def _on_trace(self, msg: Any) -> None:
         stamp = (int(msg.trigger_stamp.sec), int(msg.trigger_stamp.nanosec))
         with self._changed:
             firing = next((f for f in self.firings if (f.event, f.stamp) == (msg.event_name, stamp)), None)
             if firing is None:
-                firing = Firing(str(msg.event_name), stamp, json.loads(msg.values_json or "{}"))
+                values = json.loads(msg.values_json or "{}")
+                firing = Firing(str(msg.event_name), stamp, values, self.now())
                 self.firings.append(firing)
-                values = ", ".join(f"{k} = {v}" for k, v in firing.values.items())
-                self.note(f"event '{firing.event}' fired: {values}")
+                text = ", ".join(f"{k} = {_short(v)}" for k, v in values.items())
+                self.note(f"event '{firing.event}' fired: {text}", "event", event=firing.event, values=values)
             firing.actions.append((str(msg.action_name), bool(msg.success), str(msg.outcome), float(msg.latency_s)))
             verdict = "done" if msg.success else f"FAILED ({msg.outcome})"
-            self.note(f"  action {msg.action_name}: {verdict}, {msg.latency_s * 1e3:.0f} ms after the trigger")
+            self.note(f"  action {msg.action_name}: {verdict}, {msg.latency_s * 1e3:.1f} ms after the trigger",
+                      "action", event=firing.event, action=str(msg.action_name), success=bool(msg.success),
+                      latency_ms=round(msg.latency_s * 1e3, 3))
 
     def _on_log(self, msg: Any) -> None:
-        name, line = str(msg.name), str(msg.msg)
-        with self._changed:
-            self.logs.append((name, line))
-            if any(mark in line for mark in self._log_marks.get(name, ())):
-                self.note(f"{name}: {line}")
-            self._changed.notify_all()
+        self.log_line(str(msg.name), str(msg.msg))
 
-    def _on_data(self, topic: str, value: Any) -> None:
+    def _on_data(self, topic: str, value: float) -> None:
         with self._changed:
-            self.data[topic].append(value)
+            self.series[topic].append((self.now(), value))
             self._changed.notify_all()
 
     # --- waiting and asking ---------------------------------------------------------------------------
     def until(self, predicate: Callable[[], bool], timeout: float, what: str) -> str | None:
         """Wait until `predicate()` holds (checked at each message); None, or what did not happen in time."""
         with self._changed:
-            if self._changed.wait_for(predicate, timeout):
+            if self._changed.wait_for(predicate, max(0.0, timeout)):
                 return None
-        return f"{what}: not seen within {timeout:g} s"
+        return f"{what}: not seen within {max(0.0, timeout):.1f} s"
 
-    def go(self, topic: str, timeout: float, *, starters: int = 2) -> str | None:
-        """Publish the scenario's start on `topic` once the run can be watched whole: every watched
-        component's status arrives, the Monitor's traces have a publisher, every watched data topic has
-        a second reader (the Monitor), and `starters` components read `topic`. None, or what was missing."""
-        publisher = self.node.create_publisher(Empty, topic, 1)
+    def go(self, topic: str, msg: Any, timeout: float, *, starters: int) -> str | None:
+        """Publish the scenario's start `msg` on `topic` once the run can be watched whole: every watched
+        component's status arrives, the Monitor's traces have a publisher, every watched data topic has a
+        second reader, and `starters` nodes read `topic`. None, or what was missing."""
+        publisher = self.node.create_publisher(type(msg), topic, 1)
 
         def ready() -> bool:
             return (all(self.levels.values()) and self.node.count_publishers(EVENTS_TOPIC) >= 1
-                    and all(self.node.count_subscribers(t) >= 2 for t in self.data)
+                    and all(self.node.count_subscribers(t) >= 2 for t in self.series)
                     and publisher.get_subscription_count() >= starters)
 
         problem = self.until(ready, timeout, "everything watched, and the Monitor, found before the start")
         if problem is None:
-            publisher.publish(Empty())
+            publisher.publish(msg)
             self.note(f"the scenario starts (a message on {topic})")
         return problem
 
@@ -176,3 +208,7 @@ class Probe:
         self._thread.join(timeout=5.0)
         self.node.destroy_node()
         try_shutdown(context=self.context)
+
+
+def _short(value: Any) -> str:
+    return f"{value:.2f}" if isinstance(value, float) else str(value)

@@ -13,7 +13,8 @@ SRC = Path(__file__).resolve().parents[2]
 PYTHON_PACKAGES = ["ros_sugar_core", "ros_sugar_monitor", "ros_sugar_examples"]
 # Python libraries by their rosdep keys; anything else imported must be a ROS package of that name
 ROSDEP_KEYS = {"attrs": "python3-attrs", "numpy": "python3-numpy", "pytest": "python3-pytest",
-               "hypothesis": "python3-hypothesis", "yaml": "python3-yaml"}
+               "hypothesis": "python3-hypothesis", "yaml": "python3-yaml",
+               "matplotlib": "python3-matplotlib"}
 WORKSPACE_MODULES = {"ros_sugar": "ros_sugar_core"}  # Python package -> colcon package
 NOT_DEPENDENCIES = {"setuptools"}  # ament_python's build tool
 
