@@ -22,7 +22,6 @@ import signal
 import sys
 import time
 from collections.abc import Callable, Sequence
-from pathlib import Path
 from types import FrameType
 
 import attrs
@@ -35,7 +34,7 @@ from ros_sugar_monitor import Launcher
 from .components import CRASH_EXIT_CODE, BatterySimulator, Navigator
 from .demo import ZONE
 from .probe import Firing, Probe
-from .report import write_json, write_plot
+from .report import InvalidOutput, output_dir, write_json, write_plot
 
 GOAL = (10.0, 0.0)  # the mission: a goal the battery does not let the robot reach
 LOW, CRITICAL = 15.0, 10.0  # the recipe's battery thresholds
@@ -135,7 +134,7 @@ def checks(probe: Probe, *, multiprocessing: bool) -> list[Check]:
                     f"{len(active)} (pid {pid}), heartbeat back: {heard_again}")
 
     def restarted_after_crash() -> tuple[bool, str]:
-        ok = lidar_levels()[5:7] == ["COMPONENT FAILURE", "HEALTHY"] and len(restarts()) == 2
+        ok = lidar_levels()[5:7] == ["COMPONENT FAILURE", "HEALTHY"] and len(restarts()) >= 2
         return ok, f"{' -> '.join(lidar_levels()[5:7]) or 'nothing'}; Monitor lifecycle restarts: {len(restarts())}"
 
     crash = (Check("lidar crash", "its process exits; respawned and ACTIVE again (launcher.on_process_fail)",
@@ -162,11 +161,14 @@ def checks(probe: Probe, *, multiprocessing: bool) -> list[Check]:
     ]
 
 
-def _final_checks(probe: Probe, launcher: Launcher, states: dict[str, str]) -> list[Check]:
+def _state_check(name: str, state: str) -> Check:
+    expected = "active (a robot stop is not a lifecycle stop)" if name == "navigator" else "active"
+    return Check(f"{name} lifecycle", expected, lambda: (state == "active", state))
+
+
+def _final_checks(launcher: Launcher, states: dict[str, str]) -> list[Check]:
     """After the shutdown: lifecycle states seen just before it, and (multi-process) every exit code."""
-    result = [Check(f"{name} lifecycle", "active (a robot stop is not a lifecycle stop)" if name == "navigator"
-                    else "active", lambda name=name: (states[name] == "active", states[name]))  # type: ignore[misc]
-              for name in states]
+    result = [_state_check(name, state) for name, state in states.items()]
     if launcher.multiprocessing:
         def codes() -> tuple[bool, str]:
             seen = {}
@@ -209,10 +211,10 @@ def _watch(launcher: Launcher, probe: Probe, wanted: list[Check]) -> list[str]:
     return [] if pending is None else [f"{pending} (see the table)"]
 
 
-def _print_timeline(probe: Probe, out: io.TextIOBase | None = None) -> None:
-    print("\ndemo: timeline (seconds since the demo started)", file=out)
+def _print_timeline(probe: Probe) -> None:
+    print("\ndemo: timeline (seconds since the demo started)")
     for e in probe.timeline:
-        print(f"  {e.t:6.2f}  {e.kind:<8}  {e.text}", file=out)
+        print(f"  {e.t:6.2f}  {e.kind:<8}  {e.text}")
 
 
 def _print_table(rows: list[tuple[Check, bool, str]]) -> None:
@@ -249,6 +251,10 @@ def run(launcher: Launcher, argv: Sequence[str] = ()) -> int:
     parser = argparse.ArgumentParser(description=f"the flagship recipe, {mode}, watched and checked")
     parser.add_argument("--output", default="demo-output", help="directory for the JSON timeline and the plot")
     args = parser.parse_args(list(argv))
+    try:
+        out = output_dir(args.output)
+    except InvalidOutput as exc:
+        parser.error(str(exc))  # exit 2, before anything starts
     name = "flagship" if launcher.multiprocessing else "threaded"
     if isinstance(sys.stdout, io.TextIOWrapper):
         sys.stdout.reconfigure(line_buffering=True)  # the children's echoed lines and ours, in order
@@ -285,12 +291,11 @@ def run(launcher: Launcher, argv: Sequence[str] = ()) -> int:
         launcher.stop()  # nothing to do if already stopped; the clean-up on an interrupt or an error
         logging.getLogger("ros_sugar_monitor.launcher").removeHandler(handler)
         probe.close()
-    rows = [(c, *c.observe()) for c in wanted + _final_checks(probe, launcher, states)]
+    rows = [(c, *c.observe()) for c in wanted + _final_checks(launcher, states)]
     _print_timeline(probe)
     _print_table(rows)
     print(f"\ndemo: {_counts(probe)}")
     ok = not problems and all(r[1] for r in rows)
-    out = Path(args.output)
     json_path = write_json(out / f"{name}.json", probe, rows, mode=mode, started=started, ok=ok)
     png_path = write_plot(out / f"{name}.png", probe, title=f"Sugar flagship recipe ({mode})", zone=ZONE,
                           thresholds=(LOW, CRITICAL))

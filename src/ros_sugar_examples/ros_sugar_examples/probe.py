@@ -30,10 +30,12 @@ from rclpy.utilities import try_shutdown
 
 from ros_sugar_monitor.monitor import EVENTS_TOPIC
 from ros_sugar_msgs.msg import ComponentStatus, EventTrace
+from ros_sugar_msgs.srv import ExecuteMethod
 
 __all__ = ["LEVELS", "Entry", "Firing", "Probe"]
 
 LEVELS = {0: "HEALTHY", 1: "ALGORITHM FAILURE", 2: "COMPONENT FAILURE", 3: "SYSTEM FAILURE", 4: "FAILURE"}
+_MATCH = 2.0  # seconds a service client gets to match its server before it is made anew
 SILENCE = 1.0  # seconds without a status message that count as a gap in a component's heartbeat
 # what rcl publishes /rosout with (reliable, transient local, depth 1000): lines logged before we matched arrive too
 _ROSOUT_QOS = QoSProfile(depth=1000, reliability=QoSReliabilityPolicy.RELIABLE,
@@ -69,7 +71,8 @@ class Probe:
         self.heard: dict[str, float] = {}  # component -> when its last status arrived (probe time)
         self.firings: list[Firing] = []
         self.logs: list[tuple[str, str]] = []  # (logger name, line)
-        self.series: dict[str, list[tuple[float, float]]] = {}  # topic -> (probe time, value)
+        self.series: dict[str, list[tuple[float, float]]] = {}  # topic (or key) -> (probe time, value)
+        self._topics: set[str] = set()  # the data topics watched
         self._log_marks: dict[str, tuple[str, ...]] = {}  # logger -> the substrings that put a line on the timeline
         self.context = Context()
         rclpy.init(context=self.context, signal_handler_options=SignalHandlerOptions.NO)
@@ -90,11 +93,13 @@ class Probe:
         self.node.create_subscription(ComponentStatus, f"/{component}/status",
                                       lambda msg: self._on_status(component, msg), 100)
 
-    def watch_data(self, topic: str, msg_type: Any, field: str = "data") -> None:
-        """Record `field` (a dotted path) of every message on `topic` in `series[topic]`."""
-        self.series[topic] = []
+    def watch_data(self, topic: str, msg_type: Any, field: str = "data", *, key: str | None = None) -> None:
+        """Record `field` (a dotted path) of every message on `topic` in `series[key]` (default: the topic)."""
+        key = key or topic
+        self.series[key] = []
+        self._topics.add(topic)
         get = operator.attrgetter(field)
-        self.node.create_subscription(msg_type, topic, lambda msg: self._on_data(topic, float(get(msg))), 100)
+        self.node.create_subscription(msg_type, topic, lambda msg: self._on_data(key, float(get(msg))), 100)
 
     def watch_log(self, logger: str, *marks: str) -> None:
         """Put `logger`'s lines that contain one of `marks` on the timeline (all are kept in `logs`)."""
@@ -110,7 +115,8 @@ class Probe:
         with self._changed:
             self.logs.append((name, line))
             if any(mark in line for mark in self._log_marks.get(name, ())):
-                self.note(f"{name}: {line}", kind, logger=name, line=line)
+                text = line if line.startswith(f"{name}: ") else f"{name}: {line}"
+                self.note(text, kind, logger=name, line=line)
             self._changed.notify_all()
 
     def _on_status(self, component: str, msg: Any) -> None:
@@ -149,9 +155,9 @@ class Probe:
     def _on_log(self, msg: Any) -> None:
         self.log_line(str(msg.name), str(msg.msg))
 
-    def _on_data(self, topic: str, value: float) -> None:
+    def _on_data(self, key: str, value: float) -> None:
         with self._changed:
-            self.series[topic].append((self.now(), value))
+            self.series[key].append((self.now(), value))
             self._changed.notify_all()
 
     # --- waiting and asking ---------------------------------------------------------------------------
@@ -170,7 +176,7 @@ class Probe:
 
         def ready() -> bool:
             return (all(self.levels.values()) and self.node.count_publishers(EVENTS_TOPIC) >= 1
-                    and all(self.node.count_subscribers(t) >= 2 for t in self.series)
+                    and all(self.node.count_subscribers(t) >= 2 for t in self._topics)
                     and publisher.get_subscription_count() >= starters)
 
         problem = self.until(ready, timeout, "everything watched, and the Monitor, found before the start")
@@ -181,20 +187,36 @@ class Probe:
 
     def lifecycle_state(self, component: str, timeout: float = 5.0) -> str:
         """`component`'s lifecycle state label, asked over ``/<component>/get_state``."""
-        client = self.node.create_client(GetState, f"/{component}/get_state")
-        try:
-            if not client.wait_for_service(timeout_sec=timeout):
-                return f"unknown (/{component}/get_state not available)"
-            future = client.call_async(GetState.Request())
-            done = threading.Event()
-            future.add_done_callback(lambda _f: done.set())
-            if not done.wait(timeout):
-                client.remove_pending_request(future)
-                return f"unknown (no answer from /{component}/get_state in {timeout:g} s)"
-            result = future.result()
-            return str(result.current_state.label) if result is not None else "unknown (no answer)"
-        finally:
-            self.node.destroy_client(client)
+        result = self.call_service(GetState, f"/{component}/get_state", GetState.Request(), timeout)
+        return str(result.current_state.label) if not isinstance(result, str) else f"unknown ({result})"
+
+    def execute_method(self, component: str, name: str, kwargs: dict[str, Any], timeout: float = 10.0) -> Any:
+        """Call `component`'s @component_action `name` over ``/<component>/execute_method``: the response
+        (``success``, ``error_msg``, ``response_json``), or a str saying why there was none."""
+        request = ExecuteMethod.Request(name=name, kwargs_json=json.dumps(kwargs))
+        return self.call_service(ExecuteMethod, f"/{component}/execute_method", request, timeout)
+
+    def call_service(self, srv_type: Any, service: str, request: Any, timeout: float) -> Any:
+        """One call of `service`: the response, or a str saying why there was none within `timeout`.
+        A client not matched within `_MATCH` seconds is made anew (seen here: one that never matched)."""
+        deadline = time.monotonic() + timeout
+        while True:
+            client = self.node.create_client(srv_type, service)
+            try:
+                left = deadline - time.monotonic()
+                if client.wait_for_service(timeout_sec=max(0.0, min(_MATCH, left))):
+                    future = client.call_async(request)
+                    done = threading.Event()
+                    future.add_done_callback(lambda _f, done=done: done.set())
+                    if not done.wait(max(0.0, deadline - time.monotonic())):
+                        client.remove_pending_request(future)
+                        return f"no answer from {service} in {timeout:g} s"
+                    result = future.result()
+                    return result if result is not None else f"no answer from {service}"
+                if left <= _MATCH:
+                    return f"{service} not available in {timeout:g} s"
+            finally:
+                self.node.destroy_client(client)
 
     # --- the end -------------------------------------------------------------------------------------
     def _spin(self) -> None:

@@ -3,7 +3,7 @@
 The plot has two panels over the same time axis (seconds since the demo started): the battery
 level with the recipe's thresholds, and the robot's x with the zone signal (1 while
 ``zone[0] <= x <= zone[1]``); both are marked with the events that fired, the failures reported,
-the recoveries and the respawns.
+the Monitor's restarts, the recoveries and the respawns.
 """
 
 from __future__ import annotations
@@ -14,15 +14,34 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from ros_sugar.errors import SugarError
+
 from .probe import Entry, Probe
+
+
+class InvalidOutput(SugarError, ValueError):
+    """The directory asked for the demo's files cannot be one."""
+
+
+def output_dir(text: str) -> Path:
+    """`text` as the directory for the demo's files (made if missing); InvalidOutput if it cannot be one."""
+    path = Path(text)
+    existing = next((p for p in (path, *path.parents) if p.exists()), None)
+    if existing is not None and not existing.is_dir():
+        raise InvalidOutput(f"--output {text!r}: {str(existing)!r} is a file; expected a directory (or a new path)")
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InvalidOutput(f"--output {text!r}: cannot make the directory: {exc.strerror}") from exc
+    return path
 
 # kind of mark -> (colour, line style)
 _MARKS = {"firing": ("tab:blue", "-"), "failure": ("tab:red", ":"), "recovery": ("tab:green", "--"),
-          "respawn": ("tab:purple", "-.")}
+          "restart": ("tab:brown", "-."), "respawn": ("tab:purple", "-.")}
 
 
 def marks(timeline: Sequence[Entry]) -> list[tuple[float, str, str]]:
-    """(time, kind, label) of every firing, failure, recovery and respawn on `timeline`."""
+    """(time, kind, label) of every firing, failure, recovery, Monitor restart and respawn on `timeline`."""
     found: list[tuple[float, str, str]] = []
     failing: set[str] = set()
     for e in timeline:
@@ -36,8 +55,12 @@ def marks(timeline: Sequence[Entry]) -> list[tuple[float, str, str]]:
             elif component in failing:
                 failing.discard(component)
                 found.append((e.t, "recovery", f"{component} healthy"))
+        elif e.kind == "launcher" and "exited with" in e.text:
+            found.append((e.t, "failure", e.text.split("launcher: component ", 1)[-1].split(":")[0]))
         elif e.kind == "launcher" and "respawned" in e.text:
-            found.append((e.t, "respawn", "respawn"))
+            found.append((e.t, "respawn", e.text.split("launcher: ", 1)[-1]))
+        elif e.fields.get("logger") == "monitor" and "lifecycle restart" in e.text and "succeeded" not in e.text:
+            found.append((e.t, "restart", "Monitor: lifecycle restart"))
     return found
 
 
@@ -86,13 +109,16 @@ def write_plot(path: Path, probe: Probe, *, title: str, zone: tuple[float, float
     signal.set_ylabel("in zone")
     bottom.set_xlabel("seconds since the demo started")
     seen: set[str] = set()
+    last, height = -1.0, 1.0
     for t, kind, label in marks(probe.timeline):
+        height = 1.0 if t - last > 0.35 or height < 0.5 else height - 0.3  # labels of close marks one below the other
+        last = t
         colour, style = _MARKS[kind]
         for ax in (top, bottom):
             ax.axvline(t, color=colour, linestyle=style, linewidth=1.0,
                        label=kind if ax is top and kind not in seen else None)
         seen.add(kind)
-        top.annotate(label, (t, 1.0), xycoords=("data", "axes fraction"), rotation=90, fontsize=7,
+        top.annotate(label, (t, height), xycoords=("data", "axes fraction"), rotation=90, fontsize=7,
                      va="top", ha="right", color=colour)
     top.legend(loc="lower left", fontsize=8)
     lines, labels = bottom.get_legend_handles_labels()

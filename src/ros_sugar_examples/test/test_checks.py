@@ -1,0 +1,130 @@
+"""The demo's verdict is a real one: its checks hold on a run as the recipe says, and each fails when the
+robot does otherwise (pure: what a probe saw, made up here; no ROS graph)."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from ros_sugar_examples.harness import checks
+from ros_sugar_examples.probe import Entry, Firing
+from ros_sugar_examples.report import InvalidOutput, marks, output_dir
+
+
+class Seen:
+    """What a `Probe` holds after a run as the recipe says (multi-process)."""
+
+    def __init__(self) -> None:
+        self.firings = [
+            _firing("mission", {"/demo/go.x": 10.0}, "navigator.navigate_to"),
+            _firing("zone_entered", {"/odom.pose.pose.position.x": 3.05}, "log"),
+            _firing("low_battery", {"/battery_level.data": 14.75}, "navigator.slow_down"),
+            _firing("battery_critical", {"/battery_level.data": 9.75}, "log", "navigator.stop"),
+        ]
+        self.series = {"/cmd_vel": [(0.0, 0.0), (1.0, 1.0), (5.0, 0.3), (9.0, 0.0)]}
+        self.levels = {"lidar_driver": ["HEALTHY", "ALGORITHM FAILURE", "HEALTHY", "COMPONENT FAILURE", "HEALTHY"]}
+        self.logs = [
+            ("lidar_driver", "lidar driver: reset #1 of the scan filter did not help"),
+            ("lidar_driver", "lidar driver: reset #2 of the scan filter cleared the fault"),
+            ("monitor", "component 'lidar_driver': lifecycle restart 'restart lidar_driver' succeeded (True)"),
+            ("launcher", "launcher: component 'lidar_driver' exited with 3: respawn 1 of 3 in 0.50 s"),
+            ("launcher", "launcher: respawned 'lidar_driver' (pid 42)"),
+            ("launcher", "launcher: component 'lidar_driver' active (pid 42)"),
+        ]
+        self.timeline = [
+            Entry(3.0, "status", "lidar_driver status: COMPONENT FAILURE (step hung for 0.6 s)",
+                  {"component": "lidar_driver", "level": "COMPONENT FAILURE"}),
+            Entry(8.0, "status", "lidar_driver status: heard again after 2.0 s of silence",
+                  {"component": "lidar_driver", "level": "HEALTHY", "silence_s": 2.0}),
+        ]
+
+
+def _firing(event: str, values: dict[str, Any], *actions: str) -> Firing:
+    firing = Firing(event, (0, len(event)), values, 1.0)
+    firing.actions = [(a, True, "succeeded (True)", 0.005) for a in actions]
+    return firing
+
+
+def _verdicts(seen: Seen) -> dict[str, bool]:
+    return {c.what: c.observe()[0] for c in checks(seen, multiprocessing=True)}  # type: ignore[arg-type]
+
+
+def test_every_check_holds_on_a_run_as_the_recipe_says() -> None:
+    """The made-up good run passes every check (so the failures below are each check's own)."""
+    assert all(_verdicts(Seen()).values()), _verdicts(Seen())
+
+
+def _twice(seen: Seen) -> None:
+    seen.firings.append(_firing("low_battery", {"/battery_level.data": 14.5}, "navigator.slow_down"))
+
+
+def _stop_failed(seen: Seen) -> None:
+    seen.firings[3].actions[1] = ("navigator.stop", False, "timed out after 5s", 5.0)
+
+
+def _late(seen: Seen) -> None:
+    seen.firings[3].values = {"/battery_level.data": 9.5}
+
+
+def _never_slowed(seen: Seen) -> None:
+    seen.series["/cmd_vel"] = [(0.0, 0.0), (1.0, 1.0), (9.0, 0.0)]
+
+
+def _second_respawn(seen: Seen) -> None:
+    seen.logs.append(("launcher", "launcher: respawned 'lidar_driver' (pid 43)"))
+
+
+def _not_reactivated(seen: Seen) -> None:
+    seen.logs.pop()
+
+
+def _resets_never_helped(seen: Seen) -> None:
+    seen.logs[1] = ("lidar_driver", "lidar driver: reset #2 of the scan filter did not help")
+
+
+def _no_monitor_restart(seen: Seen) -> None:
+    seen.logs.pop(2)
+
+
+@pytest.mark.parametrize(("spoil", "check"), [
+    (_twice, "low_battery"), (_stop_failed, "battery_critical"), (_late, "battery_critical"),
+    (_never_slowed, "robot"), (_second_respawn, "lidar crash"), (_not_reactivated, "lidar crash"),
+    (_resets_never_helped, "lidar scan filter"), (_no_monitor_restart, "lidar hung step"),
+], ids=lambda v: getattr(v, "__name__", v))
+def test_each_misbehaviour_fails_its_check_and_only_it(spoil: Callable[[Seen], None], check: str) -> None:
+    """A robot that does otherwise than the recipe says fails the check that says so, and only that one."""
+    seen = Seen()
+    spoil(seen)
+    verdicts = _verdicts(seen)
+    assert [what for what, held in verdicts.items() if not held] == [check], verdicts
+
+
+def test_marks_are_firings_failures_recoveries_restarts_and_respawns() -> None:
+    """The plot's marks: a failure level and its return to HEALTHY, a firing, a Monitor restart, a process exit
+    and a respawn; a heartbeat gap is not a recovery."""
+    timeline = [
+        Entry(1.0, "event", "event 'mission' fired", {"event": "mission"}),
+        Entry(2.0, "status", "", {"component": "lidar_driver", "level": "ALGORITHM FAILURE"}),
+        Entry(2.5, "status", "", {"component": "lidar_driver", "level": "HEALTHY"}),
+        Entry(3.0, "log", "monitor: component 'lidar_driver': lifecycle restart 1 (...)", {"logger": "monitor"}),
+        Entry(3.1, "log", "monitor: component 'lidar_driver': lifecycle restart 'restart lidar_driver' succeeded",
+              {"logger": "monitor"}),
+        Entry(4.0, "launcher", "launcher: component 'lidar_driver' exited with 3: respawn 1 of 3 in 0.50 s"),
+        Entry(4.5, "launcher", "launcher: respawned 'lidar_driver' (pid 42)"),
+        Entry(6.0, "status", "", {"component": "lidar_driver", "level": "HEALTHY", "silence_s": 2.0}),
+    ]
+    assert [(t, kind) for t, kind, _ in marks(timeline)] == [
+        (1.0, "firing"), (2.0, "failure"), (2.5, "recovery"), (3.0, "restart"), (4.0, "failure"), (4.5, "respawn")]
+
+
+def test_output_dir_is_made_and_a_file_in_the_way_is_refused(tmp_path: Path) -> None:
+    """--output: a new path is made; a file at it (or above it) is an InvalidOutput naming it, nothing made."""
+    assert output_dir(str(tmp_path / "a" / "b")).is_dir()
+    (tmp_path / "f").write_text("x")
+    for path in (tmp_path / "f", tmp_path / "f" / "sub"):
+        with pytest.raises(InvalidOutput, match=r"'.*/f' is a file; expected a directory"):
+            output_dir(str(path))
+    assert (tmp_path / "f").read_text() == "x"
