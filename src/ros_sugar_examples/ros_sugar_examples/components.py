@@ -64,7 +64,8 @@ class BatterySimulator(BaseComponent):
 
 class Odometry(BaseComponent):
     """Integrates the velocity commands of its first input (geometry_msgs/Twist) into a pose, published
-    as nav_msgs/Odometry on its first output at every step. The robot starts at (0, 0)."""
+    as nav_msgs/Odometry on its first output at every step once it has heard a first command (so that
+    odometry on the graph means the base is commanded). The robot starts at (0, 0)."""
 
     def __init__(self, component_name: str, **kwargs: Any) -> None:
         super().__init__(component_name, **kwargs)
@@ -79,18 +80,18 @@ class Odometry(BaseComponent):
             self.x += cmd.linear.x * dt
             self.y += cmd.linear.y * dt
         publisher = self.publishers_dict.get(self.outputs[0].name) if self.outputs else None
-        if publisher is not None:
+        if publisher is not None and cmd is not None:
             msg = OdometryMsg()
             msg.header.stamp = self.get_clock().now().to_msg()
             msg.pose.pose.position.x, msg.pose.pose.position.y = self.x, self.y
-            if cmd is not None:
-                msg.twist.twist = cmd
+            msg.twist.twist = cmd
             publisher.publish(msg)
 
 
 class Navigator(BaseComponent):
     """Drives (holonomic, straight line) to its goal at its speed: velocity commands (geometry_msgs/Twist)
-    on its first output at every step, from the pose (nav_msgs/Odometry) on its first input.
+    on its first output at every step, from the pose (nav_msgs/Odometry) on its first input (the start
+    pose (0, 0) until the first odometry arrives).
 
     Its `stop` is the robot's stop (zero velocity), as in Sugarcoat's example: not the lifecycle
     stop, which stays the built-in ``actions.stop(component=...)``."""
@@ -107,9 +108,9 @@ class Navigator(BaseComponent):
     def _execution_step(self) -> None:
         twist = Twist()
         odom = self.topics.get(self.inputs[0].name) if self.inputs else None
-        if self.goal is not None and odom is not None:
-            dx = self.goal[0] - odom.pose.pose.position.x
-            dy = self.goal[1] - odom.pose.pose.position.y
+        x, y = (odom.pose.pose.position.x, odom.pose.pose.position.y) if odom is not None else (0.0, 0.0)
+        if self.goal is not None:
+            dx, dy = self.goal[0] - x, self.goal[1] - y
             distance = math.hypot(dx, dy)
             if distance < self.ARRIVED:
                 self.goal = None

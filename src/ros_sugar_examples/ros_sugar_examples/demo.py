@@ -46,9 +46,9 @@ def recipe(*, multiprocessing: bool = True) -> Launcher:
                                outputs=[battery_level])
     odometry = Odometry("odometry", config=steady, inputs=[cmd_vel], outputs=[odom])
     navigator = Navigator("navigator", config=steady, inputs=[odom], outputs=[cmd_vel])
-    # a hung step counts after 0.5 s; a silence after 6 s (longer than a respawn takes: the Launcher's job)
+    # a hung step counts after 0.5 s; a silence after 8 s (longer than a respawn takes: the Launcher's job)
     lidar = LidarDriver("lidar_driver", inputs=[go], config=BaseComponentConfig(
-        loop_rate=20, status_rate=5, step_timeout=0.5, heartbeat_timeout=6.0,
+        loop_rate=20, status_rate=5, step_timeout=0.5, heartbeat_timeout=8.0,
         fallback_backoff=Backoff(initial=0.2, max_delay=1.0)))
     lidar.fallbacks = ComponentFallbacks(on_algorithm_fail=Fallback(
         [Action(lidar.reset_algorithm), Action(lidar.restart)], max_retries=2))

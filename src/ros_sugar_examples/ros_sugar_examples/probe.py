@@ -170,12 +170,13 @@ class Probe:
 
     def go(self, topic: str, msg: Any, timeout: float, *, starters: int) -> str | None:
         """Publish the scenario's start `msg` on `topic` once the run can be watched whole: every watched
-        component's status arrives, the Monitor's traces have a publisher, every watched data topic has a
-        second reader, and `starters` nodes read `topic`. None, or what was missing."""
+        component's status arrives, the Monitor's traces have a publisher, every watched data topic has
+        data and a second reader, and `starters` nodes read `topic`. None, or what was missing."""
         publisher = self.node.create_publisher(type(msg), topic, 1)
 
         def ready() -> bool:
-            return (all(self.levels.values()) and self.node.count_publishers(EVENTS_TOPIC) >= 1
+            return (all(self.levels.values()) and all(self.series.values())
+                    and self.node.count_publishers(EVENTS_TOPIC) >= 1
                     and all(self.node.count_subscribers(t) >= 2 for t in self._topics)
                     and publisher.get_subscription_count() >= starters)
 

@@ -56,7 +56,14 @@ def marks(timeline: Sequence[Entry]) -> list[tuple[float, str, str]]:
                 failing.discard(component)
                 found.append((e.t, "recovery", f"{component} healthy"))
         elif e.kind == "launcher" and "exited with" in e.text:
-            found.append((e.t, "failure", e.text.split("launcher: component ", 1)[-1].split(":")[0]))
+            crashed = e.text.split("launcher: component ", 1)[-1].split(":")[0]  # "'name' exited with 3"
+            failing.add(crashed.split("'")[1])
+            found.append((e.t, "failure", crashed))
+        elif e.kind == "launcher" and "' active (pid" in e.text:
+            component = e.text.split("'")[1]
+            if component in failing:
+                failing.discard(component)
+                found.append((e.t, "recovery", f"{component} active again"))
         elif e.kind == "launcher" and "respawned" in e.text:
             found.append((e.t, "respawn", e.text.split("launcher: ", 1)[-1]))
         elif e.fields.get("logger") == "monitor" and "lifecycle restart" in e.text and "succeeded" not in e.text:

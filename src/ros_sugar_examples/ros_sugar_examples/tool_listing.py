@@ -91,6 +91,11 @@ def main(argv: list[str] | None = None) -> int:
     launcher = _robot(flagship)
     try:
         launcher.start()
+        problem = probe.until(lambda: bool(probe.series["/odom"]), ARRIVAL_TIMEOUT,
+                              "odometry (the navigator and the odometry found each other)")
+        if problem is not None:
+            print(f"tool_listing: {problem}")
+            return 1
         response = probe.execute_method(component, name, arguments)
         if isinstance(response, str) or not response.success:
             print(f"tool_listing: the call failed: {response if isinstance(response, str) else response.error_msg}")

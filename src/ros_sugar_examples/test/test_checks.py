@@ -104,7 +104,7 @@ def test_each_misbehaviour_fails_its_check_and_only_it(spoil: Callable[[Seen], N
 
 def test_marks_are_firings_failures_recoveries_restarts_and_respawns() -> None:
     """The plot's marks: a failure level and its return to HEALTHY, a firing, a Monitor restart, a process exit
-    and a respawn; a heartbeat gap is not a recovery."""
+    and a respawn, ACTIVE again after it; a heartbeat gap is not a recovery, nor a start without a crash."""
     timeline = [
         Entry(1.0, "event", "event 'mission' fired", {"event": "mission"}),
         Entry(2.0, "status", "", {"component": "lidar_driver", "level": "ALGORITHM FAILURE"}),
@@ -115,9 +115,12 @@ def test_marks_are_firings_failures_recoveries_restarts_and_respawns() -> None:
         Entry(4.0, "launcher", "launcher: component 'lidar_driver' exited with 3: respawn 1 of 3 in 0.50 s"),
         Entry(4.5, "launcher", "launcher: respawned 'lidar_driver' (pid 42)"),
         Entry(6.0, "status", "", {"component": "lidar_driver", "level": "HEALTHY", "silence_s": 2.0}),
+        Entry(6.5, "launcher", "launcher: component 'lidar_driver' active (pid 42)"),
+        Entry(7.0, "launcher", "launcher: component 'navigator' active (pid 43)"),
     ]
     assert [(t, kind) for t, kind, _ in marks(timeline)] == [
-        (1.0, "firing"), (2.0, "failure"), (2.5, "recovery"), (3.0, "restart"), (4.0, "failure"), (4.5, "respawn")]
+        (1.0, "firing"), (2.0, "failure"), (2.5, "recovery"), (3.0, "restart"), (4.0, "failure"), (4.5, "respawn"),
+        (6.5, "recovery")]
 
 
 def test_output_dir_is_made_and_a_file_in_the_way_is_refused(tmp_path: Path) -> None:

@@ -4,6 +4,7 @@ what happened, write their files, and leave nothing behind."""
 from __future__ import annotations
 
 import json
+import math
 import re
 import signal
 import subprocess
@@ -133,7 +134,9 @@ def test_tool_listing_lists_every_action_and_calls_one(processes: ProcessSupervi
     assert navigator["stop"]["description"].startswith("Stop the robot now")
     assert "reset_algorithm" in {t["function"]["name"] for t in document["lidar_driver"]}
     assert "navigator/execute_method answered success=True, response_json=true" in out, out
-    assert "tool_listing: the robot arrived at (2.0" in out, out
+    arrived = re.search(r"tool_listing: the robot arrived at \(([-\d.]+), ([-\d.]+)\)", out)
+    assert arrived is not None, out
+    assert math.hypot(float(arrived.group(1)) - 2.0, float(arrived.group(2)) - 1.0) < 0.1, out
     assert not [pid for pid in _pids(out).values() if group_alive(pid)], out
 
 
