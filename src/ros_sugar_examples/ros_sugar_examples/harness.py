@@ -75,7 +75,8 @@ def _firing_check(probe: Probe, event: str, actions: Sequence[str], value: tuple
     names = [a[0] for a in firing.actions]
     failed = [a[0] for a in firing.actions if not a[1]]
     latency = ", ".join(f"{a[0]} {a[3] * 1e3:.1f} ms" for a in firing.actions)
-    text = f"once, {key} = {seen}; {latency or 'no action yet'}"
+    shown = f"{seen:.2f}" if isinstance(seen, float) else seen
+    text = f"once, {key} = {shown}; {latency or 'no action yet'}"
     ok = isinstance(seen, (int, float)) and accept(float(seen)) and names == list(actions) and not failed
     return ok, text + (f"; FAILED: {', '.join(failed)}" if failed else "")
 
