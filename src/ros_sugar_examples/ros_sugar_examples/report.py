@@ -9,6 +9,7 @@ the Monitor's restarts, the recoveries and the respawns.
 from __future__ import annotations
 
 import json
+import logging
 import time
 from collections.abc import Sequence
 from pathlib import Path
@@ -93,6 +94,7 @@ def write_plot(path: Path, probe: Probe, *, title: str, zone: tuple[float, float
     """The battery level and the zone signal over time, with firings, failures, recoveries and respawns marked."""
     import matplotlib
 
+    logging.getLogger("matplotlib").setLevel(logging.WARNING)  # not its font-cache notice, in the launcher's format
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 

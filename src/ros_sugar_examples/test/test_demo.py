@@ -140,21 +140,25 @@ def test_tool_listing_lists_every_action_and_calls_one(processes: ProcessSupervi
     assert not [pid for pid in _pids(out).values() if group_alive(pid)], out
 
 
-def _interrupted(processes: ProcessSupervisor, tmp_path: Path, when: str) -> tuple[ManagedProcess, dict[str, int]]:
-    proc = processes.run_ros("ros_sugar_examples", "demo", "--output", str(tmp_path))
+def _interrupted(processes: ProcessSupervisor, exe: str, tmp_path: Path, when: str) -> ManagedProcess:
+    proc = processes.run_ros("ros_sugar_examples", exe, "--output", str(tmp_path))
     wait_for(lambda: when in proc.output() or proc.poll() is not None, 60.0, what=f"{when!r} in the demo's output")
-    return proc, _pids(proc.output())
+    return proc
 
 
-def test_sigint_mid_run_stops_every_process(processes: ProcessSupervisor, tmp_path: Path) -> None:
-    """Ctrl-C while the lidar's step hangs: the Launcher shuts everything down, exit 130, no process left."""
-    proc, pids = _interrupted(processes, tmp_path, "lidar driver: a read from the device blocks")
-    assert sorted(pids) == sorted(CHILDREN), proc.output()
+@pytest.mark.parametrize("exe", ["demo", "demo_threaded"])
+def test_sigint_mid_run_stops_every_process(processes: ProcessSupervisor, tmp_path: Path, exe: str) -> None:
+    """Ctrl-C while the lidar's step hangs: the Launcher shuts everything down, exit 130, no process left
+    (threaded: the one process exits)."""
+    proc = _interrupted(processes, exe, tmp_path, "lidar driver: a read from the device blocks")
+    pids = _pids(proc.output())
+    assert sorted(pids) == (sorted(CHILDREN) if exe == "demo" else []), proc.output()
     assert proc.stop(signal.SIGINT, timeout=30.0) == 128 + signal.SIGINT, proc.output()
     out = proc.output()
     assert "demo: SIGINT: shutting the system down" in out and "launcher: stopped" in out, out
     assert "Traceback" not in out, out
     assert not [name for name, pid in pids.items() if group_alive(pid)], out
+    assert not group_alive(proc.pid), out
 
 
 @pytest.mark.parametrize("exe", ["demo", "tool_listing"])
