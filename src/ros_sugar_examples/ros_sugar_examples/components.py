@@ -176,7 +176,7 @@ class LidarDriver(BaseComponent):
 
     ALGORITHM_FAULT_AT = 0.5
     HANG_AT = 2.5
-    CRASH_AT = 5.5
+    CRASH_AT = 6.5
     READ_TIMEOUT = 60.0  # the blocked read's own limit, far beyond any step_timeout
 
     def __init__(self, component_name: str, **kwargs: Any) -> None:

@@ -46,9 +46,8 @@ def recipe(*, multiprocessing: bool = True) -> Launcher:
                                outputs=[battery_level])
     odometry = Odometry("odometry", config=steady, inputs=[cmd_vel], outputs=[odom])
     navigator = Navigator("navigator", config=steady, inputs=[odom], outputs=[cmd_vel])
-    # a hung step counts after 0.5 s; a silence after 8 s (longer than a respawn takes: the Launcher's job)
-    lidar = LidarDriver("lidar_driver", inputs=[go], config=BaseComponentConfig(
-        loop_rate=20, status_rate=5, step_timeout=0.5, heartbeat_timeout=8.0,
+    lidar = LidarDriver("lidar_driver", inputs=[go], config=BaseComponentConfig(  # a step over 0.5 s is hung
+        loop_rate=20, status_rate=5, step_timeout=0.5, heartbeat_timeout=2.0,
         fallback_backoff=Backoff(initial=0.2, max_delay=1.0)))
     lidar.fallbacks = ComponentFallbacks(on_algorithm_fail=Fallback(
         [Action(lidar.reset_algorithm), Action(lidar.restart)], max_retries=2))
@@ -62,7 +61,7 @@ def recipe(*, multiprocessing: bool = True) -> Launcher:
     battery_critical = Event(battery_level.msg.data < 10.0, on_change=True, name="battery_critical")
 
     # the Monitor restarts a component that reports a failure for 1 s (its fallbacks did not fix it)
-    launcher = Launcher(health_policy=RestartPolicy(failure_timeout=1.0, lifecycle_deadline=3.0, stable_after=1.0,
+    launcher = Launcher(health_policy=RestartPolicy(failure_timeout=1.0, lifecycle_deadline=1.5, stable_after=1.0,
                                                     backoff=Backoff(initial=0.5, max_delay=2.0)))
     launcher.add_pkg(components=[battery, odometry, navigator, lidar], multiprocessing=multiprocessing,
                      events_actions={

@@ -272,7 +272,7 @@ def run(launcher: Launcher, argv: Sequence[str] = ()) -> int:
     probe.watch_data("/odom", OdometryMsg, "pose.pose.position.x")
     probe.watch_data("/cmd_vel", Twist, "linear.x")
     probe.watch_log(LIDAR, "reset #", "device", "running fallback 'lidar_driver.re")
-    probe.watch_log("monitor", "lifecycle restart", "respawn")
+    probe.watch_log("monitor", "lifecycle restart", "respawn", "a new process")
     probe.watch_log("navigator", "navigator:")
     probe.watch_log("launcher", "exited with", "respawn", "' active (pid")
     wanted = checks(probe, multiprocessing=launcher.multiprocessing)
