@@ -6,10 +6,10 @@ class attributes, not constructor arguments: a component process is built from t
 config, inputs and outputs only (docs/parameters.md). Topics are the recipe's: each class says
 which of its ``inputs``/``outputs`` it reads and writes, by position.
 
-The scenario starts when a message arrives on the go topic (an input of the battery and of the
-lidar driver): the demo sends it once everything watching the run has found everything it
-watches, however slow DDS discovery is. The lidar driver's faults are scripted in seconds since
-that message; a driver process started after it (a respawn) never heard it, and runs clean.
+The scenario starts when a message arrives on the go topic (the mission's goal; an input of the lidar
+driver too): the demo sends it once everything watching the run has found everything it watches,
+however slow DDS discovery is. The lidar driver's faults are scripted in seconds since that message;
+a driver process started after it (a respawn) never heard it, and runs clean.
 """
 
 from __future__ import annotations
@@ -39,10 +39,10 @@ def _since_go(component: BaseComponent) -> float | None:
 
 
 class BatterySimulator(BaseComponent):
-    """A battery draining from the go on: publishes its level (std_msgs/Float32) on its first output.
-
-    From `START` it loses `DRAIN` per step (at ``config.loop_rate``), down to `FLOOR`. Input: the go topic.
-    """
+    """A battery that drains while the robot drives: publishes its level (std_msgs/Float32) on its first
+    output at every step (``config.loop_rate``); from `START` it loses `DRAIN` per step while the last
+    velocity command on its first input (geometry_msgs/Twist) is not zero, down to `FLOOR`. (So the level
+    says how far the robot went, whenever it started.)"""
 
     START = 20.0
     DRAIN = 0.25
@@ -58,7 +58,8 @@ class BatterySimulator(BaseComponent):
             self.health_status.set_fail_component(msg="battery: no output topic to publish the level on")
             return
         publisher.publish(self.outputs[0].msg_type(data=self.level))
-        if _since_go(self) is not None:
+        cmd = self.topics.get(self.inputs[0].name) if self.inputs else None
+        if cmd is not None and (cmd.linear.x or cmd.linear.y):
             self.level = max(self.FLOOR, self.level - self.DRAIN)
 
 

@@ -1,6 +1,6 @@
 """`make demo`: the flagship recipe on the real Launcher, one process per component.
 
-A simulated robot (components.py): a battery draining on ``/battery_level``, odometry on ``/odom``
+A simulated robot (components.py): a battery draining as it drives, on ``/battery_level``; odometry on ``/odom``
 integrating the navigator's ``/cmd_vel``, a navigator, and a flaky lidar driver. What the recipe
 says:
 
@@ -42,7 +42,7 @@ def recipe(*, multiprocessing: bool = True) -> Launcher:
     cmd_vel = Topic(name="/cmd_vel", msg_type="geometry_msgs/msg/Twist")
 
     steady = BaseComponentConfig(loop_rate=20, status_rate=5)
-    battery = BatterySimulator("battery", config=BaseComponentConfig(loop_rate=5), inputs=[go],
+    battery = BatterySimulator("battery", config=BaseComponentConfig(loop_rate=5), inputs=[cmd_vel],
                                outputs=[battery_level])
     odometry = Odometry("odometry", config=steady, inputs=[cmd_vel], outputs=[odom])
     navigator = Navigator("navigator", config=steady, inputs=[odom], outputs=[cmd_vel])

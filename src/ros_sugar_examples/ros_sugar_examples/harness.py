@@ -204,7 +204,7 @@ def _watch(launcher: Launcher, probe: Probe, wanted: list[Check]) -> list[str]:
     else:
         print(f"demo: up in {probe.now():.1f} s: every component and the Monitor in this process")
     probe.note("launcher.start() returned: every component ACTIVE")
-    problem = probe.go("/demo/go", Point(x=GOAL[0], y=GOAL[1]), DEADLINE / 2, starters=3)
+    problem = probe.go("/demo/go", Point(x=GOAL[0], y=GOAL[1]), DEADLINE / 2, starters=2)  # lidar, Monitor
     if problem is not None:
         return [problem]
     pending = probe.until(lambda: all(c.observe()[0] for c in wanted), DEADLINE - probe.now(),
