@@ -286,6 +286,7 @@ def run(launcher: Launcher, argv: Sequence[str] = ()) -> int:
     try:
         problems = _watch(launcher, probe, wanted)
         states = {n: probe.lifecycle_state(n) for n in ("navigator", LIDAR)}
+        probe.note("lifecycle states (get_state): " + ", ".join(f"{n} {s}" for n, s in states.items()))
         launcher.stop()
         probe.note("launcher stopped")
     finally:
