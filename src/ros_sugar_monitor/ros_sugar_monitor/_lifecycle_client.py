@@ -29,9 +29,10 @@ _GRAPH_POLL = 0.01  # seconds between looks at the answer and at the graph durin
 class LifecycleClient:
     """get_state / change_state of the lifecycle node `fqn` (``/ns/name``), through `node`."""
 
-    def __init__(self, node: Node, fqn: str) -> None:
+    def __init__(self, node: Node, fqn: str, interrupted: Callable[[], bool] = lambda: False) -> None:
         self.fqn = fqn
         self._node = node
+        self._interrupted = interrupted  # a shutdown was asked: every wait ends at once, as a failure
         self._get = node.create_client(GetState, f"{fqn}/get_state")
         self._change = node.create_client(ChangeState, f"{fqn}/change_state")
 
@@ -39,25 +40,25 @@ class LifecycleClient:
         self._node.destroy_client(self._get)
         self._node.destroy_client(self._change)
 
-    @staticmethod
-    def _call(client: Any, request: Any, deadline: float) -> Any:
+    def _call(self, client: Any, request: Any, deadline: float) -> Any:
         future = client.call_async(request)
         done = threading.Event()
         future.add_done_callback(lambda _f: done.set())
-        if not done.wait(max(0.0, deadline - time.monotonic())):
-            client.remove_pending_request(future)
-            return None
+        while not done.wait(min(_GRAPH_POLL * 5, max(0.0, deadline - time.monotonic()))):
+            if time.monotonic() >= deadline or self._interrupted():
+                client.remove_pending_request(future)
+                return None
         return future.result()
 
     def wait_ready(self, deadline: float, alive: Callable[[], bool]) -> bool:
         """True once the node answers get_state; False at `deadline`, or as soon as `alive()` is False.
         A probe is sent again after `_PROBE_ATTEMPT`, or at once when the graph starts to show the service
         (the probe sent before went nowhere)."""
-        while alive() and time.monotonic() < deadline:
+        while alive() and time.monotonic() < deadline and not self._interrupted():
             seen = self._get.service_is_ready()
             future = self._get.call_async(GetState.Request())
             attempt_end = min(deadline, time.monotonic() + _PROBE_ATTEMPT)
-            while not future.done() and time.monotonic() < attempt_end and alive():
+            while not future.done() and time.monotonic() < attempt_end and alive() and not self._interrupted():
                 if not seen and self._get.service_is_ready():
                     break
                 time.sleep(_GRAPH_POLL)

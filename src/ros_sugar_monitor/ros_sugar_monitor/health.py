@@ -206,6 +206,10 @@ class HealthWatch:
         grace again and what it said before is forgotten; its episode goes on, but the verdict pending on
         the last restart is dropped (a new process is judged by its own start grace)."""
         c = self._get(name)
+        if c.last_heard is None and not c.stopped and c.expected_at < now:
+            # announced again before it was ever heard since the last start (a crash loop, or a spoofed
+            # announcement on the graph): the grace it has is not extended
+            return
         c.expected_at, c.stopped, c.judge_at, c.unhelped = now, False, None, False
         c.last_heard, c.level, c.msg, c.failing_since, c.ok_since = None, StatusLevel.HEALTHY, "", None, None
 

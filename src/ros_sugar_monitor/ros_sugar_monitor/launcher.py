@@ -302,12 +302,19 @@ class Launcher:
         return self._shutdown_asked.wait(timeout)
 
     def _ask_shutdown(self, reason: str) -> None:
-        if not self._shutdown_asked.is_set():
-            self.shutdown_reason = reason
-            self._shutdown_asked.set()
+        with self._lock:
+            if not self._shutdown_asked.is_set():
+                self.shutdown_reason = reason
+                self._shutdown_asked.set()
+
+    def _interrupted(self) -> bool:
+        """A shutdown was asked or has begun: a bring-up in progress gives up at once."""
+        return self._shutdown_asked.is_set() or self._stopping.is_set()
 
     def start(self) -> None:
-        """Check the recipe, start every process (or thread), bring each component to ACTIVE; return."""
+        """Check the recipe, start every process (or thread), bring each component to ACTIVE; return. A
+        shutdown asked meanwhile (a signal in `bringup`, a ``shutdown_all``) cuts the bring-up short: it
+        returns at once, without an error, and `wait()` is then over."""
         guard_against_child_bringup()
         if self._started:
             raise InvalidRecipe("Launcher.start: already started")
@@ -330,6 +337,10 @@ class Launcher:
         except BaseException:
             self.stop()
             raise
+        if self._shutdown_asked.is_set():
+            _log.warning("launcher: bring-up cut short after %.2f s: shutdown asked (%s)", time.monotonic() - began,
+                         self.shutdown_reason)
+            return
         _log.info("launcher: %d component(s) up in %.2f s (%s)", len(self.components), time.monotonic() - began,
                   "one process each" if self.multiprocessing else "threaded")
 
@@ -379,6 +390,9 @@ class Launcher:
         if self._stopping.is_set():
             return
         if self.multiprocessing:
+            if self._watch is None:  # the first bring-up is under way: every process is new
+                _log.info("launcher: respawn request for %r during the bring-up: ignored", str(msg.data)[:200])
+                return
             with self._lock:
                 self._requests.append(str(msg.data))
             self._wake()
@@ -404,7 +418,7 @@ class Launcher:
                     self._restarting.discard(name)
 
         worker = threading.Thread(target=restart, daemon=True, name=f"sugar-restart-{name}")
-        self._workers.append(worker)
+        self._workers = [w for w in self._workers if w.is_alive()] + [worker]
         worker.start()
 
     # --- multi-process mode ----------------------------------------------------------------------------
@@ -428,7 +442,7 @@ class Launcher:
                 argv = [exe, *self._ros_args(package.log_level), "-r", f"__node:={name}",
                         "--params-file", str(path), *extra]
                 env = _child_env(params)
-                client = LifecycleClient(self._node, node_key(name, self.namespace))
+                client = LifecycleClient(self._node, node_key(name, self.namespace), self._interrupted)
                 entries.append(_Process(name, argv, env, self._policy, client, name in package.activate))
         for entry in entries:
             self._processes[entry.name] = entry
@@ -458,8 +472,8 @@ class Launcher:
         proc = entry.proc
         deadline = time.monotonic() + self.activation_timeout
         target = "active" if entry.activate else "inactive"
-        if not entry.lifecycle.wait_ready(deadline, lambda: proc.poll() is None and not self._stopping.is_set()):
-            if self._stopping.is_set():
+        if not entry.lifecycle.wait_ready(deadline, lambda: proc.poll() is None):
+            if self._interrupted():
                 return []
             code = proc.poll()
             why = (f"its process exited with {code}" if code is not None
@@ -467,6 +481,8 @@ class Launcher:
             tail = " | ".join(proc.output().strip().splitlines()[-3:])
             return [f"component '{entry.name}' did not come up: {why}" + (f" (last output: {tail})" if tail else "")]
         if not entry.lifecycle.bring_to(target, deadline):
+            if self._interrupted():
+                return []
             return [f"component '{entry.name}' did not become {target.upper()} within {self.activation_timeout:g} s"]
         _log.info("launcher: component '%s' %s (pid %d)", entry.name, target, proc.pid)
         return []
@@ -477,7 +493,7 @@ class Launcher:
         assert self._node is not None and entry.proc is not None
         proc, key = entry.proc, node_key(entry.name, self.namespace)
         deadline = time.monotonic() + self.activation_timeout
-        while not self._stopping.is_set():
+        while not self._interrupted():
             code = proc.poll()
             if code is not None:
                 tail = " | ".join(proc.output().strip().splitlines()[-3:])
@@ -611,7 +627,11 @@ class Launcher:
         done: list[bool] = []
         worker = threading.Thread(target=lambda: done.append(component.drive_lifecycle(verb)), daemon=True)
         worker.start()
-        worker.join(self.activation_timeout)
+        deadline = time.monotonic() + self.activation_timeout
+        while worker.is_alive() and time.monotonic() < deadline and not self._interrupted():
+            worker.join(0.05)
+        if self._interrupted():
+            return []
         if not done:
             return [f"component '{component.component_name}' did not become ACTIVE within "
                     f"{self.activation_timeout:g} s"]

@@ -3,6 +3,10 @@ them of a class defined here (its process imports this file by path), bring-up g
 
 from __future__ import annotations
 
+import sys
+import threading
+from typing import Any
+
 from ros_sugar.core.base_component import BaseComponent
 from ros_sugar_monitor import Launcher
 
@@ -14,9 +18,20 @@ class Beacon(BaseComponent):
         pass
 
 
+class StuckConfigure(BaseComponent):
+    """Its configure never ends (a device that never answers): the bring-up cannot finish."""
+
+    def on_configure(self, state: Any) -> Any:
+        print("stuck: configuring for ever", flush=True)
+        threading.Event().wait()
+
+
 def main() -> None:
-    launcher = Launcher()
-    launcher.add_pkg(components=[Beacon("beacon"), BaseComponent("navigator")], multiprocessing=True)
+    """``--stuck``: the second component never configures (and the activation timeout is a minute)."""
+    stuck = "--stuck" in sys.argv[1:]
+    launcher = Launcher(activation_timeout=60.0 if stuck else None)
+    second = StuckConfigure("stuck") if stuck else BaseComponent("navigator")
+    launcher.add_pkg(components=[Beacon("beacon"), second], multiprocessing=True)
     launcher.on_process_fail(max_retries=3)
     launcher.bringup()
 

@@ -310,3 +310,16 @@ def test_a_process_started_during_a_restarts_judging_window_gets_its_own_grace()
     assert [r for t in (3.0, 3.5, 4.0, 4.49) for r in w.due_restarts(t)] == []  # its grace: until 4.5
     assert health(w, "nav", 4.49) is Health.STARTING
     assert kinds(w.due_restarts(4.5)) == [("nav", RESPAWN, 2)]  # the episode went on
+
+
+def test_a_start_announced_again_before_it_was_heard_does_not_extend_the_grace() -> None:
+    """started() twice with no heartbeat between (a crash loop, or a spoofed announcement): the second does
+    not move the grace; a heartbeat, then silence, then started() gives a grace again."""
+    w = watch()
+    beat(w, "nav", 0.0, 1.0)
+    w.started("nav", 3.0)
+    w.started("nav", 4.5)
+    assert health(w, "nav", 4.99) is Health.STARTING and health(w, "nav", 5.0) is Health.NEVER_HEARD
+    w.heard("nav", H, "", 5.5)
+    w.started("nav", 9.0)
+    assert health(w, "nav", 10.9) is Health.STARTING

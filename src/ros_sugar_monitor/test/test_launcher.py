@@ -129,6 +129,16 @@ def test_sigint_to_a_launcher_process_exits_0_and_leaves_no_process(processes: P
     interrupt_and_expect_a_clean_exit(proc, children=3)
 
 
+def test_sigint_during_the_bring_up_exits_0_at_once(processes: ProcessSupervisor) -> None:
+    """SIGINT while a component's configure hangs (activation_timeout a minute): the bring-up is cut short,
+    everything is shut down, exit 0 with no traceback and no process left, well before the timeout."""
+    proc = processes.start([sys.executable, str(_HERE / "launcher_recipe.py"), "--stuck"], name="recipe")
+    wait_for(lambda: "configuring for ever" in proc.output() or proc.poll() is not None, 30.0,
+             what="the stuck configure under way")
+    interrupt_and_expect_a_clean_exit(proc, children=3)
+    assert "bring-up cut short" in proc.output(), proc.output()
+
+
 
 def test_threaded_mode_brings_components_up_and_down() -> None:
     """Threaded: each component on its own context in this process, ACTIVE after start(), FINALIZED after stop();

@@ -225,26 +225,36 @@ def test_shutdown_all_without_a_launcher_fails_saying_so_and_the_monitor_goes_on
 
 def test_a_component_the_launcher_says_it_started_gets_the_start_grace_again(ros_context: Context,
                                                                             source: Node) -> None:
-    """A watched component never heard is NEVER_HEARD after its start grace; a `/sugar/started` with its
-    name (the Launcher started a new process) makes it STARTING again; a name not watched is ignored."""
+    """A component heard once, then silent: a `/sugar/started` with its name (the Launcher started a new
+    process) makes it STARTING; announced again before it is heard (a crash loop, a spoofer), its grace is
+    not extended: NEVER_HEARD once it ends. A name not watched is ignored."""
     from std_msgs.msg import String
 
     from ros_sugar_monitor.health import Health, RestartPolicy
     from ros_sugar_monitor.monitor import STARTED_TOPIC
+    from ros_sugar_msgs.msg import ComponentStatus
 
     monitor = Monitor(components={"ghost": 0.3},
-                      health_policy=RestartPolicy(start_grace=0.3, lifecycle_deadline=60.0, respawn=False))
+                      health_policy=RestartPolicy(start_grace=0.5, lifecycle_deadline=60.0, respawn=False))
 
     def health() -> Health:
         return Health(monitor.verdicts()[0].health)
 
     with _running(ros_context, monitor, source):
-        wait_for(lambda: health() is Health.NEVER_HEARD, WAIT, what="the ghost past its start grace")
+        status = source.create_publisher(ComponentStatus, "/ghost/status", 10)
+        wait_for(lambda: status.get_subscription_count() > 0, WAIT, what="the monitor on /ghost/status")
+        status.publish(ComponentStatus(status=ComponentStatus.STATUS_HEALTHY))
+        wait_for(lambda: health() is Health.SILENT, WAIT, what="the ghost heard, then silent")
         pub = source.create_publisher(String, STARTED_TOPIC, 10)
         wait_for(lambda: pub.get_subscription_count() > 0, WAIT, what="the monitor on /sugar/started")
         pub.publish(String(data="someone_else"))
         pub.publish(String(data="ghost"))
-        wait_for(lambda: health() is Health.STARTING, WAIT, what="the ghost STARTING again")
+        wait_for(lambda: health() is Health.STARTING, WAIT, what="the ghost STARTING")
+        announced = time.monotonic()
+        while health() is Health.STARTING and time.monotonic() < announced + WAIT:
+            pub.publish(String(data="ghost"))  # again and again, never heard: the grace does not grow
+            time.sleep(0.05)  # pacing the spoofer, not a wait for a result
+        assert health() is Health.NEVER_HEARD
 
 
 def test_a_1khz_burst_fires_every_edge_exactly_once_in_order(ros_context: Context, source: Node) -> None:
