@@ -221,3 +221,13 @@ def test_the_command_prints_the_recipe_and_exits_1_on_an_error(tmp_path: Path) -
     assert out.returncode == 0, out.stdout + out.stderr
     data = json.loads(out.stdout)
     assert data["errors"] == 0 and data["mode"] == "multi-process"
+
+
+def test_a_polled_event_is_described_and_left_to_its_function() -> None:
+    """An event polled from a function (check_rate=) is described as such; no condition finding concerns it."""
+    from ros_sugar_monitor.cli.findings import describe
+
+    polled = Event(note, check_rate=2.0, name="polled")
+    launcher = _launcher({polled: Action(note), Event(LEVEL.msg.data < 5.0, name="low"): Action(note)})
+    assert [f for f in findings(launcher) if f.event == "polled"] == []
+    assert describe(launcher)["events"][0]["condition"] == "polled: test_cli_check:note() at 2 Hz"

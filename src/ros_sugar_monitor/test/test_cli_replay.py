@@ -199,3 +199,12 @@ def test_a_record_path_that_cannot_be_written_is_refused(tmp_path: Path) -> None
     assert recipe is not None and json.loads(recipe.monitor.params["record"]) == str(tmp_path / "run.mcap")
     assert monitor_arguments(recipe.monitor.params)["record"] == str(tmp_path / "run.mcap")
     assert list(tmp_path.iterdir()) == []  # checking writes nothing
+
+
+def test_a_polled_event_is_not_replayed(tmp_path: Path) -> None:
+    """An event polled from a function has no condition on recorded data: named as not replayed, the others are."""
+    path = tmp_path / "run.mcap"
+    _write(path, [("/other", Float32(data=1.0), 0.0)])
+    result = replay([(Event(note, check_rate=1.0, name="polled"), [Action(note)]),
+                     (Event(OTHER.msg.data > 0.0, name="any"), [Action(note)])], path)
+    assert result.polled == ["polled"] and [e.event for e in result.timeline] == ["any"]

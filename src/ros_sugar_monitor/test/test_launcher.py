@@ -129,6 +129,16 @@ def test_sigint_to_a_launcher_process_exits_0_and_leaves_no_process(processes: P
     interrupt_and_expect_a_clean_exit(proc, children=3)
 
 
+def test_sigint_during_the_bring_up_exits_0_at_once(processes: ProcessSupervisor) -> None:
+    """SIGINT while a component's configure hangs (activation_timeout a minute): the bring-up is cut short,
+    everything is shut down, exit 0 with no traceback and no process left, well before the timeout."""
+    proc = processes.start([sys.executable, str(_HERE / "launcher_recipe.py"), "--stuck"], name="recipe")
+    wait_for(lambda: "configuring for ever" in proc.output() or proc.poll() is not None, 30.0,
+             what="the stuck configure under way")
+    interrupt_and_expect_a_clean_exit(proc, children=3)
+    assert "bring-up cut short" in proc.output(), proc.output()
+
+
 
 def test_threaded_mode_brings_components_up_and_down() -> None:
     """Threaded: each component on its own context in this process, ACTIVE after start(), FINALIZED after stop();
@@ -196,3 +206,29 @@ def test_process_level_actions_stay_in_their_launchers_namespace(ros_context: Co
         a.stop()
         b.stop()
         node.destroy_node()
+
+
+def test_a_respawn_that_does_not_come_up_is_a_crash_then_given_up(launcher: Launcher, probe: Node, tmp_path: Path,
+                                                                  monkeypatch: pytest.MonkeyPatch,
+                                                                  caplog: pytest.LogCaptureFixture) -> None:
+    """A respawned process whose activation fails is not left INACTIVE: it is killed and counted as a crash,
+    respawned within the budget, then given up (logged)."""
+    monkeypatch.setenv("PYTHONPATH", f"{_HERE}{os.pathsep}{os.environ.get('PYTHONPATH', '')}")
+    monkeypatch.setenv("SUGAR_TEST_MARKER", str(tmp_path / "activated"))
+    sys.path.insert(0, str(_HERE))
+    import faulty_components
+
+    caplog.set_level(logging.INFO, logger="ros_sugar_monitor.launcher")
+    launcher.add_pkg(components=[faulty_components.FailsActivationOnceRespawned("driver")], multiprocessing=True)
+    launcher.on_process_fail(max_retries=2, backoff=FAST, stable_after=600.0)
+    launcher.start()
+    first = launcher.process("driver")
+    assert first is not None and _state(probe, "driver") == "active"
+    pub = probe.create_publisher(String, "/sugar/respawn", 10)
+    wait_for(lambda: pub.get_subscription_count() > 0, 10.0, what="the launcher's respawn subscription")
+    pub.publish(String(data="driver"))  # respawn 1 (requested); its process fails to activate: crash -> 2
+    wait_for(lambda: launcher.respawn_state("driver").gave_up, 60.0, what="the launcher to give up")
+    killed = [r for r in caplog.records if "did not come up after a respawn: killed" in r.getMessage()]
+    assert len(killed) == 2, [r.getMessage() for r in caplog.records]
+    assert any("crash 3 in a row: giving up" in r.getMessage() for r in caplog.records)
+    assert len([r for r in caplog.records if "respawned 'driver'" in r.getMessage()]) == 2

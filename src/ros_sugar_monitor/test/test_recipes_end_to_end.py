@@ -4,12 +4,10 @@ EventTrace of /sugar/events, the file `alarm` writes)."""
 
 from __future__ import annotations
 
-import functools
 import json
 import logging
 import os
 import signal
-import statistics
 import sys
 import time
 from collections.abc import Callable, Iterator
@@ -19,24 +17,20 @@ from typing import Any
 import e2e_recipe
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray
+from e2e_probe import WAIT, GraphProbe
 from geometry_msgs.msg import Twist
-from lifecycle_msgs.srv import GetState
 from rclpy.context import Context
 from rclpy.node import Node
 from std_msgs.msg import Float32, Int32, String
 
-from ros_sugar.core.base_component import BaseComponent
 from ros_sugar.core.config import Backoff, BaseComponentConfig
-from ros_sugar.testing import Recorder, ServiceCaller, Spinning, wait_for
+from ros_sugar.testing import Recorder, Spinning, wait_for
 from ros_sugar_monitor import Launcher
 from ros_sugar_monitor.health import RestartPolicy
 from ros_sugar_monitor.processes import ProcessSupervisor
 from ros_sugar_monitor.testing import child_pids, group_alive, interrupt_and_expect_a_clean_exit
-from ros_sugar_msgs.msg import EventTrace
-from ros_sugar_msgs.srv import ExecuteMethod
 
 _HERE = Path(__file__).resolve().parent
-WAIT = 20.0  # seconds: discovery and process start-up on a loaded 2-core machine
 FAST = Backoff(initial=0.2, factor=2.0, max_delay=1.0)
 
 
@@ -49,41 +43,16 @@ def recipe_env(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
     return alarms
 
 
-class Probe:
-    """The outside observer: publishers of the recipe's topics, the traces, get_state and execute_method."""
+class Probe(GraphProbe):
+    """The outside observer, with publishers of the recipe's topics."""
 
     def __init__(self, node: Node) -> None:
-        self.node = node
-        self.traces = Recorder(node, EventTrace, "/sugar/events", depth=1000)
+        super().__init__(node)
         self.cmd_vel = Recorder(node, Twist, e2e_recipe.cmd_topic.name)
-        self.battery = node.create_publisher(Float32, e2e_recipe.battery_topic.name, 100)
-        self.obstacle = node.create_publisher(Float32, e2e_recipe.obstacle_topic.name, 100)
-        self.trigger = node.create_publisher(Int32, e2e_recipe.trigger_topic.name, 100)
-        self.ping = node.create_publisher(Float32, e2e_recipe.ping_topic.name, 100)
-        self.services = ServiceCaller(node)
-
-    def wait_subscribed(self) -> None:
-        for pub in (self.battery, self.obstacle, self.trigger, self.ping):
-            wait_for(functools.partial(_subscribed, pub), WAIT, what=f"a subscriber of {pub.topic_name}")
-
-    def fired(self, event: str, action: str | None = None) -> list[EventTrace]:
-        return [t for t in self.traces.snapshot()
-                if t.event_name == event and (action is None or t.action_name == action)]
-
-    def wait_fired(self, event: str, count: int, action: str | None = None) -> list[EventTrace]:
-        wait_for(lambda: len(self.fired(event, action)) >= count, WAIT,
-                 what=f"{count} trace(s) of event '{event}'" + (f" action '{action}'" if action else ""))
-        return self.fired(event, action)
-
-    def state(self, name: str, timeout: float = WAIT) -> str:
-        answer = self.services.call(GetState, f"/{name}/get_state", GetState.Request(), timeout, retry=True)
-        return str(answer.current_state.label)
-
-    def call(self, component: str, method: str, timeout: float = WAIT) -> Any:
-        response = self.services.call(ExecuteMethod, f"/{component}/execute_method",
-                                      ExecuteMethod.Request(name=method), timeout, retry=True)  # getters only
-        assert response.success, response.error_msg
-        return json.loads(response.response_json)
+        self.battery = self.publisher(Float32, e2e_recipe.battery_topic.name)
+        self.obstacle = self.publisher(Float32, e2e_recipe.obstacle_topic.name)
+        self.trigger = self.publisher(Int32, e2e_recipe.trigger_topic.name)
+        self.ping = self.publisher(Float32, e2e_recipe.ping_topic.name)
 
 
 @pytest.fixture
@@ -93,11 +62,6 @@ def probe(ros_context: Context) -> Iterator[Probe]:
     with Spinning(ros_context, node):
         yield probe
     node.destroy_node()
-
-
-def _subscribed(pub: Any) -> bool:
-    return bool(pub.get_subscription_count() > 0)
-
 
 
 def _recorded(probe: Probe, launcher: Launcher, tag: str) -> list[list[Any]]:
@@ -397,56 +361,3 @@ def test_kill_9_of_the_launcher_leaves_no_process(recipe_env: Path, probe: Probe
     assert len(kids) == 3, proc.output()
     proc.send_signal(signal.SIGKILL)
     wait_for(lambda: not any(group_alive(pid) for pid in kids), WAIT, what="every child gone")
-
-
-def _percentiles(samples: list[float]) -> str:
-    ordered = sorted(samples)
-    p99 = ordered[min(len(ordered) - 1, int(0.99 * len(ordered)))]
-    return f"p50 {statistics.median(ordered) * 1e3:.2f} ms, p99 {p99 * 1e3:.2f} ms over {len(ordered)}"
-
-
-def test_latency_and_bringup_time_are_measured(recipe_env: Path, probe: Probe, processes: ProcessSupervisor) -> None:
-    """Printed, not asserted: publish -> navigator method called (multi-process, ~200 firings) against raw
-    rclpy publish -> subscribe across processes in the same run; bring-up time of 5 component processes."""
-    firings = 200
-    raw = processes.start([sys.executable, "-c", "import e2e_recipe; e2e_recipe.raw_listener()"], name="raw")
-    raw_pub = probe.node.create_publisher(Float32, "/e2e/raw", 100)
-    wait_for(lambda: raw_pub.get_subscription_count() > 0 or raw.poll() is not None, WAIT, what="the raw listener")
-    assert raw.poll() is None, raw.output()
-    raw_sent: dict[float, float] = {}
-    for i in range(firings):
-        raw_sent[float(i)] = time.monotonic()
-        raw_pub.publish(Float32(data=float(i)))
-        wait_for(lambda i=i: f"got {float(i)} " in raw.output(), WAIT, what=f"raw message {i}")  # type: ignore[misc]
-    raw_got = {float(v): float(t) for _, v, t in (line.split() for line in raw.output().splitlines()
-                                                  if line.startswith("got "))}
-    raw_latency = [raw_got[v] - raw_sent[v] for v in raw_sent]
-
-    launcher, _ = e2e_recipe.build(multiprocessing=True, activation_timeout=WAIT)
-    try:
-        launcher.start()
-        probe.wait_subscribed()
-        start = _reach(probe, 10_000.0, "the first ping")  # discovery done
-        sent: dict[float, float] = {}
-        for i in range(firings):
-            value = start + i
-            sent[value] = time.monotonic()
-            probe.ping.publish(Float32(data=value))
-            wait_for(lambda v=value: v in _ping_values(probe), WAIT, what=f"ping {value}")  # type: ignore[misc]
-        called = {v[1]: v[2] for v in probe.call("navigator", "recorded") if v[0] == "ping" and v[1] in sent}
-        latency = [called[v] - sent[v] for v in sent]
-    finally:
-        launcher.stop()
-
-    five = Launcher(activation_timeout=WAIT)
-    five.add_pkg(components=[BaseComponent(f"bringup_{i}") for i in range(5)], multiprocessing=True)
-    began = time.monotonic()
-    try:
-        five.start()
-        took = time.monotonic() - began
-    finally:
-        five.stop()
-    print(f"\nraw rclpy publish -> subscribe, across processes: {_percentiles(raw_latency)}"
-          f"\npublish -> Monitor -> navigator.record called in its process: {_percentiles(latency)}"
-          f"\nbring-up of 5 component processes (+ the Monitor), start() to all ACTIVE: {took:.2f} s")
-    assert len(latency) == firings and len(raw_latency) == firings

@@ -79,6 +79,8 @@ def _replay(args: argparse.Namespace) -> int:
     finally:
         timeline.close(result)
     assert result is not None
+    for name in result.polled:
+        print(f"  note: event '{name}' is polled from a function, not a condition on topic data: not replayed")
     for topic in result.missing_topics:
         readers = [e.name for e, _ in pairs if topic in e.topics]
         print(f"  note: the recording has no '{topic}': event(s) {', '.join(repr(r) for r in readers)} "

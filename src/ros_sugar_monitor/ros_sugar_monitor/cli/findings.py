@@ -97,13 +97,20 @@ def describe(launcher: Launcher) -> dict[str, Any]:
         "components": [{"name": c.component_name, "class": f"{type(c).__module__}:{type(c).__qualname__}",
                         "inputs": [t.name for t in c.inputs], "outputs": [t.name for t in c.outputs]}
                        for c in launcher.components],
-        "events": [{"name": e.name, "condition": str(e.condition),
+        "events": [{"name": e.name, "condition": _condition_text(e),
                     "topics": [{"name": t.name, "type": t.type_name, "data_timeout": t.data_timeout}
                                for t in e.topics.values()],
                     "options": {k: v for k, v in e.options().items() if v},
                     "actions": [action_text(a) for a in acts]}
                    for e, acts in launcher.events_actions],
     }
+
+
+def _condition_text(event: Event) -> str:
+    if event.is_generic:
+        assert event.check is not None
+        return f"polled: {event.check.label}() at {event.check_rate:g} Hz"
+    return str(event.condition)
 
 
 # --- findings ----------------------------------------------------------------------------------------
@@ -180,7 +187,8 @@ def _opposites(pairs: list[tuple[Event, list[Action]]]) -> Iterator[Finding]:
         da, db = directions(acts_a), directions(acts_b)
         for component in sorted(set(da) & set(db)):
             clash = ((da[component] & _UP and db[component] & _DOWN) or (da[component] & _DOWN and db[component] & _UP))
-            if clash and jointly_possible(a.condition, b.condition) is not Verdict.NEVER:
+            if clash and (a.is_generic or b.is_generic or jointly_possible(a.condition, b.condition)
+                          is not Verdict.NEVER):
                 yield Finding("warning", "opposite-lifecycle",
                               f"it and event '{b.name}' can fire on the same data and send opposite lifecycle "
                               f"actions to component '{component}' ({'/'.join(sorted(da[component]))} vs "
@@ -237,10 +245,11 @@ def findings(launcher: Launcher) -> list[Finding]:
     outputs = {c.component_name: {t.name for t in c.outputs} for c in launcher.components}
     found = list(_refusals(launcher))
     for event, actions in pairs:
-        found += _truth(event)
+        if not event.is_generic:  # a polled event has a function, not a condition to reason about
+            found += _truth(event)
+            found += _rarely_knowable(event)
         found += _self_trigger(event, actions, outputs)
         found += _delays(event)
-        found += _rarely_knowable(event)
     found += _opposites(pairs)
     found += _unpublished(pairs, outputs)
     return sorted(found, key=lambda f: f.level != "error")

@@ -109,6 +109,7 @@ class Replay:
     messages: int = 0  # messages fed to the dispatcher
     messages_in_file: int = 0  # on every topic, read or not
     missing_topics: list[str] = attrs.field(factory=list)
+    polled: list[str] = attrs.field(factory=list)  # events polled from a function: not replayed
     start_ns: int | None = None
     end_ns: int | None = None
     seconds: float = 0.0  # wall time the replay took
@@ -120,7 +121,7 @@ class Replay:
 
     def to_dict(self) -> dict[str, Any]:
         return {"recording": self.recording, "events": self.events, "start_ns": self.start_ns, "end_ns": self.end_ns,
-                "messages": self.messages, "missing_topics": self.missing_topics,
+                "messages": self.messages, "missing_topics": self.missing_topics, "not_replayed": self.polled,
                 "firings": len(self.timeline) + self.dropped_firings, "seconds": self.seconds,
                 "timeline": [e.to_dict() for e in self.timeline]}
 
@@ -230,6 +231,8 @@ def replay(pairs: list[tuple[Event, list[Action]]], recording: str | Path, *, ex
            on_firing: Callable[[TimelineEntry], None] | None = None) -> Replay:
     """Replay `recording` through the events of `pairs` (a Launcher's ``events_actions``); see the module doc."""
     path = Path(recording)
+    polled = [e.name for e, _ in pairs if e.is_generic]
+    pairs = [(e, acts) for e, acts in pairs if not e.is_generic]  # a polled event runs a function: not replayed
     dispatcher = EventDispatcher([e for e, _ in pairs])
     actions = {e.id: acts for e, acts in pairs}
     texts = {e.id: [action_text(a) for a in acts] for e, acts in pairs}
@@ -243,7 +246,8 @@ def replay(pairs: list[tuple[Event, list[Action]]], recording: str | Path, *, ex
         for leaf in event.condition.leaves():
             if leaf.path and leaf.field.kind in (Kind.INT, Kind.FLOAT, Kind.BOOL) and leaf.topic is not None:
                 leaves[field_label(leaf.topic.name, leaf.path)] = leaf
-    result = Replay(str(path), [e.name for e, _ in pairs], series={label: _Series() for label in leaves})
+    result = Replay(str(path), [e.name for e, _ in pairs], series={label: _Series() for label in leaves},
+                    polled=polled)
     by_topic: dict[str, list[tuple[str, Any]]] = {}
     for label, leaf in leaves.items():
         by_topic.setdefault(leaf.topic.name, []).append((label, leaf.path))  # type: ignore[union-attr]
