@@ -10,7 +10,7 @@ from collections.abc import Iterator
 
 import pytest
 
-from ros_sugar.core.action_runner import ActionRunner, RunnerFull, Status
+from ros_sugar.core.action_runner import ActionRunner, Pending, RunnerFull, Status
 from ros_sugar.testing import wait_for
 
 
@@ -198,4 +198,39 @@ def test_a_bad_timeout_is_refused_and_nothing_runs(timeout: object) -> None:
     with pytest.raises(ValueError, match="timeout must be a number of seconds > 0"):
         runner.submit(lambda: ran.append(1), label="x", timeout=timeout)  # type: ignore[arg-type]
     assert runner.queued == 0 and ran == []
+    runner.shutdown()
+
+
+def test_a_pending_frees_its_worker_and_completes_when_told() -> None:
+    """Jobs returning a Pending hold no worker: one worker starts ten of them, and each completes with the
+    outcome it is told later (a value, False, an error), under the same success rule."""
+    runner = ActionRunner("pending", workers=1)
+    pendings = [Pending() for _ in range(10)]
+    jobs = [runner.submit(functools.partial(lambda p: p, p), label=f"p{i}", timeout=30.0)
+            for i, p in enumerate(pendings)]
+    wait_for(lambda: all(j.status is Status.RUNNING for j in jobs), 5.0, what="all ten started on one worker")
+    assert runner.submit(lambda: 5, label="after", timeout=5.0).wait(5.0)  # the worker is free
+    pendings[0].resolve({"a": 1})
+    pendings[1].resolve(False)
+    pendings[2].fail(RuntimeError("no"))
+    for p in pendings[3:]:
+        p.resolve(None)
+    assert all(j.wait(5.0) for j in jobs)
+    assert [(j.status, j.value) for j in jobs[:2]] == [(Status.SUCCEEDED, {"a": 1}), (Status.FAILED, False)]
+    assert jobs[2].status is Status.RAISED and str(jobs[2].error) == "no"
+    assert all(j.succeeded for j in jobs[3:]) and runner.hung == 0
+    runner.shutdown()
+
+
+def test_an_unanswered_pending_times_out_cancels_and_counts_no_hung_thread() -> None:
+    """A Pending never told: the job times out at its deadline, its cancel runs, no thread is hung or
+    replaced, and a later answer is discarded."""
+    cancelled = threading.Event()
+    runner = ActionRunner("silent", workers=1)
+    pending = Pending(cancel=cancelled.set)
+    job = runner.submit(lambda: pending, label="silent", timeout=0.2)
+    assert job.wait(5.0) and job.status is Status.TIMEOUT and cancelled.is_set()
+    assert runner.hung == 0 and len(_runner_threads("silent")) == 2  # one worker and the watchdog
+    pending.resolve(True)
+    assert job.status is Status.TIMEOUT
     runner.shutdown()

@@ -23,9 +23,10 @@ from typing import Any
 
 import attrs
 
-from ros_sugar.actions import call_service
+from ros_sugar.actions import service_client
 from ros_sugar.core import Action, ActionContext, Event, MsgConditionBuilder
 from ros_sugar.core.action import MissingActionArgument
+from ros_sugar.core.action_runner import Pending
 from ros_sugar.errors import InvalidAction, SugarError
 from ros_sugar.io.msg_json import to_json_value
 
@@ -55,7 +56,9 @@ class Route:
         return _call_remote(self.action, self.remote, context)
 
 
-def _call_remote(action: Action, component: str, context: ActionContext) -> Any:
+def _call_remote(action: Action, component: str, context: ActionContext) -> Pending:
+    """Send the execute_method request and return at once: the `Pending` is told the answer (no thread
+    waits for it; the ActionRunner times it out at the action's deadline and drops the request)."""
     from ros_sugar_msgs.srv import ExecuteMethod
 
     kwargs = {k: to_json_value(_resolved(action, v, context)) for k, v in action.kwargs.items()}
@@ -63,13 +66,26 @@ def _call_remote(action: Action, component: str, context: ActionContext) -> Any:
         text = json.dumps(kwargs, allow_nan=False)
     except (TypeError, ValueError) as exc:
         raise InvalidAction(f"action '{action.label}': arguments cannot be sent as JSON: {exc}") from exc
-    request = ExecuteMethod.Request(name=action.name, kwargs_json=text)
-    response = call_service(context, ExecuteMethod, f"/{component}/execute_method", request)
-    if response.success:
-        return json.loads(response.response_json) if response.response_json else None
-    if response.error_msg == f"'{action.name}' returned False":
-        return False
-    raise RemoteActionFailed(f"component '{component}': {response.error_msg}")
+    if context.node is None:
+        raise InvalidAction(f"action '{action.label}': calling component '{component}' needs a node")
+    client = service_client(context, ExecuteMethod, f"/{component}/execute_method")
+    future = client.call_async(ExecuteMethod.Request(name=action.name, kwargs_json=text))
+    pending = Pending(cancel=lambda: client.remove_pending_request(future))
+
+    def answered(done: Any) -> None:
+        try:
+            response = done.result()
+            if response.success:
+                pending.resolve(json.loads(response.response_json) if response.response_json else None)
+            elif response.error_msg == f"'{action.name}' returned False":
+                pending.resolve(False)
+            else:
+                pending.fail(RemoteActionFailed(f"component '{component}': {response.error_msg}"))
+        except Exception as exc:  # a cancelled future, a bad answer: the action failed, the executor goes on
+            pending.fail(exc)
+
+    future.add_done_callback(answered)
+    return pending
 
 
 def _resolved(action: Action, value: Any, context: ActionContext) -> Any:

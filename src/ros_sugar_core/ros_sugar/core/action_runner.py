@@ -15,6 +15,10 @@ Monitor's dispatch. The rules:
   are refused.
 - **Never blocks exit.** Every thread is a daemon; `shutdown` cancels queued jobs and does
   not wait for a hung one.
+- **Waiting without a thread.** A job whose function returns a `Pending` (a request sent, its
+  answer to come: the Monitor's ``execute_method`` calls) frees its worker at once; the job
+  completes when the Pending does, or times out at its deadline like any other (then
+  ``Pending.cancel`` runs, and no thread is counted as hung).
 
 Success rule, the same for fallbacks, ``execute_method`` and event actions: a job *succeeded*
 when it ran to completion within its deadline, raised nothing and did not return False.
@@ -26,6 +30,7 @@ from __future__ import annotations
 
 import collections
 import enum
+import functools
 import heapq
 import itertools
 import logging
@@ -53,14 +58,50 @@ class Status(enum.Enum):
     CANCELLED = "cancelled"  # still queued at shutdown
 
 
+class Pending:
+    """An outcome that comes later, told once from any thread: `resolve(value)` or `fail(error)`.
+    `cancel`, if given, is called when the job it belongs to times out (to drop the request)."""
+
+    __slots__ = ("_callback", "_lock", "_outcome", "cancel")
+
+    def __init__(self, cancel: Callable[[], None] | None = None) -> None:
+        self.cancel = cancel
+        self._lock = threading.Lock()
+        self._outcome: tuple[Any, BaseException | None] | None = None
+        self._callback: Callable[[Any, BaseException | None], None] | None = None
+
+    def resolve(self, value: Any) -> None:
+        self._tell(value, None)
+
+    def fail(self, error: BaseException) -> None:
+        self._tell(None, error)
+
+    def _tell(self, value: Any, error: BaseException | None) -> None:
+        with self._lock:
+            if self._outcome is not None:
+                return
+            self._outcome = (value, error)
+            callback = self._callback
+        if callback is not None:
+            callback(value, error)
+
+    def _on_outcome(self, callback: Callable[[Any, BaseException | None], None]) -> None:
+        with self._lock:
+            outcome = self._outcome
+            if outcome is None:
+                self._callback = callback
+                return
+        callback(*outcome)
+
+
 _FINAL = frozenset({Status.SUCCEEDED, Status.FAILED, Status.RAISED, Status.TIMEOUT, Status.CANCELLED})
 
 
 class Job:
     """One submitted call: its label, status, value or error, and a way to wait for it."""
 
-    __slots__ = ("_callbacks", "_done", "_fn", "deadline", "error", "label", "started", "status", "timeout",
-                 "value")
+    __slots__ = ("_callbacks", "_done", "_fn", "deadline", "error", "label", "pending", "started", "status",
+                 "timeout", "value")
 
     def __init__(self, fn: Callable[[], Any], label: str, timeout: float) -> None:
         self._fn = fn
@@ -71,6 +112,7 @@ class Job:
         self.error: BaseException | None = None
         self.started: float | None = None
         self.deadline = float("inf")
+        self.pending: Pending | None = None  # its function returned a Pending: no thread waits for it
         self._done = threading.Event()
         self._callbacks: list[Callable[[Job], None]] = []
 
@@ -217,6 +259,16 @@ class ActionRunner:
             except Exception as exc:
                 status, value, error = Status.RAISED, None, exc
             else:
+                if isinstance(value, Pending):
+                    with self._lock:
+                        if job in self._hung:  # it timed out before it even returned its Pending
+                            self._hung.discard(job)
+                            if value.cancel is not None:
+                                value.cancel()
+                            return
+                        job.pending = value
+                    value._on_outcome(functools.partial(self._settle, job))
+                    continue
                 status = Status.FAILED if value is False else Status.SUCCEEDED
             with self._lock:
                 replaced = job in self._hung  # timed out: a new worker took this thread's place
@@ -226,6 +278,16 @@ class ActionRunner:
                                      f"({status.value}, {value!r}); result discarded")
             if replaced:
                 return
+
+    def _settle(self, job: Job, value: Any, error: BaseException | None) -> None:
+        """The outcome of a job that returned a Pending."""
+        if error is not None:
+            status, value = Status.RAISED, None
+        else:
+            status = Status.FAILED if value is False else Status.SUCCEEDED
+        if not job._finish(status, value, error):
+            self._logger.warning(f"action '{job.label}' answered after its time-out ({status.value}, {value!r}); "
+                                 "result discarded")
 
     def _watch(self) -> None:
         """Time out running jobs at their deadline and replace their threads."""
@@ -237,7 +299,8 @@ class ActionRunner:
                     _, _, job = heapq.heappop(self._running)
                     if not job.done:
                         expired.append(job)
-                        self._hung.add(job)
+                        if job.pending is None:
+                            self._hung.add(job)
                 if not expired:
                     if self._closed and not self._running:
                         return
@@ -245,10 +308,16 @@ class ActionRunner:
                     self._lock.wait(wait if wait is None else min(wait, 1.0))
                     continue
             for job in expired:  # told before a replacement can start the next job
-                self._logger.error(f"action '{job.label}' timed out after {job.timeout:g}s; its thread is left "
-                                   f"running ({self.hung} hung in '{self.name}')")
+                if job.pending is not None:
+                    self._logger.error(f"action '{job.label}' timed out after {job.timeout:g}s (no answer)")
+                    if job.pending.cancel is not None:
+                        job.pending.cancel()
+                else:
+                    self._logger.error(f"action '{job.label}' timed out after {job.timeout:g}s; its thread is left "
+                                       f"running ({self.hung} hung in '{self.name}')")
                 job._finish(Status.TIMEOUT)
             with self._lock:
                 if not self._closed:
-                    for _ in expired:
-                        self._spawn()
+                    for job in expired:
+                        if job.pending is None:
+                            self._spawn()
