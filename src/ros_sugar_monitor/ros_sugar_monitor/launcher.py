@@ -87,6 +87,7 @@ from .recipe_params import (
     InvalidRecipe,
     ProcessParams,
     RecipeParams,
+    check_actions,
     check_components,
     guard_against_child_bringup,
     merge_events_actions,
@@ -286,6 +287,7 @@ class Launcher:
             monitor = attrs.evolve(recipe.monitor, params={**recipe.monitor.params, "record": json.dumps(
                 str(self.record))})
             return attrs.evolve(recipe, monitor=monitor)
+        check_actions(self.events_actions, {c.component_name for c in self.components})
         self._local_monitor()  # the Monitor's own refusals (no node is made)
         return None
 

@@ -285,13 +285,19 @@ def check_components(components: Sequence[Any]) -> None:
 
 
 def check_actions(pairs: Sequence[tuple[Event, list[Action]]], names: set[str]) -> None:
-    """Every component-method action names a component of the recipe."""
+    """Every component-method action, and every ``respawn``, names a component of the recipe (a lifecycle
+    built-in may name any lifecycle node of the graph)."""
+    known = ", ".join(sorted(names)) or "none"
     for event, actions in pairs:
         for action in actions:
             if action.kind == "component" and action.component not in names:
                 raise InvalidRecipe(f"event '{event.name}': action '{action.label}' is a method of component "
-                                    f"'{action.component}', which is not added to the launcher; components: "
-                                    f"{', '.join(sorted(names)) or 'none'}")
+                                    f"'{action.component}', which is not added to the launcher; components: {known}")
+            target = action.kwargs.get("component")
+            if action.kind == "builtin" and action.name == "respawn" and target not in names:
+                raise InvalidRecipe(f"event '{event.name}': action 'respawn' names component {target!r}, which is "
+                                    f"not added to the launcher (only its processes can be respawned); components: "
+                                    f"{known}")
 
 
 def recipe_params(components: Sequence[BaseComponent], events_actions: Sequence[tuple[Event, list[Action]]],

@@ -119,6 +119,20 @@ def test_a_refused_recipe_starts_nothing(processes: ProcessSupervisor) -> None:
         Launcher().bringup()
 
 
+@pytest.mark.parametrize("multiprocessing", [True, False], ids=["multiprocess", "threaded"])
+def test_a_respawn_of_a_component_not_added_is_refused_before_anything_starts(multiprocessing: bool) -> None:
+    """`actions.respawn(component="navigatr")` (a typo): start() refuses it naming the event and the name,
+    and nothing is started (a lifecycle built-in on another node of the graph stays allowed)."""
+    trigger = Topic(name="/typo/trigger", msg_type="std_msgs/msg/Int32")
+    launcher = Launcher()
+    launcher.add_pkg(components=[BaseComponent("navigator")], multiprocessing=multiprocessing, events_actions={
+        Event(trigger.msg.data == 5, name="typo"): actions.respawn(component="navigatr"),
+        Event(trigger.msg.data == 6, name="elsewhere"): actions.stop(component="nav2_controller")})
+    with pytest.raises(InvalidRecipe, match=r"^event 'typo': action 'respawn' names component 'navigatr'"):
+        launcher.start()
+    assert launcher.process("navigator") is None and not launcher.components[0]._node_started
+
+
 def test_sigint_to_a_launcher_process_exits_0_and_leaves_no_process(processes: ProcessSupervisor,
                                                                     probe: Node) -> None:
     """A recipe script (one class defined in it, loaded by path): both ACTIVE; SIGINT -> exit 0, nothing left."""
