@@ -378,14 +378,18 @@ def request_publisher(context: ActionContext, topic_name: str) -> Any:
     return context.resources[key]
 
 
-def request_launcher(context: ActionContext, topic_name: str, text: str) -> bool:
+def request_launcher(context: ActionContext, topic_name: str, text: str, wait: float = 0.0) -> bool:
     """Publish `text` to the Launcher on `topic_name` (`RESPAWN_TOPIC`, `SHUTDOWN_TOPIC`); True once sent
-    to a listener, InvalidState when nothing listens there."""
+    to a listener, InvalidState when nothing listens there after `wait` seconds (discovery may still be
+    matching the Launcher's subscription just after bring-up)."""
     from std_msgs.msg import String
 
     if context.node is None:
         raise InvalidAction(f"a request on '{topic_name}' needs a node in the action context")
     publisher = request_publisher(context, topic_name)
+    deadline = time.monotonic() + wait
+    while publisher.get_subscription_count() == 0 and time.monotonic() < deadline:
+        time.sleep(0.01)  # the graph has no wait for a subscriber; a short poll with a deadline
     if publisher.get_subscription_count() == 0:
         raise InvalidState(f"nothing listens on '{publisher.topic_name}': a process-level action needs the "
                            "recipe started by a Launcher")
@@ -402,7 +406,7 @@ def _prepare_request(topic_name: str) -> Callable[..., None]:
 
 
 def _respawn(context: ActionContext, *, component: Any) -> bool:
-    return request_launcher(context, RESPAWN_TOPIC, _component_name(component))
+    return request_launcher(context, RESPAWN_TOPIC, _component_name(component), wait=context.timeout / 2)
 
 
 def respawn(*, component: Any) -> Action:
@@ -412,7 +416,7 @@ def respawn(*, component: Any) -> Action:
 
 
 def _shutdown_all(context: ActionContext, *, reason: str) -> bool:
-    return request_launcher(context, SHUTDOWN_TOPIC, reason)
+    return request_launcher(context, SHUTDOWN_TOPIC, reason, wait=context.timeout / 2)
 
 
 def shutdown_all(*, reason: str = "a shutdown_all action") -> Action:

@@ -25,11 +25,12 @@ from ros_sugar.core import Action, Event
 from ros_sugar.core.base_component import BaseComponent
 from ros_sugar.core.config import Backoff, BaseComponentConfig
 from ros_sugar.io import Topic
-from ros_sugar.testing import Spinning, call_service, wait_for
+from ros_sugar.testing import Recorder, Spinning, call_service, wait_for
 from ros_sugar_monitor import Launcher
 from ros_sugar_monitor.processes import ProcessSupervisor, group_members
 from ros_sugar_monitor.recipe_params import InvalidRecipe
 from ros_sugar_monitor.testing import group_alive, interrupt_and_expect_a_clean_exit
+from ros_sugar_msgs.msg import EventTrace
 
 _HERE = Path(__file__).resolve().parent
 FAST = Backoff(initial=0.2, factor=2.0, max_delay=1.0)
@@ -204,6 +205,7 @@ def test_process_level_actions_stay_in_their_launchers_namespace(ros_context: Co
     b, worker_b = _namespaced_recipe("robot_b")
     node = Node("ns_probe", context=ros_context)
     trigger_a = node.create_publisher(Int32, "/ns_test/robot_a/trigger", 10)
+    traces = Recorder(node, EventTrace, "/sugar/events")
     try:
         with Spinning(ros_context, node):
             a.start()
@@ -211,6 +213,9 @@ def test_process_level_actions_stay_in_their_launchers_namespace(ros_context: Co
             wait_for(lambda: trigger_a.get_subscription_count() > 0, 20.0, what="robot_a's monitor")
             assert worker_a.activations == worker_b.activations == 1
             trigger_a.publish(Int32(data=5))
+            trace = wait_for(lambda: [t for t in traces.snapshot() if t.event_name == "robot_a_respawn"], 20.0,
+                             what="robot_a's respawn traced")[0]
+            assert trace.success, trace.outcome
             wait_for(lambda: worker_a.activations == 2, 20.0, what="robot_a's worker restarted")
             trigger_a.publish(Int32(data=9))
             assert a.wait(20.0) and a.shutdown_reason == "shutdown_all: 'robot_a is done'"
