@@ -20,6 +20,8 @@ from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import IO, Any
 
+from ros_sugar_monitor.processes import proc_table
+
 BENCH_DIR = Path(__file__).resolve().parent
 WAIT = 30.0  # seconds for anything that involves DDS discovery or a process start, on a loaded 2-core machine
 
@@ -128,16 +130,9 @@ def rss_kib(pid: int) -> int:
 def descendants(pid: int) -> list[int]:
     """Every live descendant of `pid` (any session), read from /proc."""
     parents: dict[int, list[int]] = {}
-    for entry in os.scandir("/proc"):
-        if entry.name.isdigit():
-            try:
-                with open(f"/proc/{entry.name}/stat") as f:
-                    stat = f.read()
-            except OSError:
-                continue
-            fields = stat[stat.rfind(")") + 2:].split()
-            if fields[0] not in ("Z", "X"):
-                parents.setdefault(int(fields[1]), []).append(int(entry.name))
+    for child, parent, _, state in proc_table():
+        if state not in ("Z", "X"):
+            parents.setdefault(parent, []).append(child)
     found, todo = [], [pid]
     while todo:
         for child in parents.get(todo.pop(), []):

@@ -68,9 +68,9 @@ def resolve_executable(package: str, executable: str) -> Path:
     return path
 
 
-def group_members(pgid: int) -> list[tuple[int, int, str]]:
-    """(pid, parent pid, state) of every process in process group `pgid`, zombies included (Linux /proc)."""
-    members = []
+def proc_table() -> list[tuple[int, int, int, str]]:
+    """(pid, parent pid, process group, state) of every process now, zombies included (Linux /proc)."""
+    table = []
     for entry in os.scandir("/proc"):
         if not entry.name.isdigit():
             continue
@@ -80,9 +80,13 @@ def group_members(pgid: int) -> list[tuple[int, int, str]]:
         except OSError:
             continue  # it ended meanwhile
         fields = stat[stat.rfind(")") + 2:].split()  # after "pid (comm) ": state ppid pgrp ...
-        if int(fields[2]) == pgid:
-            members.append((int(entry.name), int(fields[1]), fields[0]))
-    return members
+        table.append((int(entry.name), int(fields[1]), int(fields[2]), fields[0]))
+    return table
+
+
+def group_members(pgid: int) -> list[tuple[int, int, str]]:
+    """(pid, parent pid, state) of every process in process group `pgid`, zombies included (Linux /proc)."""
+    return [(pid, ppid, state) for pid, ppid, group, state in proc_table() if group == pgid]
 
 
 def _become_subreaper() -> bool:

@@ -7,13 +7,12 @@ the children inherit).
 
 from __future__ import annotations
 
-import os
 import signal
 from collections.abc import Iterator
 
 import pytest
 
-from .processes import ManagedProcess, ProcessSupervisor, group_members
+from .processes import ManagedProcess, ProcessSupervisor, group_members, proc_table
 
 __all__ = ["child_pids", "group_alive", "interrupt_and_expect_a_clean_exit", "processes"]
 
@@ -27,17 +26,7 @@ def processes() -> Iterator[ProcessSupervisor]:
 
 def child_pids(pid: int) -> list[int]:
     """The pids whose parent is `pid` now (read from /proc)."""
-    children = []
-    for entry in os.scandir("/proc"):
-        if entry.name.isdigit():
-            try:
-                with open(f"/proc/{entry.name}/stat") as f:
-                    stat = f.read()
-            except OSError:
-                continue
-            if int(stat[stat.rfind(")") + 2:].split()[1]) == pid:
-                children.append(int(entry.name))
-    return children
+    return [child for child, parent, _, _ in proc_table() if parent == pid]
 
 
 def group_alive(pgid: int) -> bool:
