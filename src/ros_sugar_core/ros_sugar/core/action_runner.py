@@ -1,8 +1,8 @@
 """`ActionRunner`: run actions on a bounded pool of worker threads, each with a deadline.
 
 Written once for every place that runs user code it cannot trust to return: a component's
-fallbacks and ``execute_method`` calls, its lifecycle service requests, and (next) the
-Monitor's dispatch. The rules:
+fallbacks and ``execute_method`` calls, its lifecycle service requests, and the Monitor's
+actions, restarts and generic-event checks. The rules:
 
 - **Bounded.** ``workers`` threads take jobs from a queue of at most ``queue_size``; a
   submission to a full queue is refused at once (`RunnerFull`), never blocks the caller.
