@@ -24,6 +24,16 @@ SHUTDOWN_TIMEOUT = 2.0  # seconds to wait for callbacks in progress once a signa
 _SHUTDOWN_POLL = 0.1  # seconds between checks that the context is still valid
 
 
+def _shut_down(context: Context) -> None:
+    """`context` shut down, whoever gets there first: rclpy's signal thread calls rcl_shutdown without the
+    lock ``try_shutdown`` takes, so ours can lose the race and hear "rcl_shutdown already called"."""
+    try:
+        try_shutdown(context=context)
+    except RuntimeError as exc:  # rclpy's RCLError
+        if "already called" not in str(exc):
+            raise
+
+
 def _wake_when_shut_down(context: Context, executor: SingleThreadedExecutor, parent: int | None) -> None:
     """Wake `executor` once `context` is shut down; shut it down when the supervising `parent` died.
 
@@ -37,7 +47,7 @@ def _wake_when_shut_down(context: Context, executor: SingleThreadedExecutor, par
     while context.ok():
         if parent is not None and os.getppid() != parent:
             print(f"{Path(sys.argv[0]).name}: parent process {parent} is gone: shutting down", file=sys.stderr)
-            context.try_shutdown()
+            _shut_down(context)
             break
         time.sleep(_SHUTDOWN_POLL)
     executor.wake()
@@ -81,5 +91,5 @@ def spin_node(make_node: Callable[[Context], Node], args: Sequence[str] | None =
         executor.shutdown(timeout_sec=SHUTDOWN_TIMEOUT)
         if node is not None:
             node.destroy_node()
-        try_shutdown(context=context)
+        _shut_down(context)
     return 0

@@ -286,3 +286,20 @@ def test_a_signal_during_a_transition_ends_the_process_with_0(ros_context: Conte
     node.destroy_node()
     assert code == 0 and took < SIGNAL_DEADLINE, output
     assert not group_alive(proc.pid) and "Traceback" not in output, output
+
+
+def test_losing_the_shutdown_race_to_rclpys_signal_thread_is_not_an_error() -> None:
+    """rclpy's signal thread can shut the context down between try_shutdown's check and its call: that
+    "already called" is swallowed (it printed a traceback at SIGINT, once in ~40 demo runs); others are not."""
+    from ros_sugar_monitor._spin import _shut_down
+
+    class Raced:
+        def __init__(self, text: str) -> None:
+            self.text = text
+
+        def try_shutdown(self) -> None:
+            raise RuntimeError(self.text)
+
+    _shut_down(Raced("failed to shutdown: rcl_shutdown already called on the given context"))  # type: ignore[arg-type]
+    with pytest.raises(RuntimeError, match="something else"):
+        _shut_down(Raced("something else"))  # type: ignore[arg-type]
