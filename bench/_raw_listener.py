@@ -12,8 +12,7 @@ import sys
 import time
 
 import rclpy
-from rclpy.executors import ExternalShutdownException
-from rclpy.utilities import try_shutdown
+from _raw_spin import spin
 from std_msgs.msg import Float64
 
 
@@ -32,14 +31,7 @@ def main() -> int:
             got.append((msg.data, now))
 
     node.create_subscription(Float64, topic, on_message, depth)
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        try_shutdown()
-    return 0
+    return spin(node)
 
 
 if __name__ == "__main__":

@@ -7,9 +7,8 @@ from __future__ import annotations
 import sys
 
 import rclpy
+from _raw_spin import spin
 from lifecycle_msgs.srv import ChangeState, GetState
-from rclpy.executors import ExternalShutdownException
-from rclpy.utilities import try_shutdown
 
 
 def main() -> int:
@@ -27,14 +26,7 @@ def main() -> int:
 
     node.create_service(GetState, f"{name}/get_state", get_state)
     node.create_service(ChangeState, f"{name}/change_state", change_state)
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        try_shutdown()
-    return 0
+    return spin(node)
 
 
 if __name__ == "__main__":

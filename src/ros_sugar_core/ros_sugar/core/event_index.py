@@ -10,6 +10,18 @@ from ..io.topic import Topic
 from .event import Event
 
 
+def add_topics(known: dict[str, Topic], event: Event) -> None:
+    """Add `event`'s topics to `known` (name -> Topic); InvalidCondition, adding nothing, when `event`
+    reads a topic as another type than an event before it."""
+    for name, topic in event.topics.items():
+        other = known.get(name)
+        if other is not None and other.msg_type is not topic.msg_type:
+            raise InvalidCondition(f"event '{event.name}' reads '{name}' as {topic.type_name}, "
+                                   f"but another event reads it as {other.type_name}")
+    for name, topic in event.topics.items():
+        known.setdefault(name, topic)
+
+
 class EventIndex:
     def __init__(self, events: Iterable[Event] = ()) -> None:
         self._by_topic: dict[str, tuple[Event, ...]] = {}
@@ -24,17 +36,9 @@ class EventIndex:
                                    "runs it, not the index of events evaluated on messages")
         if event.id in self._events:
             raise InvalidCondition(f"event '{event.name}' (id {event.id}) is already indexed")
-        topics = event.topics
-        for name, topic in topics.items():
-            known = self._topics.get(name)
-            if known is not None and known.msg_type is not topic.msg_type:
-                raise InvalidCondition(
-                    f"event '{event.name}' reads '{name}' as {topic.type_name}, "
-                    f"but another event reads it as {known.type_name}"
-                )
+        add_topics(self._topics, event)
         self._events[event.id] = event
-        for name, topic in topics.items():
-            self._topics.setdefault(name, topic)
+        for name in event.topics:
             self._by_topic[name] = (*self._by_topic.get(name, ()), event)
 
     def events_for(self, topic_name: str) -> tuple[Event, ...]:

@@ -36,6 +36,7 @@ from ..io.topic import Topic
 from .condition_builder import MsgConditionBuilder
 from .dispatch import Firing
 from .event import Event
+from .event_index import add_topics
 from .event_trigger import EventTrigger
 from .topic_cache import TopicCache
 
@@ -75,14 +76,9 @@ class EventPoller:
                                        "it); the poller runs events on a function (check_rate)")
             if event.id in self._slots:
                 raise InvalidCondition(f"event '{event.name}' (id {event.id}) is given twice")
-            topics = event.topics
-            for name, topic in topics.items():
-                known = self._topics.setdefault(name, topic)
-                if known.msg_type is not topic.msg_type:
-                    raise InvalidCondition(f"event '{event.name}' reads '{name}' as {topic.type_name}, but another "
-                                           f"event reads it as {known.type_name}")
+            add_topics(self._topics, event)
             assert event.check_rate is not None
-            self._slots[event.id] = _Slot(event, event.trigger(), event.check_rate, tuple(topics))
+            self._slots[event.id] = _Slot(event, event.trigger(), event.check_rate, tuple(event.topics))
         self._cache = TopicCache()
         self.checks = 0   # checks handed out
         self.skipped = 0  # checks not handed out: the previous one was still running
