@@ -16,6 +16,7 @@ up. If the writer falls behind by `QUEUE_SIZE` messages, further ones are droppe
 
 from __future__ import annotations
 
+import logging
 import os
 import queue
 import threading
@@ -31,6 +32,8 @@ __all__ = ["QUEUE_SIZE", "McapSink", "Recorder", "message_definition", "record_p
 
 QUEUE_SIZE = 100_000
 _SEPARATOR = "=" * 80
+
+_log = logging.getLogger(__name__)
 
 
 def record_path(value: Any, where: str) -> Path:
@@ -94,6 +97,8 @@ class McapSink:
             output = self._file
         self._writer = Writer(output, chunk_size=chunk_size, compression=CompressionType.ZSTD)
         self._writer.start(profile="ros2", library="sugar")
+        if self._file is not None:
+            self._file.flush()  # the magic and the header on disk at once: a killed writer leaves a file that says so
         self._schemas: dict[str, int] = {}
         self._channels: dict[str, int] = {}
         self._seq: dict[int, int] = {}
@@ -146,6 +151,7 @@ class Recorder:
         self._queue: queue.Queue[tuple[int, Any, float] | None] = queue.Queue(QUEUE_SIZE)
         self.written = 0
         self.dropped = 0
+        self.failed = 0  # messages the writer could not write (logged once each kind), the loop goes on
         self._closed = False
         self._thread = threading.Thread(target=self._write_loop, name="sugar-recorder", daemon=True)
         self._thread.start()
@@ -168,7 +174,13 @@ class Recorder:
                 return
             channel, msg, now = item
             log_time = self._offset_ns + round(now * 1e9)
-            self._sink.write(channel, serialize_message(msg), log_time, _stamp_ns(msg))
+            try:
+                self._sink.write(channel, serialize_message(msg), log_time, _stamp_ns(msg))
+            except Exception:  # a writer that died would leave close() waiting on a full queue
+                if not self.failed:
+                    _log.exception("recorder: a message could not be written to %s", self.path)
+                self.failed += 1
+                continue
             self.written += 1
 
     def close(self, timeout: float = 10.0) -> None:
@@ -176,6 +188,11 @@ class Recorder:
         if self._closed:
             return
         self._closed = True
-        self._queue.put(None)
-        self._thread.join(timeout)
+        deadline = time.monotonic() + timeout
+        try:
+            self._queue.put(None, timeout=timeout)
+        except queue.Full:
+            _log.error("recorder: the writer did not drain its queue in %g s: %s finished without the rest", timeout,
+                       self.path)
+        self._thread.join(max(0.0, deadline - time.monotonic()))
         self._sink.finish()

@@ -208,3 +208,22 @@ def test_a_polled_event_is_not_replayed(tmp_path: Path) -> None:
     result = replay([(Event(note, check_rate=1.0, name="polled"), [Action(note)]),
                      (Event(OTHER.msg.data > 0.0, name="any"), [Action(note)])], path)
     assert result.polled == ["polled"] and [e.event for e in result.timeline] == ["any"]
+
+
+def test_a_message_the_recorder_cannot_write_is_counted_and_the_rest_is_recorded(tmp_path: Path) -> None:
+    """One message that cannot be serialized (not of its topic's type) does not stop the writer: it is
+    counted, the messages after it are written, and close() finishes a file that replays."""
+    from ros_sugar.testing import wait_for
+    from ros_sugar_monitor.recording import Recorder
+
+    level = Topic(name="/rec/level", msg_type=Float32)
+    path = tmp_path / "run.mcap"
+    recorder = Recorder(path, {level.name: Float32})
+    recorder.message(level.name, object(), 1.0)  # not a message
+    for i in range(3):
+        recorder.message(level.name, Float32(data=float(i)), 2.0 + i)
+    wait_for(lambda: recorder.written == 3, 10.0, what="the three messages after the bad one written")
+    recorder.close()
+    assert recorder.failed == 1
+    result = replay([(Event(level.msg.data > 1.5, name="high"), [Action(print)])], path)
+    assert [e.event for e in result.timeline if isinstance(e, TimelineEntry)] == ["high"]
