@@ -234,3 +234,44 @@ def test_an_unanswered_pending_times_out_cancels_and_counts_no_hung_thread() -> 
     pending.resolve(True)
     assert job.status is Status.TIMEOUT
     runner.shutdown()
+
+
+class _Unprintable(Exception):
+    def __str__(self) -> str:
+        raise RuntimeError("no text")
+
+
+def _deep(levels: int) -> list[object]:
+    value: list[object] = []
+    for _ in range(levels):
+        value = [value]
+    return value
+
+
+@pytest.mark.parametrize(("fn", "fragment"), [
+    (lambda: _deep(5000), "[[[[...]]]]"),
+    (functools.partial(_deep, 5000), "[[[[...]]]]"),
+    (lambda: "x" * 100000, "..."),
+])
+def test_describe_bounds_any_value(fn: object, fragment: str) -> None:
+    """A value nested 5000 deep or 100 kB long is described in a bounded line (repr would raise or flood)."""
+    runner = ActionRunner("shown")
+    job = runner.submit(fn, label="v", timeout=5.0)  # type: ignore[arg-type]
+    assert job.wait(5.0)
+    text = job.describe()
+    assert fragment in text and len(text) < 500, text[:600]
+    runner.shutdown()
+
+
+def test_a_job_raising_an_unprintable_error_is_described_and_its_callbacks_run() -> None:
+    """An exception whose __str__ raises is still a RAISED outcome with a describable line."""
+    runner = ActionRunner("unprintable", workers=1)
+
+    def boom() -> None:
+        raise _Unprintable
+
+    job = runner.submit(boom, label="boom", timeout=5.0)
+    assert job.wait(5.0) and job.status is Status.RAISED
+    assert job.describe() == "'boom' raised _Unprintable: <_Unprintable that cannot be shown: RuntimeError>"
+    assert runner.submit(lambda: 7, label="after", timeout=5.0).wait(5.0)
+    runner.shutdown()

@@ -23,6 +23,11 @@ from ros_sugar_msgs.msg import ComponentStatus
 from ros_sugar_msgs.srv import ExecuteMethod
 
 
+class Unprintable(Exception):
+    def __str__(self) -> str:
+        raise RuntimeError("no text")
+
+
 class Worker(BaseComponent):
     """Records its calls; `gate` holds whatever is told to wait on it."""
 
@@ -58,6 +63,21 @@ class Worker(BaseComponent):
     def reload(self) -> bool:
         self.calls.append("reload")
         return True
+
+    @component_action
+    def unanswerable(self, kind: str) -> bool:
+        """Returns (or raises with) a value that is hard to put in an answer."""
+        self.calls.append(kind)
+        deep: list[Any] = []
+        for _ in range(5000):
+            deep = [deep]
+        cyclic: list[Any] = []
+        cyclic.append(cyclic)
+        if kind == "raise deep":
+            raise ValueError(deep)
+        if kind == "raise unprintable":
+            raise Unprintable
+        return {"deep": deep, "cyclic": cyclic, "nan": float("nan")}[kind]  # type: ignore[return-value]
 
     @component_action
     def answer(self, kind: str) -> bool:
@@ -118,6 +138,25 @@ def test_a_private_name_is_refused_even_when_decorated(worker: Any) -> None:
     assert response.success is False and "is not a @component_action" in response.error_msg
     assert comp.calls == []
     assert call("count").success
+
+
+@pytest.mark.parametrize(("kind", "fragment"), [
+    ("deep", "not JSON-serializable: it is nested deeper than 32 levels"),
+    ("cyclic", "not JSON-serializable: it is nested deeper than 32 levels"),
+    ("nan", "not JSON-serializable: Out of range float"),
+    ("raise deep", "raised ValueError: <ValueError that cannot be shown: RecursionError>"),
+    ("raise unprintable", "raised Unprintable: <Unprintable that cannot be shown: RuntimeError>"),
+])
+def test_a_result_that_cannot_be_answered_is_refused_and_the_node_lives(worker: Any, kind: str,
+                                                                         fragment: str) -> None:
+    """A method returning (or raising with) a value nested 5000 deep, cyclic or NaN: success=False with the
+    reason; the executor lives (a RecursionError there used to end the spin, and the process)."""
+    comp, call, _status, _probe = worker
+    response = call("unanswerable", json.dumps({"kind": kind}))
+    assert (response.success, response.response_json) == (False, ""), response
+    assert fragment in response.error_msg, response.error_msg
+    assert comp.calls == [kind]
+    assert call("count", '{"n": 1}').success and comp.calls == [kind, "count 1"]
 
 
 @pytest.mark.parametrize(("kind", "value"), [("none", None), ("true", True), ("dict", {"a": [1, 2]}),

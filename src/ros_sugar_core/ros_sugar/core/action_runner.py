@@ -34,6 +34,7 @@ import functools
 import heapq
 import itertools
 import logging
+import reprlib
 import threading
 import time
 from collections.abc import Callable
@@ -139,12 +140,12 @@ class Job:
     def describe(self) -> str:
         """``'navigator.stop' succeeded (True) in 0.002s`` and the like, for logs and responses."""
         if self.status is Status.RAISED:
-            return f"'{self.label}' raised {type(self.error).__name__}: {self.error}"
+            return f"'{self.label}' raised {type(self.error).__name__}: {shown(self.error, str)}"
         if self.status is Status.TIMEOUT:
             return f"'{self.label}' timed out after {self.timeout:g}s"
         if self.status is Status.CANCELLED:
             return f"'{self.label}' was cancelled before it started"
-        return f"'{self.label}' {self.status.value} ({self.value!r})"
+        return f"'{self.label}' {self.status.value} ({shown(self.value)})"
 
     def _finish(self, status: Status, value: Any = None, error: BaseException | None = None) -> bool:
         """Record the outcome once; False if the job already had one (a late answer)."""
@@ -166,6 +167,18 @@ class Job:
 
 
 _CALLBACK_LOCK = threading.Lock()
+_REPR = reprlib.Repr()  # (keyword arguments only from Python 3.12)
+_REPR.maxlevel, _REPR.maxlist, _REPR.maxtuple, _REPR.maxdict, _REPR.maxstring, _REPR.maxother = 4, 20, 20, 20, 200, 200
+
+
+def shown(value: Any, text: Callable[[Any], str] | None = None) -> str:
+    """`value` for a log line or an answer: bounded in depth and length, and never raising (a user's
+    value may be nested 5000 deep, or have a ``__str__`` that raises)."""
+    try:
+        out = _REPR.repr(value) if text is None else text(value)
+    except Exception as exc:  # RecursionError too
+        return f"<{type(value).__name__} that cannot be shown: {type(exc).__name__}>"
+    return out if len(out) <= 400 else out[:400] + "..."
 
 
 class ActionRunner:
@@ -275,7 +288,7 @@ class ActionRunner:
                 self._hung.discard(job)
             if not job._finish(status, value, error):
                 self._logger.warning(f"action '{job.label}' returned after its time-out "
-                                     f"({status.value}, {value!r}); result discarded")
+                                     f"({status.value}, {shown(value)}); result discarded")
             if replaced:
                 return
 
@@ -286,7 +299,7 @@ class ActionRunner:
         else:
             status = Status.FAILED if value is False else Status.SUCCEEDED
         if not job._finish(status, value, error):
-            self._logger.warning(f"action '{job.label}' answered after its time-out ({status.value}, {value!r}); "
+            self._logger.warning(f"action '{job.label}' answered after its time-out ({status.value}, {shown(value)}); "
                                  "result discarded")
 
     def _watch(self) -> None:

@@ -613,11 +613,19 @@ class BaseComponent(LifecycleNode):
             response.error_msg = job.describe()
             return response
         try:
-            response.response_json = json.dumps(to_json_value(job.value), allow_nan=False)
-        except (TypeError, ValueError) as exc:
+            response.response_json = _result_json(job.value)
+        except Exception as exc:  # RecursionError too: the answer goes out, the executor lives
             response.error_msg = f"'{request.name}' returned a result that is not JSON-serializable: {exc}"
             return response
         response.success = job.succeeded
         if not job.succeeded:
             response.error_msg = f"'{request.name}' returned False"
         return response
+
+
+def _result_json(value: Any) -> str:
+    """An execute_method result as JSON; ValueError if it is nested deeper than MAX_DEPTH (a cyclic value is
+    infinitely deep), has NaN or infinities, or is not JSON-friendly."""
+    if nesting_depth(value) > MAX_DEPTH:
+        raise ValueError(f"it is nested deeper than {MAX_DEPTH} levels")
+    return json.dumps(to_json_value(value), allow_nan=False)
