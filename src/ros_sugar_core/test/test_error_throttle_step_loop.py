@@ -87,3 +87,14 @@ def test_a_hung_step_is_measured_and_a_restart_does_not_start_a_second_thread() 
     wait_for(lambda: len(threads) >= 5, 5.0, what="steps after the release")
     loop.stop()
     assert set(threads) == {threads[0]}
+
+
+def test_a_closed_step_loop_does_not_start_again() -> None:
+    """close() is for good: a start() after it (a transition outliving its node's destroy) runs no step."""
+    loop = StepLoop(lambda: None, rate=200.0, name="closed")
+    loop.start()
+    wait_for(lambda: loop.steps >= 2, 5.0, what="steps before close")
+    loop.close()
+    wait_for(lambda: loop._thread is None, 5.0, what="the step thread to end")
+    loop.start()
+    assert not loop.running and loop._thread is None

@@ -113,3 +113,11 @@ class FailsActivationOnceRespawned(BaseComponent):
         with open(marker, "w", encoding="utf-8") as f:
             f.write(str(os.getpid()))
         return super().on_activate(state)
+
+
+class HangingConfigure(BaseComponent):
+    """on_configure never returns."""
+
+    def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
+        _FOREVER.wait()
+        return super().on_configure(state)

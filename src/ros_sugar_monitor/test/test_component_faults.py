@@ -266,14 +266,19 @@ def test_bad_parameters_in_a_params_file_are_refused_with_one_line(processes: Pr
     assert code == 1 and fragment in output and "Traceback" not in output, output
 
 
-@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+@pytest.mark.parametrize(("sig", "cls", "config"), [
+    (signal.SIGINT, "SlowConfigure", {}),
+    (signal.SIGTERM, "SlowConfigure", {}),
+    (signal.SIGTERM, "HangingConfigure", {"action_timeout": 60.0}),
+], ids=["SIGINT", "SIGTERM", "SIGTERM-hung-for-ever"])
 def test_a_signal_during_a_transition_ends_the_process_with_0(ros_context: Context, processes: ProcessSupervisor,
-                                                              sig: signal.Signals) -> None:
-    """SIGINT/SIGTERM while a configure callback is still running (1.5 s): exit 0 in time, nothing left in
-    the process group."""
+                                                              sig: signal.Signals, cls: str,
+                                                              config: dict[str, float]) -> None:
+    """SIGINT/SIGTERM while a configure callback is still running (1.5 s, or for ever with a 60 s
+    action_timeout): exit 0 in time, nothing left in the process group."""
     from ros_sugar_monitor.testing import group_alive
 
-    proc = _start(processes, "midcfg", "SlowConfigure")
+    proc = _start(processes, "midcfg", cls, **config)
     node = Node("manager", context=ros_context)
     with Spinning(ros_context, node):
         client = node.create_client(ChangeState, "/midcfg/change_state")

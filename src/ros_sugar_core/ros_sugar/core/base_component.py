@@ -67,6 +67,7 @@ from .status import HealthStatus, StatusSnapshot
 from .step_loop import StepLoop
 from .topic_cache import TopicCache
 
+DESTROY_WAIT = 1.0  # seconds destroy_node waits for a transition in progress (a hung one is left behind)
 MAX_KWARGS_JSON = 65536  # bytes of an execute_method request's kwargs_json
 LIFECYCLE_VERBS = ("start", "stop", "restart", "shutdown")
 _TRANSITION_CALLBACKS = ("configure", "cleanup", "shutdown", "activate", "deactivate", "error")
@@ -209,12 +210,14 @@ class BaseComponent(LifecycleNode):
 
     def destroy_node(self) -> None:
         if self._node_started:
-            # a transition in progress finishes first (one that hangs is not waited for long)
-            locked = self._transition_lock.acquire(timeout=self.config.action_timeout)
+            # a transition in progress finishes first; one that hangs is waited for DESTROY_WAIT at most, so
+            # that a signal ends the process in time whatever action_timeout is (the loop is closed, so a
+            # transition that outlives the node does not start steps on it)
+            locked = self._transition_lock.acquire(timeout=min(self.config.action_timeout, DESTROY_WAIT))
             try:
                 with self._publish_lock:
                     self._alive = False
-                self._loop.stop()
+                self._loop.close()
                 for runner in self._runners():
                     runner.shutdown()
             finally:

@@ -6,7 +6,7 @@ answering while it runs. `overrun(now)` tells a watchdog how long the step in pr
 been running. `stop()` does not wait for a step in progress. There is at most one step
 thread: a `start()` while a stopped loop's step is still stuck does not start another (a
 restart cannot unstick a step, and must not leak a thread per try); the loop goes on on that
-thread once the step returns. The thread is a daemon, so a hung step never blocks exit.
+thread once the step returns. `close()` stops it for good. The thread is a daemon, so a hung step never blocks exit.
 """
 
 from __future__ import annotations
@@ -27,6 +27,7 @@ class StepLoop:
         self._clock = clock
         self._lock = threading.Lock()
         self._running = False
+        self._closed = False  # close(): start() is refused from then on
         self._thread: threading.Thread | None = None
         self._wake = threading.Event()
         self._step_started: float | None = None  # of the step in progress
@@ -38,7 +39,7 @@ class StepLoop:
 
     def start(self) -> None:
         with self._lock:
-            if self._running:
+            if self._running or self._closed:
                 return
             self._running = True
             self._wake.clear()
@@ -50,6 +51,12 @@ class StepLoop:
         with self._lock:
             self._running = False
             self._wake.set()
+
+    def close(self) -> None:
+        """Stop for good: a later `start()` (a transition that outlived its node's destroy) does nothing."""
+        with self._lock:
+            self._closed = True
+        self.stop()
 
     def overrun(self, now: float) -> float:
         """Seconds the step in progress has been running (0.0 when none is), stopped or not."""
