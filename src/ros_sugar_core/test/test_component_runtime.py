@@ -17,6 +17,7 @@ from rclpy.node import Node
 from ros_sugar import actions
 from ros_sugar.core import Action, Backoff, BaseComponentConfig, ComponentFallbacks, Fallback, StatusLevel
 from ros_sugar.core.base_component import BaseComponent
+from ros_sugar.io import Topic
 from ros_sugar.testing import Recorder, Spinning, call_service, wait_for
 from ros_sugar.utils import component_action
 from ros_sugar_msgs.msg import ComponentStatus
@@ -348,6 +349,40 @@ def test_a_raising_transition_callback_gives_its_reason(ros_context: Context, ca
     err = capfd.readouterr().err
     assert "component 'uncalibrated': transition 'configure' from unconfigured: on_configure raised " \
            "ValueError: calibration file missing" in err
+
+
+class FailsLate(Worker):
+    """Its activation raises after the base class started the loop; its inputs and outputs were made."""
+
+    steps = 0
+
+    def _execution_step(self) -> None:
+        self.steps += 1
+
+    def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        super().on_activate(state)
+        if "fixed" not in self.calls:
+            raise ValueError("motor did not answer")
+        return TransitionCallbackReturn.SUCCESS
+
+
+def test_a_failed_transition_leaves_the_component_unconfigured_with_no_step_running(ros_context: Context) -> None:
+    """An on_activate raising after the loop started: UNCONFIGURED as after a cleanup (no step runs, inputs
+    and outputs released), and a later start() configures it afresh (one subscription per input)."""
+    io = {"inputs": [Topic(name="/scan", msg_type="std_msgs/msg/Float32")],
+          "outputs": [Topic(name="/cmd", msg_type="std_msgs/msg/Float32")]}
+    comp = FailsLate("failslate", config=FAST, **io)
+    with running(ros_context, comp) as status:
+        assert comp.start() is False and comp.lifecycle_state == "unconfigured"
+        assert comp.last_transition_error == "on_activate raised ValueError: motor did not answer"
+        steps = comp.steps
+        heartbeats_pass(status, 5)
+        assert comp.steps <= steps + 1 and not comp._loop.running
+        assert comp._input_subscriptions == [] and comp.publishers_dict == {}
+        comp.calls.append("fixed")
+        assert comp.start() and comp.lifecycle_state == "active"
+        assert len(comp._input_subscriptions) == 1 and list(comp.publishers_dict) == ["/cmd"]
+        wait_for(lambda: comp.steps > steps + 1, 10.0, what="steps once active")
 
 
 # --- 6: a step that raises at 50 Hz ------------------------------------------------------------------

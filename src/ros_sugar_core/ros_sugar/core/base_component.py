@@ -366,14 +366,25 @@ class BaseComponent(LifecycleNode):
         return TransitionCallbackReturn.SUCCESS
 
     def on_cleanup(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self._release_io()
+        self._cancel_recovery()
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_error(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """A transition callback raised or returned ERROR: the node goes back to UNCONFIGURED, left as a
+        cleanup leaves it (no step runs, no recovery, inputs and outputs released), so a start() begins afresh."""
+        self._loop.stop()
+        self._release_io()
+        self._cancel_recovery()
+        return TransitionCallbackReturn.SUCCESS
+
+    def _release_io(self) -> None:
         for sub in self._input_subscriptions:
             self.destroy_subscription(sub)
         self._input_subscriptions.clear()
         for pub in self.publishers_dict.values():
             self.destroy_publisher(pub)
         self.publishers_dict.clear()
-        self._cancel_recovery()
-        return TransitionCallbackReturn.SUCCESS
 
     def on_shutdown(self, state: LifecycleState) -> TransitionCallbackReturn:
         self._loop.stop()
