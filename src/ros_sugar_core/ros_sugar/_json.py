@@ -11,6 +11,7 @@ import math
 from collections.abc import Collection
 from typing import Any
 
+from ._shown import shown
 from .errors import SerializationError
 from .limits import MAX_JSON_CHARS
 
@@ -100,7 +101,7 @@ def mapping(value: Any, where: str) -> dict[str, Any]:
     not_str = [k for k in value if not isinstance(k, str)]
     if not_str:
         key = not_str[0]
-        raise SerializationError(f"{where}: key {key!r:.60} ({type(key).__name__}) is not a string; "
+        raise SerializationError(f"{where}: key {shown(key)} ({type(key).__name__}) is not a string; "
                                  "JSON object keys are strings")
     return value
 

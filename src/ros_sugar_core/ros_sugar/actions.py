@@ -24,6 +24,7 @@ from collections.abc import Callable, Mapping
 from types import MappingProxyType
 from typing import Any
 
+from ._shown import shown
 from .core.action import Action, ActionContext, Builtin
 from .core.condition_builder import MsgConditionBuilder
 from .errors import InvalidAction, InvalidState, ServiceTimeout, UnknownServiceType
@@ -40,10 +41,10 @@ from .limits import INT64_MAX, INT64_MIN
 def _component_name(component: Any) -> str:
     name = component if isinstance(component, str) else getattr(component, "component_name", None)
     if not isinstance(name, str):
-        raise InvalidAction(f"expected a component (or its name), got {component!r}")
+        raise InvalidAction(f"expected a component (or its name), got {shown(component)}")
     problem = node_name_error(name)
     if problem is not None:
-        raise InvalidAction(f"component name {name!r:.60} is not a ROS node name: {problem}")
+        raise InvalidAction(f"component name {shown(name)} is not a ROS node name: {problem}")
     return name
 
 
@@ -63,7 +64,7 @@ def _srv_type(srv_type: Any, where: str) -> tuple[str, Any]:
     elif isinstance(srv_type, str):
         name = srv_type
     else:
-        raise InvalidAction(f"{where}: srv_type must be a service class or 'pkg/srv/Type', got {srv_type!r}")
+        raise InvalidAction(f"{where}: srv_type must be a service class or 'pkg/srv/Type', got {shown(srv_type)}")
     try:
         return name, import_srv_type(name)
     except UnknownServiceType as exc:
@@ -117,12 +118,12 @@ def _log(context: ActionContext, *, msg: str, logger_name: str | None = None) ->
 def log(*, msg: str, logger_name: str | None = None) -> Action:
     """Log `msg` at INFO (on `logger_name`, or the running node's logger)."""
     if not isinstance(msg, str):
-        raise InvalidAction(f"log: msg must be a str, got {msg!r}")
+        raise InvalidAction(f"log: msg must be a str, got {shown(msg)}")
     problem = text_error(msg)
     if problem is not None:
         raise InvalidAction(f"log: msg cannot be logged: {problem}")
     if logger_name is not None and (not isinstance(logger_name, str) or not logger_name):
-        raise InvalidAction(f"log: logger_name must be a non-empty str or None, got {logger_name!r}")
+        raise InvalidAction(f"log: logger_name must be a non-empty str or None, got {shown(logger_name)}")
     return Action.builtin_action(BUILTINS["log"], msg=msg, logger_name=logger_name)
 
 
@@ -150,7 +151,7 @@ def _publish(context: ActionContext, *, topic: Topic, msg: Any) -> bool:
 def publish_message(*, topic: Topic, msg: Any) -> Action:
     """Publish `msg` on `topic` (its publisher is created when the action is prepared)."""
     if not isinstance(topic, Topic):
-        raise InvalidAction(f"publish_message: topic must be a Topic, got {topic!r}")
+        raise InvalidAction(f"publish_message: topic must be a Topic, got {shown(topic)}")
     if not isinstance(msg, topic.msg_type):
         raise InvalidAction(f"publish_message on '{topic.name}': msg must be a {topic.type_name}, "
                             f"got {type(msg).__name__}")
@@ -250,7 +251,7 @@ def _update_parameter(context: ActionContext, *, component: Any, param_name: str
     results = call_service(context, SetParameters, f"/{name}/set_parameters", request).results
     if not results or not results[0].successful:
         reason = results[0].reason if results else "no result"
-        context.logger.error(f"update_parameter: '{name}' refused '{param_name}'={new_value!r}: {reason}")
+        context.logger.error(f"update_parameter: '{name}' refused '{param_name}'={shown(new_value)}: {reason}")
         return False
     return True
 
@@ -266,7 +267,7 @@ def parameter_value_error(value: Any) -> str | None:
         field = value.field_type
         element = field.element if field.kind is Kind.SEQUENCE else field
         if element is None or element.kind not in _PARAMETER_KINDS:
-            return f"field {value!r} is no parameter type"
+            return f"field {shown(value)} is no parameter type"
         return None
     if not isinstance(value, (list, tuple)):
         return _parameter_scalar_error(value)
@@ -297,10 +298,10 @@ def update_parameter(*, component: Any, param_name: str, new_value: Any) -> Acti
     """Set ROS parameter `param_name` of `component` to `new_value` (see `parameter_value_error`)."""
     _component_name(component)
     if not isinstance(param_name, str) or not param_name:
-        raise InvalidAction(f"update_parameter: param_name must be a non-empty str, got {param_name!r}")
+        raise InvalidAction(f"update_parameter: param_name must be a non-empty str, got {shown(param_name)}")
     problem = parameter_value_error(new_value)
     if problem is not None:
-        raise InvalidAction(f"update_parameter '{param_name}': new_value {new_value!r:.60} is not a value a "
+        raise InvalidAction(f"update_parameter '{param_name}': new_value {shown(new_value)} is not a value a "
                             f"ROS parameter can hold: {problem}")
     return Action.builtin_action(BUILTINS["update_parameter"], component=component, param_name=param_name,
                                  new_value=new_value)
@@ -323,7 +324,7 @@ def send_srv_request(*, srv_name: str, srv_type: Any, srv_request_msg: Any = Non
     """Call service `srv_name` of `srv_type` with `srv_request_msg` (a Request or a dict of its fields)."""
     problem = topic_name_error(srv_name)
     if problem is not None:
-        raise InvalidAction(f"send_srv_request: srv_name must be a ROS service name, got {srv_name!r:.60}: {problem}")
+        raise InvalidAction(f"send_srv_request: srv_name must be a ROS service name, got {shown(srv_name)}: {problem}")
     where = f"send_srv_request '{srv_name}'"
     type_name, cls = _srv_type(srv_type, where)
     if srv_request_msg is None:
@@ -422,7 +423,7 @@ def _shutdown_all(context: ActionContext, *, reason: str) -> bool:
 def shutdown_all(*, reason: str = "a shutdown_all action") -> Action:
     """Ask the Launcher to shut everything down, as on SIGINT: `bringup()` returns, `Launcher.wait()` too."""
     if not isinstance(reason, str):
-        raise InvalidAction(f"shutdown_all: reason must be a str, got {reason!r}")
+        raise InvalidAction(f"shutdown_all: reason must be a str, got {shown(reason)}")
     problem = text_error(reason)
     if problem is not None:
         raise InvalidAction(f"shutdown_all: reason cannot be sent: {problem}")

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from ._shown import shown
+
 
 class SugarError(Exception):
     """Base of every error Sugar raises on purpose."""
@@ -75,7 +77,7 @@ class InvalidFieldValue(SugarError, ValueError):
     """A value that a message field cannot hold; `expected` says what it can."""
 
     def __init__(self, value: object, expected: str) -> None:
-        super().__init__(f"{value!r} ({type(value).__name__}) is not {expected}")
+        super().__init__(f"{shown(value)} ({type(value).__name__}) is not {expected}")
         self.value = value
         self.expected = expected
 

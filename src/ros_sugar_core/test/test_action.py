@@ -280,6 +280,14 @@ def test_builtins_validate_their_arguments_when_built() -> None:
         actions.send_srv_request(srv_name="/s\n", srv_type="std_srvs/srv/Trigger")
     with pytest.raises(InvalidAction, match="log: msg must be a str"):
         actions.log(msg=3)  # type: ignore[arg-type]
+    deep: list[Any] = []
+    for _ in range(5000):
+        deep = [deep]
+    # values repr() cannot show (it raises RecursionError, or ValueError past 4300 digits) are named too
+    with pytest.raises(InvalidAction, match=r"log: msg must be a str, got \[\[\[\[\[\.\.\.\]\]\]\]\]"):
+        actions.log(msg=deep)  # type: ignore[arg-type]
+    with pytest.raises(InvalidAction, match="new_value <int of 5001 digits> is not a value a ROS parameter"):
+        actions.update_parameter(component="nav", param_name="x", new_value=10**5000)
 
 
 def test_action_refuses_non_callables() -> None:

@@ -45,6 +45,8 @@ def test_integer_references_must_lie_in_the_fields_idl_range(type_name: str, low
     (lambda: f32.msg.data < 1e39, "is not within the range of a float32"),
     (lambda: f32.msg.data < 10**400, "is not within the range of a float64"),
     (lambda: f64.msg.data < 10**400, "is not within the range of a float64"),
+    (lambda: f64.msg.data < -(10**5000), "reference <int of 5001 digits> (int) is not within the range"),
+    (lambda: i32.msg.data.is_in([1, 10**5000]), "reference <int of 5001 digits> (int) is not within the range"),
     (lambda: scan.msg.ranges.contains(3.5e38), "within the range of a float32"),
     (lambda: scan.msg.ranges == [1.0, math.nan], "NaN"),
     (lambda: text.msg.data == "\ud800", "is a lone surrogate: not UTF-8 text"),  # a received str never is
@@ -74,6 +76,8 @@ def test_index_beyond_int64_is_refused_in_python_and_in_json() -> None:
     """scan.msg.ranges[2**63] can never be valid: InvalidIndex naming the step, also from JSON."""
     with pytest.raises(InvalidIndex, match=r"index \[9223372036854775808\] is beyond int64"):
         scan.msg.ranges[2**63]
+    with pytest.raises(InvalidIndex, match=r"index \[<int of 5001 digits>\] is beyond int64"):
+        scan.msg.ranges[10**5000]  # (str() of it raises ValueError past 4300 digits)
     data = json.loads((scan.msg.ranges[0] < 1.0).to_json())
     data["tree"]["path"] = ["ranges", 2**64]
     with pytest.raises(SerializationError, match=r"condition.tree: .*beyond int64"):

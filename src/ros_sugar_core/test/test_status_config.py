@@ -58,6 +58,7 @@ def test_source_names_must_be_strings() -> None:
     ({"fallback_backoff": 3}, "fallback_backoff must be a Backoff"),
     ({"fallback_backoff": {"initial": 1, "speed": 2}}, "fallback_backoff"),
     ({"loop_rate": 10**400}, "loop_rate must be a finite number > 0 and <= 9223372036, got 1000000000"),
+    ({"loop_rate": 10**5000}, "loop_rate must be a finite number > 0 and <= 9223372036, got <int of 5001 digits>"),
     ({"loop_rate": float("inf")}, "loop_rate must be a finite number"),
     ({"step_timeout": float("inf")}, "step_timeout must be a finite number"),
     ({"action_timeout": 1e13}, "action_timeout must be a finite number > 0 and <= 9223372036, got 10000000000000.0"),

@@ -66,9 +66,11 @@ def test_names_ros_takes_are_taken(name: str) -> None:
     assert Topic(name=name, msg_type=Float32).name == name
 
 
-@pytest.mark.parametrize("timeout", [0, -1.0, float("nan"), "1", True, float("inf"), 10**400])
+@pytest.mark.parametrize("timeout", [0, -1.0, float("nan"), "1", True, float("inf"), 10**400,
+                                     pytest.param(10**5000, id="5001_digits")])
 def test_invalid_data_timeout_is_refused(timeout: object) -> None:
-    """data_timeout must be a finite positive number of seconds (or None): no inf, no int beyond float."""
+    """data_timeout must be a finite positive number of seconds (or None): no inf, no int beyond float (one of
+    5001 digits, which repr() cannot show, too)."""
     with pytest.raises(InvalidTopic, match="data_timeout"):
         Topic(name="/b", msg_type=Float32, data_timeout=timeout)  # type: ignore[arg-type]
 

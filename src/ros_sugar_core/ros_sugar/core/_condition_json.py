@@ -10,6 +10,7 @@ from __future__ import annotations
 from typing import Any
 
 from .. import _json as J
+from .._shown import shown
 from ..errors import SerializationError, SugarError
 from ..io.topic import Topic
 from ..limits import MAX_DEPTH
@@ -48,7 +49,7 @@ def _tree_from_dict(node: Any, topics: dict[str, Topic], where: str, depth: int)
         logic_name = J.field(node, "logic", str, where)
         logic = _LOGICS.get(logic_name)
         if logic is None:
-            raise SerializationError(f"{where}.logic: unknown logic {logic_name!r}; expected {', '.join(_LOGICS)}")
+            raise SerializationError(f"{where}.logic: unknown logic {shown(logic_name)}; expected {', '.join(_LOGICS)}")
         subs = J.field(node, "conditions", list, where)
         children = tuple(_tree_from_dict(c, topics, f"{where}.conditions[{i}]", depth + 1)
                          for i, c in enumerate(subs))
@@ -63,7 +64,7 @@ def _tree_from_dict(node: Any, topics: dict[str, Topic], where: str, depth: int)
     path = J.field(node, "path", list, where)
     for i, step in enumerate(path):
         if isinstance(step, bool) or not isinstance(step, (str, int)):
-            raise SerializationError(f"{where}.path[{i}]: expected a field name or an int, got {step!r}")
+            raise SerializationError(f"{where}.path[{i}]: expected a field name or an int, got {shown(step)}")
     op = J.field(node, "op", str, where)
     try:
         return Condition.leaf(topics[topic_name], tuple(path), op, node.get("ref"))
@@ -75,5 +76,5 @@ def from_dict(data: Any, where: str = "condition") -> Condition:
     data = J.record(data, where, (*J.HEADER, "topics", "tree"))
     J.schema(data, SCHEMA, VERSION, where)
     raw_topics = J.mapping(J.field(data, "topics", dict, where), f"{where}.topics")
-    topics = {name: Topic.from_dict(t, f"{where}.topics[{name!r}]", name=name) for name, t in raw_topics.items()}
+    topics = {name: Topic.from_dict(t, f"{where}.topics[{shown(name)}]", name=name) for name, t in raw_topics.items()}
     return _tree_from_dict(J.field(data, "tree", dict, where), topics, f"{where}.tree", 1)

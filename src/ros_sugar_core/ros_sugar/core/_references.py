@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from typing import Any
 
+from .._shown import shown
 from ..errors import InvalidCondition, InvalidFieldValue, InvalidReference
 from ..io.fields import FieldType, Kind, field_names
 from ..io.values import scalar_value, text_error, to_float32
@@ -19,7 +20,7 @@ _COLLECTIONS = (list, tuple, set, frozenset)
 
 def _wrong(where: str, field: FieldType, value: Any, expected: str) -> InvalidReference:
     return InvalidReference(
-        f"{where}: field is {field.ros_name}; reference {value!r} ({type(value).__name__}) is not {expected}"
+        f"{where}: field is {field.ros_name}; reference {shown(value)} ({type(value).__name__}) is not {expected}"
     )
 
 
@@ -65,7 +66,7 @@ def normalize_ref(op: Operator, field: FieldType, ref: Any, where: str) -> Any:
     shape = op.ref
     if shape is RefShape.NONE:
         if ref is not None:
-            raise InvalidCondition(f"{where}: operator '{op.name}' takes no reference value, got {ref!r}")
+            raise InvalidCondition(f"{where}: operator '{op.name}' takes no reference value, got {shown(ref)}")
         return None
     if shape is RefShape.VALUE:
         return normalize_value(field, ref, where)

@@ -20,6 +20,7 @@ from typing import Any
 import attrs
 
 from .. import _json as J
+from .._shown import shown
 from ..errors import InvalidAction, InvalidType
 from ..io.fields import Kind, field_names
 from ..io.names import node_name_error
@@ -80,10 +81,10 @@ def allowlist(allowed_functions: Any) -> frozenset[str]:
     """The allowlist as a set of exact ``module:function`` names; anything else is an InvalidType."""
     if not isinstance(allowed_functions, (list, tuple, set, frozenset)):
         raise InvalidType(f"allowed_functions must be a list, tuple or set of 'module:function' names, "
-                          f"got {type(allowed_functions).__name__} {allowed_functions!r:.60}")
+                          f"got {type(allowed_functions).__name__} {shown(allowed_functions)}")
     for ref in allowed_functions:
         if not isinstance(ref, str) or not _FUNCTION_REF.fullmatch(ref):
-            raise InvalidType(f"allowed_functions: {ref!r:.60} is not a 'module:function' name")
+            raise InvalidType(f"allowed_functions: {shown(ref)} is not a 'module:function' name")
     return frozenset(allowed_functions)
 
 
@@ -110,18 +111,20 @@ class Action:
                  kwargs: dict[str, Any] | None = None) -> None:
         if not callable(method):
             raise InvalidAction(f"Action takes a callable (a component method, function or coroutine), "
-                                f"got {method!r}")
+                                f"got {shown(method)}")
         if not isinstance(args, (tuple, list)):  # Sugarcoat's Union[Tuple, List, Any]: one argument
             args = (args,)
         if kwargs is not None and not isinstance(kwargs, dict):
-            raise InvalidAction(f"action {method!r}: kwargs must be a dict, got {kwargs!r}")
+            raise InvalidAction(f"action {shown(method)}: kwargs must be a dict, got {shown(kwargs)}")
         not_str = [k for k in (kwargs or {}) if not isinstance(k, str)]
         if not_str:
-            raise InvalidAction(f"action {method!r}: kwargs keys are parameter names (str), got {not_str[0]!r:.60}")
+            raise InvalidAction(f"action {shown(method)}: kwargs keys are parameter names (str), "
+                                f"got {shown(not_str[0])}")
         for where, value in [*((f"args[{i}]", a) for i, a in enumerate(args)),
-                             *((f"kwargs[{k!r}]", v) for k, v in (kwargs or {}).items())]:
+                             *((f"kwargs[{shown(k)}]", v) for k, v in (kwargs or {}).items())]:
             if nesting_depth(value) > MAX_DEPTH:
-                raise InvalidAction(f"action {method!r}: argument {where} is nested deeper than {MAX_DEPTH} levels")
+                raise InvalidAction(f"action {shown(method)}: argument {where} is nested deeper than "
+                                    f"{MAX_DEPTH} levels")
         self.method: Callable[..., Any] | None = method
         self.args = tuple(args)
         self.kwargs: dict[str, Any] = dict(kwargs or {})
@@ -154,9 +157,10 @@ class Action:
         problem = node_name_error(component)
         if problem is not None:
             raise InvalidAction(f"a component method reference needs a component name (a ROS node name), "
-                                f"got {component!r:.60}: {problem}")
+                                f"got {shown(component)}: {problem}")
         if not isinstance(method, str) or not _IDENTIFIER.fullmatch(method):
-            raise InvalidAction(f"a component method reference needs a method name (an identifier), got {method!r:.60}")
+            raise InvalidAction(f"a component method reference needs a method name (an identifier), "
+                                f"got {shown(method)}")
         action = cls(_unbound, args, kwargs)
         action.method, action.kind, action.component, action.name = None, "component", component, method
         return action
@@ -227,7 +231,7 @@ class Action:
         msg = context.topics.get(value.topic.name)
         if msg is None:
             raise MissingActionArgument(
-                f"action '{self.label}': argument {value!r} has no data: no message on '{value.topic.name}' yet"
+                f"action '{self.label}': argument {shown(value)} has no data: no message on '{value.topic.name}' yet"
             )
         return value.read(msg)
 

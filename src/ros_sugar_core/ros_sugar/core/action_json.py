@@ -15,6 +15,7 @@ from collections.abc import Callable
 from typing import Any
 
 from .. import _json as J
+from .._shown import shown
 from ..actions import BUILTINS
 from ..errors import InvalidAction, SerializationError, SugarError
 from ..io.msg_json import from_json_value, to_json_value
@@ -49,7 +50,7 @@ def to_dict(action: Action) -> dict[str, Any]:
                                 "use a module-level function (referenced as module:function)")
         data["function"] = action.name  # the name it was imported under, if it was: it imports again
     data["args"] = [_encode(a, f"{where} args[{i}]") for i, a in enumerate(action.args)]
-    data["kwargs"] = {k: _encode(v, f"{where} kwargs[{k!r}]") for k, v in action.kwargs.items()}
+    data["kwargs"] = {k: _encode(v, f"{where} kwargs[{shown(k)}]") for k, v in action.kwargs.items()}
     return data
 
 
@@ -67,8 +68,8 @@ def _encode(value: Any, where: str) -> Any:
     if isinstance(value, (list, tuple)):
         return [_encode(v, f"{where}[{i}]") for i, v in enumerate(value)]
     if isinstance(value, dict) and all(isinstance(k, str) and not k.startswith("$") for k in value):
-        return {k: _encode(v, f"{where}[{k!r}]") for k, v in value.items()}
-    raise InvalidAction(f"{where}: {value!r} ({type(value).__name__}) cannot be written as JSON "
+        return {k: _encode(v, f"{where}[{shown(k)}]") for k, v in value.items()}
+    raise InvalidAction(f"{where}: {shown(value)} ({type(value).__name__}) cannot be written as JSON "
                         "(dict keys must be strings not starting with '$')")
 
 
@@ -79,7 +80,7 @@ def from_dict(data: Any, *, allowed_functions: Any = (), where: str = "action") 
     data = J.mapping(data, where)
     kind = J.field(data, "kind", str, where)
     if kind not in _KEYS:
-        raise SerializationError(f"{where}.kind: unknown kind {kind!r}; expected component, function or builtin")
+        raise SerializationError(f"{where}.kind: unknown kind {shown(kind)}; expected component, function or builtin")
     data = J.record(data, where, _KEYS[kind])
     J.schema(data, SCHEMA, VERSION, where)
     args = tuple(_decode(a, f"{where}.args[{i}]", 0) for i, a in enumerate(J.field(data, "args", list, where, [])))
@@ -93,7 +94,7 @@ def from_dict(data: Any, *, allowed_functions: Any = (), where: str = "action") 
             return _builtin(J.field(data, "name", str, where), args, kwargs, where)
         ref = J.field(data, "function", str, where)
         if ref not in allowed:
-            raise SerializationError(f"{where}.function: {ref!r} is not in the allowlist of functions "
+            raise SerializationError(f"{where}.function: {shown(ref)} is not in the allowlist of functions "
                                      "written at start-up")
         return Action.imported(ref, _import_function(ref, f"{where}.function"), args, kwargs)
     except SerializationError:
@@ -105,7 +106,7 @@ def from_dict(data: Any, *, allowed_functions: Any = (), where: str = "action") 
 def _builtin(name: str, args: tuple[Any, ...], kwargs: dict[str, Any], where: str) -> Action:
     builtin = BUILTINS.get(name)
     if builtin is None:
-        raise SerializationError(f"{where}.name: unknown built-in action {name!r}; built-ins are: "
+        raise SerializationError(f"{where}.name: unknown built-in action {shown(name)}; built-ins are: "
                                  f"{', '.join(sorted(BUILTINS))}")
     if args:
         raise SerializationError(f"{where}.args: built-in '{name}' takes keyword arguments only")
@@ -147,7 +148,7 @@ def _decode(value: Any, where: str, depth: int) -> Any:
         return J.field(J.record(value, where, ("$component",)), "$component", str, where)
     if form == "$msg":
         return from_json_value(value, where)
-    raise SerializationError(f"{where}: unknown reference {form!r}; expected $field, $topic, $component or $msg "
+    raise SerializationError(f"{where}: unknown reference {shown(form)}; expected $field, $topic, $component or $msg "
                              "(keys beginning with '$' are reserved)")
 
 
@@ -163,8 +164,8 @@ def _import_function(ref: str, where: str) -> Callable[..., Any]:
         for part in qualname.split("."):
             obj = getattr(obj, part)
     except (ImportError, AttributeError, ValueError) as exc:
-        raise SerializationError(f"{where}: cannot import {ref!r} ({exc})") from exc
+        raise SerializationError(f"{where}: cannot import {shown(ref)} ({exc})") from exc
     if not callable(obj):
-        raise SerializationError(f"{where}: {ref!r} is not callable")
+        raise SerializationError(f"{where}: {shown(ref)} is not callable")
     return obj  # type: ignore[no-any-return]
 

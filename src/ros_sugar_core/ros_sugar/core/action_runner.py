@@ -34,12 +34,12 @@ import functools
 import heapq
 import itertools
 import logging
-import reprlib
 import threading
 import time
 from collections.abc import Callable
 from typing import Any
 
+from .._shown import shown
 from ..errors import InvalidAction, InvalidConfig, SugarError
 
 _log = logging.getLogger(__name__)
@@ -167,18 +167,6 @@ class Job:
 
 
 _CALLBACK_LOCK = threading.Lock()
-_REPR = reprlib.Repr()  # (keyword arguments only from Python 3.12)
-_REPR.maxlevel, _REPR.maxlist, _REPR.maxtuple, _REPR.maxdict, _REPR.maxstring, _REPR.maxother = 4, 20, 20, 20, 200, 200
-
-
-def shown(value: Any, text: Callable[[Any], str] | None = None) -> str:
-    """`value` for a log line or an answer: bounded in depth and length, and never raising (a user's
-    value may be nested 5000 deep, or have a ``__str__`` that raises)."""
-    try:
-        out = _REPR.repr(value) if text is None else text(value)
-    except Exception as exc:  # RecursionError too
-        return f"<{type(value).__name__} that cannot be shown: {type(exc).__name__}>"
-    return out if len(out) <= 400 else out[:400] + "..."
 
 
 class ActionRunner:

@@ -15,6 +15,7 @@ from typing import Any
 import attrs
 
 from .. import _json as J
+from .._shown import shown
 from ..errors import InvalidCondition, InvalidType
 from ..io.fields import MISSING, FieldType, PathStep, child, field_label, safe_reader
 from ..io.topic import Topic
@@ -68,14 +69,14 @@ class Condition:
         if self.conditions:
             raise InvalidCondition("a leaf (no logic) has no sub-conditions; a composite is AND, OR or NOT")
         if not isinstance(self.topic, Topic):
-            raise InvalidCondition(f"a leaf condition reads a Topic, got {self.topic!r:.60}; build leaves with "
+            raise InvalidCondition(f"a leaf condition reads a Topic, got {shown(self.topic)}; build leaves with "
                                    "topic.msg.field < value")
         if not isinstance(self.path, (tuple, list)):
-            raise InvalidCondition(f"a leaf's path is a tuple of field names and indices, got {self.path!r:.60}")
+            raise InvalidCondition(f"a leaf's path is a tuple of field names and indices, got {shown(self.path)}")
         path = tuple(self.path)
         op = OPERATORS.get(self.operator) if isinstance(self.operator, str) else None
         if op is None:
-            raise InvalidCondition(f"unknown operator {self.operator!r:.60}; operators are: {', '.join(OPERATORS)}")
+            raise InvalidCondition(f"unknown operator {shown(self.operator)}; operators are: {', '.join(OPERATORS)}")
         where = f"'{field_label(self.topic.name, path)}'"
         field = resolve_path(self.topic, path)
         if op.name == "any" and path:
@@ -89,15 +90,15 @@ class Condition:
         if logic is ConditionLogicOp.NONE:
             raise InvalidCondition("ConditionLogicOp.NONE marks a leaf; a composite is AND, OR or NOT")
         if not isinstance(logic, ConditionLogicOp):
-            raise InvalidCondition(f"a composite condition is AND, OR or NOT, got {logic!r:.60}")
+            raise InvalidCondition(f"a composite condition is AND, OR or NOT, got {shown(logic)}")
         if self.topic is not None or self.path or self.operator is not None or self.ref is not None:
             raise InvalidCondition(f"a composite ({logic.name}) has conditions, not a topic, path, operator or ref")
         if not isinstance(self.conditions, (tuple, list)):
-            raise InvalidCondition(f"{logic.name} takes a tuple of conditions, got {self.conditions!r:.60}")
+            raise InvalidCondition(f"{logic.name} takes a tuple of conditions, got {shown(self.conditions)}")
         conditions = tuple(self.conditions)
         for c in conditions:
             if not isinstance(c, Condition):
-                raise InvalidType(f"cannot combine a Condition with {c!r:.60} ({type(c).__name__}) using {logic.name}")
+                raise InvalidType(f"cannot combine a Condition with {shown(c)} ({type(c).__name__}) using {logic.name}")
         if logic is ConditionLogicOp.NOT and len(conditions) != 1:
             raise InvalidCondition(f"NOT takes exactly one condition, got {len(conditions)}")
         if logic is not ConditionLogicOp.NOT and len(conditions) < 2:
@@ -119,7 +120,7 @@ class Condition:
     def compose(cls, logic: ConditionLogicOp, conditions: tuple[Condition, ...]) -> Condition:
         """AND, OR (two or more conditions) or NOT (exactly one)."""
         if not isinstance(logic, ConditionLogicOp) or logic is ConditionLogicOp.NONE:
-            raise InvalidCondition(f"a composite condition is AND, OR or NOT, got {logic!r}")
+            raise InvalidCondition(f"a composite condition is AND, OR or NOT, got {shown(logic)}")
         return cls(logic=logic, conditions=tuple(conditions))
 
     def _combine(self, logic: ConditionLogicOp, other: Any) -> Condition:

@@ -7,6 +7,7 @@ from typing import Any
 
 import attrs
 
+from .._shown import shown
 from ..errors import InvalidConfig
 from ..limits import finite_real
 
@@ -17,7 +18,7 @@ def _finite(name: str, value: Any, expected: str) -> float:
     """`value` as a finite float, or InvalidConfig saying what was `expected`."""
     number = finite_real(value)
     if number is None:
-        raise InvalidConfig(f"{name} must be {expected}, got {str(value)[:40]}")
+        raise InvalidConfig(f"{name} must be {expected}, got {shown(value)}")
     return number
 
 
@@ -25,13 +26,13 @@ def _positive(_inst: Any, attribute: attrs.Attribute[float], value: Any) -> None
     """A rate in Hz or a duration in seconds: finite, > 0, and a wait a thread can do."""
     expected = f"a finite number > 0 and <= {_MAX_SECONDS:.0f}"
     if not 0 < _finite(attribute.name, value, expected) <= _MAX_SECONDS:
-        raise InvalidConfig(f"{attribute.name} must be {expected}, got {value!r}")
+        raise InvalidConfig(f"{attribute.name} must be {expected}, got {shown(value)}")
 
 
 def _at_least_one(_inst: Any, attribute: attrs.Attribute[float], value: Any) -> None:
     """A growth factor: finite, >= 1."""
     if _finite(attribute.name, value, "a finite number >= 1") < 1:
-        raise InvalidConfig(f"{attribute.name} must be a finite number >= 1, got {value!r}")
+        raise InvalidConfig(f"{attribute.name} must be a finite number >= 1, got {shown(value)}")
 
 
 @attrs.frozen
@@ -61,7 +62,7 @@ def _to_backoff(value: Any) -> Backoff:
             return Backoff(**value)
         except TypeError as exc:
             raise InvalidConfig(f"fallback_backoff: {exc}") from exc
-    raise InvalidConfig(f"fallback_backoff must be a Backoff, got {value!r}")
+    raise InvalidConfig(f"fallback_backoff must be a Backoff, got {shown(value)}")
 
 
 @attrs.frozen
@@ -102,7 +103,7 @@ class BaseComponentConfig:
     @classmethod
     def from_dict(cls, data: Any) -> BaseComponentConfig:
         if not isinstance(data, dict) or not all(isinstance(k, str) for k in data):
-            raise InvalidConfig(f"component config must be an object with string keys, got {data!r}"[:200])
+            raise InvalidConfig(f"component config must be an object with string keys, got {shown(data)}"[:200])
         known = {a.name for a in attrs.fields(cls)}
         unknown = set(data) - known
         if unknown:

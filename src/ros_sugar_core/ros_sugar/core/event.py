@@ -18,6 +18,7 @@ from collections.abc import Callable, Collection, Mapping, Sequence
 from typing import Any
 
 from .. import _json as J
+from .._shown import shown
 from ..errors import InvalidEventOption, InvalidType, SerializationError, SugarError
 from ..io.topic import Topic
 from ..limits import finite_real
@@ -39,7 +40,7 @@ def on_any(topics: Topic | Sequence[Topic]) -> Condition:
     if isinstance(topics, Topic):
         return Condition.leaf(topics, (), "any")
     if not topics or not all(isinstance(t, Topic) for t in topics):
-        raise InvalidType(f"Event takes a Condition, a Topic or a non-empty list of Topics, got {topics!r}")
+        raise InvalidType(f"Event takes a Condition, a Topic or a non-empty list of Topics, got {shown(topics)}")
     names = [t.name for t in topics]
     if len(set(names)) != len(names):
         raise InvalidEventOption(f"Event over topics {names}: a topic is listed twice")
@@ -51,7 +52,7 @@ def _seconds(name: str, value: Any, event: str) -> float:
     seconds = finite_real(value)
     if seconds is None or seconds < 0:
         raise InvalidEventOption(f"event '{event}': {name} must be a number of seconds >= 0 (finite), "
-                                 f"got {value!r:.60}")
+                                 f"got {shown(value)}")
     return seconds
 
 
@@ -97,21 +98,21 @@ class Event:
             self.check, self.check_rate = _check(event_condition, check_rate, name)
         else:
             raise InvalidType(f"Event takes a Condition (e.g. topic.msg.data < 10), a Topic, a list of Topics, or a "
-                              f"function returning a bool (with check_rate=), got {event_condition!r:.80} "
+                              f"function returning a bool (with check_rate=), got {shown(event_condition)} "
                               f"({type(event_condition).__name__})")
         if name is not None and (not isinstance(name, str) or not name.strip()):
-            raise InvalidEventOption(f"event name must be a non-empty string, got {name!r}")
+            raise InvalidEventOption(f"event name must be a non-empty string, got {shown(name)}")
         self.name: str = name if name is not None else (
             str(self._condition) if self.check is None else self.check.label)
         for flag, value in (("on_change", on_change), ("handle_once", handle_once)):
             if not isinstance(value, bool):
-                raise InvalidEventOption(f"event '{self.name}': {flag} must be a bool, got {value!r}")
+                raise InvalidEventOption(f"event '{self.name}': {flag} must be a bool, got {shown(value)}")
         self.on_change = on_change
         self.handle_once = handle_once
         self.keep_event_delay = _seconds("keep_event_delay", keep_event_delay, self.name)
         self.hold_for = _seconds("hold_for", hold_for, self.name)
         if event_id is not None and (not isinstance(event_id, str) or not event_id):
-            raise InvalidEventOption(f"event '{self.name}': id must be a non-empty string, got {event_id!r}")
+            raise InvalidEventOption(f"event '{self.name}': id must be a non-empty string, got {shown(event_id)}")
         self._id = event_id or uuid.uuid4().hex
 
     @property
@@ -239,7 +240,7 @@ def _check(source: Action | Callable[..., Any], check_rate: Any, name: str | Non
     rate = 1.0 if check_rate is None else finite_real(check_rate)
     if rate is None or not rate > 0:
         raise InvalidEventOption(f"event '{label}': check_rate must be a number of Hz > 0 (finite), "
-                                 f"got {check_rate!r:.60}")
+                                 f"got {shown(check_rate)}")
     return action, rate
 
 
@@ -254,5 +255,5 @@ def check_truth(event: Event, context: ActionContext) -> bool | None:
         return None
     if result is None or isinstance(result, bool):
         return result
-    raise InvalidCheck(f"event '{event.name}': check '{event.check.label}' returned {result!r:.60} "
+    raise InvalidCheck(f"event '{event.name}': check '{event.check.label}' returned {shown(result)} "
                        f"({type(result).__name__}); a check returns True, False or None (unknown)")

@@ -27,6 +27,7 @@ from typing import Any
 import attrs
 
 from .. import _json as J
+from .._shown import shown
 from ..errors import InvalidAction, InvalidState, SerializationError
 from .action import Action, allowlist
 from .config import Backoff
@@ -43,13 +44,13 @@ def _actions(value: Any) -> tuple[Action, ...]:
         raise InvalidAction("a Fallback needs at least one Action")
     for a in actions:
         if not isinstance(a, Action):
-            raise InvalidAction(f"a Fallback takes Actions, got {a!r} ({type(a).__name__})")
+            raise InvalidAction(f"a Fallback takes Actions, got {shown(a)} ({type(a).__name__})")
     return actions
 
 
 def _retries(_inst: Any, _attribute: Any, value: Any) -> None:
     if value is not None and (isinstance(value, bool) or not isinstance(value, int) or value < 1):
-        raise InvalidAction(f"max_retries must be an int >= 1 or None (forever), got {value!r}")
+        raise InvalidAction(f"max_retries must be an int >= 1 or None (forever), got {shown(value)}")
 
 
 @attrs.frozen

@@ -14,6 +14,7 @@ from collections.abc import Callable, Sequence
 
 import attrs
 
+from .._shown import shown
 from ..errors import InvalidType
 
 
@@ -40,7 +41,7 @@ def _names(what: str, names: Sequence[str] | None) -> tuple[str, ...]:
     if isinstance(names, str):
         return (names,)
     if not all(isinstance(n, str) for n in names):
-        raise InvalidType(f"{what} must be strings, got {list(names)!r}")
+        raise InvalidType(f"{what} must be strings, got {shown(list(names))}")
     return tuple(names)
 
 

@@ -11,6 +11,7 @@ from typing import Any
 import attrs
 from rosidl_parser import definition as idl
 
+from .._shown import shown
 from ..errors import InvalidIndex, InvalidPathStep, UnknownField
 from ..limits import INT64_MAX, INT64_MIN
 from .msg_types import type_name
@@ -113,12 +114,12 @@ def field_names(msg_class: type) -> list[str]:
 def child(parent: FieldType, step: PathStep, where: str) -> FieldType:
     """The type reached by one path step from `parent`; `where` names the path so far in errors."""
     if isinstance(step, bool) or not isinstance(step, (str, int)):
-        raise InvalidPathStep(f"{where}: a path step must be a field name or an int index, got {step!r}")
+        raise InvalidPathStep(f"{where}: a path step must be a field name or an int index, got {shown(step)}")
     if isinstance(step, int):
         if parent.kind is not Kind.SEQUENCE or parent.element is None:
-            raise InvalidPathStep(f"{where}: cannot index [{step}] into {parent.ros_name}: it is not a sequence")
+            raise InvalidPathStep(f"{where}: cannot index [{shown(step)}] into {parent.ros_name}: it is not a sequence")
         if not INT64_MIN <= step <= INT64_MAX:
-            raise InvalidIndex(f"{where}: index [{step}] is beyond int64: no sequence is that long")
+            raise InvalidIndex(f"{where}: index [{shown(step)}] is beyond int64: no sequence is that long")
         limit = parent.size if parent.size is not None else parent.max_size
         if limit is not None and not -limit <= step < limit:
             raise InvalidIndex(f"{where}: index [{step}] out of range for {parent.ros_name}")
@@ -143,7 +144,7 @@ def render_path(path: tuple[PathStep, ...]) -> str:
     """``pose.pose.position.x`` / ``ranges[0]``."""
     out = ""
     for step in path:
-        out += f"[{step}]" if isinstance(step, int) else (f".{step}" if out else step)
+        out += f"[{shown(step)}]" if isinstance(step, int) else (f".{step}" if out else step)
     return out
 
 

@@ -6,6 +6,7 @@ import array
 from typing import Any
 
 from .. import _json as J
+from .._shown import shown
 from ..errors import InvalidFieldValue, SerializationError, SugarError, UnknownMessageType
 from .fields import FieldType, Kind, child, field_names, message_field_type
 from .msg_types import import_msg_type, is_message_class, type_name
@@ -43,7 +44,7 @@ def dict_to_message(msg_class: type, data: Any, where: str) -> Any:
     and an unknown field or a value the field cannot hold is a SerializationError naming it.
     """
     if not isinstance(data, dict):
-        raise SerializationError(f"{where}: expected an object of {type_name(msg_class)} fields, got {data!r}")
+        raise SerializationError(f"{where}: expected an object of {type_name(msg_class)} fields, got {shown(data)}")
     parent = message_field_type(msg_class)
     kwargs: dict[str, Any] = {}
     for name, value in data.items():
@@ -76,7 +77,7 @@ def _field_value(field: FieldType, value: Any, where: str) -> Any:
 
 
 def _show(value: Any) -> str:
-    return f"{value!r}"[:60] + f" ({type(value).__name__})"
+    return f"{shown(value)}"[:60] + f" ({type(value).__name__})"
 
 
 def from_json_value(value: Any, where: str) -> Any:

@@ -16,6 +16,7 @@ from typing import Any, Literal
 
 from ament_index_python.resources import get_resource
 
+from .._shown import shown
 from ..errors import UnknownInterfaceType, UnknownMessageType, UnknownServiceType
 
 Kind = Literal["msg", "srv"]
@@ -55,27 +56,27 @@ def import_interface(name: Any, kind: Kind) -> type:
     """The generated class named ``pkg/<kind>/Type``, resolved through the ament index before any import."""
     error, what = _ERRORS[kind], _WHAT[kind]
     if not isinstance(name, str):
-        raise error(f"{what} type name must be a string 'pkg/{kind}/Type', got {name!r}")
+        raise error(f"{what} type name must be a string 'pkg/{kind}/Type', got {shown(name)}")
     match = _TYPE_NAME.fullmatch(name)
     if match is None or match.group(2) != kind:
-        raise error(f"{what} type {name!r} is not of the form 'pkg/{kind}/Type'")
+        raise error(f"{what} type {shown(name)} is not of the form 'pkg/{kind}/Type'")
     package, _kind, cls_name = match.groups()
     registered = registered_interfaces(package)
     if registered is None:
-        raise error(f"{what} type {name!r}: no {what} package '{package}' "
+        raise error(f"{what} type {shown(name)}: no {what} package '{package}' "
                     "(not registered as a ROS interface package in the ament index)")
     if f"{kind}/{cls_name}" not in registered:
-        raise error(f"{what} type {name!r}: '{package}' has no {what} '{cls_name}'")
+        raise error(f"{what} type {shown(name)}: '{package}' has no {what} '{cls_name}'")
     module_name = f"{package}.{kind}"
     try:
         module = importlib.import_module(module_name)
     except ImportError as exc:
-        raise error(f"{what} type {name!r}: interface package '{package}' is registered but "
+        raise error(f"{what} type {shown(name)}: interface package '{package}' is registered but "
                     f"'{module_name}' cannot be imported ({exc})") from exc
     cls = getattr(module, cls_name, None)
     generated = is_message_class(cls) if kind == "msg" else is_service_class(cls)
     if not generated or not getattr(cls, "__module__", "").startswith(f"{module_name}."):
-        raise error(f"{what} type {name!r}: '{module_name}.{cls_name}' is not a generated {what} class "
+        raise error(f"{what} type {shown(name)}: '{module_name}.{cls_name}' is not a generated {what} class "
                     f"of '{module_name}'")
     assert isinstance(cls, type)
     return cls
@@ -104,7 +105,7 @@ def resolve_msg_type(msg_type: Any) -> type:
     if isinstance(msg_type, str):
         return import_msg_type(supported_type_name(msg_type) if msg_type.isidentifier() else msg_type)
     raise UnknownMessageType(
-        f"unknown message type {msg_type!r}: expected a ROS message class, a ros_sugar.io.supported_types "
+        f"unknown message type {shown(msg_type)}: expected a ROS message class, a ros_sugar.io.supported_types "
         "wrapper, the name of one (\"Float32\") or a 'pkg/msg/Type' string"
     )
 
@@ -117,6 +118,6 @@ def supported_type_name(name: str) -> str:
     if not isinstance(wrapper, type) or not issubclass(wrapper, supported_types.SupportedType) \
             or wrapper is supported_types.SupportedType:
         accepted = ", ".join(n for n in supported_types.__all__ if n != "SupportedType")
-        raise UnknownMessageType(f"unknown message type {name!r}: a bare name is one of ros_sugar.io.supported_types "
-                                 f"({accepted}); any other type is written 'pkg/msg/Type'")
+        raise UnknownMessageType(f"unknown message type {shown(name)}: a bare name is one of "
+                                 f"ros_sugar.io.supported_types ({accepted}); any other type is written 'pkg/msg/Type'")
     return wrapper.ros_type_name

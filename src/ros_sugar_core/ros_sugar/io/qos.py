@@ -8,6 +8,7 @@ from typing import Any
 import attrs
 
 from .. import _json as J
+from .._shown import shown
 from ..errors import InvalidQoS, InvalidType, SerializationError
 from ..limits import MAX_QOS_DEPTH
 
@@ -19,7 +20,7 @@ _DURABILITY = ("volatile", "transient_local", "system_default")
 def _one_of(choices: tuple[str, ...]) -> Any:
     def check(_inst: Any, attribute: attrs.Attribute[str], value: str) -> None:
         if value not in choices:
-            raise InvalidQoS(f"QoS {attribute.name} {value!r} is not one of {', '.join(choices)}")
+            raise InvalidQoS(f"QoS {attribute.name} {shown(value)} is not one of {', '.join(choices)}")
 
     return check
 
@@ -27,7 +28,7 @@ def _one_of(choices: tuple[str, ...]) -> Any:
 def _positive_depth(_inst: Any, _attribute: Any, value: int) -> None:
     if isinstance(value, bool) or not isinstance(value, int) or not 1 <= value <= MAX_QOS_DEPTH:
         raise InvalidQoS(f"QoS depth must be an int >= 1 and at most {MAX_QOS_DEPTH} (rmw takes a C int), "
-                         f"got {value!r:.60}")
+                         f"got {shown(value)}")
 
 
 @attrs.frozen
@@ -50,7 +51,7 @@ class QoSConfig:
                 durability=profile.durability.name.lower(),
             )
         except AttributeError as exc:
-            raise InvalidType(f"qos_profile {profile!r} is neither a QoSConfig nor an rclpy QoSProfile") from exc
+            raise InvalidType(f"qos_profile {shown(profile)} is neither a QoSConfig nor an rclpy QoSProfile") from exc
 
     def to_profile(self) -> Any:
         """The rclpy ``QoSProfile`` (imports rclpy)."""

@@ -7,6 +7,7 @@ from typing import TYPE_CHECKING, Any
 import attrs
 
 from .. import _json as J
+from .._shown import shown
 from ..errors import InvalidTopic, SerializationError, SugarError
 from ..limits import finite_real
 from .fields import FieldType, message_field_type
@@ -21,7 +22,7 @@ if TYPE_CHECKING:
 def _check_name(_inst: Any, _attribute: Any, value: Any) -> None:
     problem = topic_name_error(value)
     if problem is not None:
-        raise InvalidTopic(f"topic name {value!r} is not a valid ROS topic name: {problem}")
+        raise InvalidTopic(f"topic name {shown(value)} is not a valid ROS topic name: {problem}")
 
 
 def _to_qos(value: Any) -> QoSConfig:
@@ -37,8 +38,8 @@ def _check_timeout(inst: Any, _attribute: Any, value: Any) -> None:
         return
     seconds = finite_real(value)
     if seconds is None or not seconds > 0:
-        raise InvalidTopic(f"topic {inst.name!r}: data_timeout must be a number of seconds > 0 (finite), "
-                           f"or None (never stale), got {value!r:.60}")
+        raise InvalidTopic(f"topic {shown(inst.name)}: data_timeout must be a number of seconds > 0 (finite), "
+                           f"or None (never stale), got {shown(value)}")
 
 
 @attrs.frozen

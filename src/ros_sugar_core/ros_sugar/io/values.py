@@ -13,6 +13,7 @@ import numbers
 import struct
 from typing import Any
 
+from .._shown import shown
 from ..errors import InvalidFieldValue
 from .fields import FieldType, Kind
 
@@ -55,7 +56,7 @@ def text_error(text: str) -> str | None:
     try:
         text.encode("utf-8")
     except UnicodeEncodeError as exc:
-        return f"{text[exc.start]!r} at [{exc.start}] is a lone surrogate: not UTF-8 text"
+        return f"{shown(text[exc.start])} at [{exc.start}] is a lone surrogate: not UTF-8 text"
     if "\0" in text:
         return f"NUL at [{text.index(chr(0))}]: a ROS string ends at the first NUL"
     return None

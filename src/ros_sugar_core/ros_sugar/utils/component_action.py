@@ -14,6 +14,7 @@ import typing
 from collections.abc import Callable
 from typing import Any, TypeVar, overload
 
+from .._shown import shown
 from ..errors import InvalidAction, InvalidType
 
 F = TypeVar("F", bound=Callable[..., Any])
@@ -31,7 +32,7 @@ def _check_return(fn: Callable[..., Any]) -> None:
     if ann == bool | None:
         return
     if text not in _ALLOWED_RETURNS:
-        raise InvalidAction(f"@component_action '{fn.__qualname__}' must return bool or None, annotated {text!r}")
+        raise InvalidAction(f"@component_action '{fn.__qualname__}' must return bool or None, annotated {shown(text)}")
 
 
 def _default_description(fn: Callable[..., Any]) -> dict[str, Any]:
@@ -60,10 +61,11 @@ def _default_description(fn: Callable[..., Any]) -> dict[str, Any]:
 
 def _decorate(fn: F, description: dict[str, Any] | None, active: bool) -> F:
     if not callable(fn):
-        raise InvalidAction(f"@component_action decorates a method, got {fn!r}")
+        raise InvalidAction(f"@component_action decorates a method, got {shown(fn)}")
     _check_return(fn)
     if description is not None and not isinstance(description, dict):
-        raise InvalidAction(f"@component_action '{fn.__qualname__}': description must be a dict, got {description!r}")
+        raise InvalidAction(f"@component_action '{fn.__qualname__}': description must be a dict, "
+                            f"got {shown(description)}")
 
     @functools.wraps(fn)
     def wrapper(self: Any, *args: Any, **kwargs: Any) -> Any:
