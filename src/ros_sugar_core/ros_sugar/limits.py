@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import threading
 from typing import Any
 
 MAX_DEPTH = 32
@@ -12,6 +13,9 @@ MAX_JSON_CHARS = 1 << 20
 """Longest JSON text one object (an event, an action, fallbacks) is read from: 1 MiB."""
 
 INT64_MIN, INT64_MAX = -(1 << 63), (1 << 63) - 1
+
+MAX_SECONDS = threading.TIMEOUT_MAX
+"""Longest duration or delay Sugar takes (about 292 years): the longest wait a thread can be told to do."""
 
 MAX_QOS_DEPTH = (1 << 31) - 1
 """Deepest QoS history: rclpy hands ``depth`` to rmw through a C int (2**31 is a TypeError there)."""

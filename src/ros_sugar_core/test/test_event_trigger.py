@@ -106,7 +106,8 @@ def test_event_on_any_fires_on_each_fresh_message_and_not_on_stale() -> None:
 @pytest.mark.parametrize(("kwargs", "fragment"), [
     ({"keep_event_delay": -1}, "keep_event_delay must be a number of seconds >= 0"),
     ({"hold_for": float("nan")}, "hold_for"),
-    ({"hold_for": float("inf")}, "hold_for must be a number of seconds >= 0 \\(finite\\)"),  # JSON has no inf
+    ({"hold_for": float("inf")}, "hold_for must be a number of seconds >= 0 and <= 9223372036, got inf"),
+    ({"hold_for": 1e10}, "hold_for must be a number of seconds >= 0 and <= 9223372036, got 1"),  # a wait no timer does
     ({"keep_event_delay": 10**400}, "keep_event_delay must be"),  # beyond float: no raw OverflowError
     ({"hold_for": "1"}, "hold_for"),
     ({"on_change": 1}, "on_change must be a bool"),

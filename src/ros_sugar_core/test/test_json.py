@@ -139,6 +139,7 @@ HOSTILE = [
     (_mutate(["version"], True), "version: expected int"),
     (_mutate(["name"], KeyError), "missing field 'name'"),
     (_mutate(["options", "hold_for"], -3), "hold_for must be a number of seconds >= 0"),
+    (_mutate(["options", "hold_for"], 1e308), "hold_for must be a number of seconds >= 0 and <= 9223372036"),
     (_mutate(["options", "keep_event_delay"], 10**400), "event: event 'low': keep_event_delay must be a number"),
     (_mutate(["options", "exec"], "rm -rf /"), "event.options: unknown field(s) 'exec'"),
     (_mutate(["options", "on_change"], "yes"), "on_change: expected bool"),

@@ -66,6 +66,7 @@ STARTED_TOPIC = "sugar/started"  # relative, like the requests to the Launcher: 
 DIAGNOSTICS_TOPIC = "/diagnostics"
 DIAGNOSTICS_PERIOD = 1.0  # seconds
 _NS = 1_000_000_000
+_MAX_WAKE = 3600.0  # seconds: the farthest the wake timer is set ahead
 
 
 class _WakeTimer:
@@ -83,7 +84,9 @@ class _WakeTimer:
         if when is None:
             self._timer.cancel()
             return
-        self._timer.timer_period_ns = max(1000, int((when - time.monotonic()) * _NS))
+        # at most an hour ahead: rclpy takes an int64 of nanoseconds (hold_for=1e10 overflowed it, an exception
+        # that ended the executor); waking early is harmless, the tick re-arms the timer
+        self._timer.timer_period_ns = max(1000, int(min(when - time.monotonic(), _MAX_WAKE) * _NS))
         self._timer.reset()
 
     def _fire(self) -> None:

@@ -181,6 +181,21 @@ def test_hold_for_fires_from_the_wake_timer_without_another_message(ros_context:
     assert trace.success and trace.latency_s < 0.1  # measured from the wake, not from the message
 
 
+def test_the_wake_timer_takes_a_time_however_far_ahead(ros_context: Context) -> None:
+    """A wake-up centuries ahead (rclpy's timer takes an int64 of nanoseconds) sets the timer, no error."""
+    from ros_sugar_monitor.monitor import _WakeTimer
+
+    node = Node("waker", context=ros_context)
+    fired: list[bool] = []
+    wake = _WakeTimer(node, lambda: fired.append(True))
+    for ahead in (1e10, 1e300):
+        wake.at(time.monotonic() + ahead)
+    wake.at(time.monotonic() + 0.01)
+    with Spinning(ros_context, node):
+        wait_for(lambda: fired, WAIT, what="the near wake-up")
+    node.destroy_node()
+
+
 def test_an_on_any_trace_carries_the_message_or_for_a_large_one_its_type_and_size(ros_context: Context,
                                                                                   source: Node) -> None:
     """OnAny reads the whole message: a small one is in the trace's values; one serialized beyond

@@ -2,16 +2,14 @@
 
 from __future__ import annotations
 
-import threading
 from typing import Any
 
 import attrs
 
 from .._shown import shown
 from ..errors import InvalidConfig
+from ..limits import MAX_SECONDS as _MAX_SECONDS
 from ..limits import finite_real
-
-_MAX_SECONDS = threading.TIMEOUT_MAX  # the longest wait a thread can be told to do (about 292 years)
 
 
 def _finite(name: str, value: Any, expected: str) -> float:

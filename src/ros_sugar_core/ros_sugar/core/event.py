@@ -21,7 +21,7 @@ from .. import _json as J
 from .._shown import shown
 from ..errors import InvalidEventOption, InvalidType, SerializationError, SugarError
 from ..io.topic import Topic
-from ..limits import finite_real
+from ..limits import MAX_SECONDS, finite_real
 from .action import Action, ActionContext, MissingActionArgument
 from .condition import Condition
 from .condition_builder import MsgConditionBuilder
@@ -50,9 +50,9 @@ def on_any(topics: Topic | Sequence[Topic]) -> Condition:
 
 def _seconds(name: str, value: Any, event: str) -> float:
     seconds = finite_real(value)
-    if seconds is None or seconds < 0:
-        raise InvalidEventOption(f"event '{event}': {name} must be a number of seconds >= 0 (finite), "
-                                 f"got {shown(value)}")
+    if seconds is None or not 0 <= seconds <= MAX_SECONDS:
+        raise InvalidEventOption(f"event '{event}': {name} must be a number of seconds >= 0 and <= "
+                                 f"{MAX_SECONDS:.0f}, got {shown(value)}")
     return seconds
 
 
