@@ -254,7 +254,7 @@ class Launcher:
         try:
             self._policy = RespawnPolicy(max_retries=max_retries, stable_after=stable_after,
                                          **({"backoff": backoff} if backoff is not None else {}))
-        except ValueError as exc:
+        except SugarError as exc:
             raise InvalidRecipe(f"Launcher.on_process_fail: {exc}") from exc
 
     @property

@@ -39,7 +39,7 @@ from typing import TextIO
 import attrs
 
 from ros_sugar.core import Backoff
-from ros_sugar.errors import SugarError
+from ros_sugar.errors import InvalidConfig, SugarError
 
 __all__ = ["ExecutableNotFound", "ManagedProcess", "ProcessSupervisor", "Respawn", "RespawnPolicy",
            "group_members", "resolve_executable"]
@@ -335,12 +335,17 @@ class ProcessSupervisor:
 
 def _retries(_inst: object, _attribute: object, value: object) -> None:
     if value is not None and (isinstance(value, bool) or not isinstance(value, int) or value < 0):
-        raise ValueError(f"RespawnPolicy.max_retries must be an int >= 0 or None (forever), got {value!r}")
+        raise InvalidConfig(f"RespawnPolicy.max_retries must be an int >= 0 or None (forever), got {value!r}")
 
 
 def _non_negative(_inst: object, attribute: attrs.Attribute[float], value: object) -> None:
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not value >= 0:
-        raise ValueError(f"RespawnPolicy.{attribute.name} must be a number >= 0, got {value!r}")
+        raise InvalidConfig(f"RespawnPolicy.{attribute.name} must be a number >= 0, got {value!r}")
+
+
+def _backoff(_inst: object, _attribute: object, value: object) -> None:
+    if not isinstance(value, Backoff):
+        raise InvalidConfig(f"RespawnPolicy.backoff must be a Backoff, got {value!r:.60} ({type(value).__name__})")
 
 
 @attrs.frozen
@@ -351,7 +356,7 @@ class RespawnPolicy:
 
     max_retries: int | None = attrs.field(default=3, validator=_retries)
     backoff: Backoff = attrs.field(factory=lambda: Backoff(initial=0.5, factor=2.0, max_delay=10.0),
-                                   validator=attrs.validators.instance_of(Backoff))
+                                   validator=_backoff)
     stable_after: float = attrs.field(default=10.0, validator=_non_negative)
 
 

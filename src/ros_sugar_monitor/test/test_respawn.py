@@ -7,7 +7,10 @@ import math
 import pytest
 
 from ros_sugar.core import Backoff
+from ros_sugar.errors import InvalidConfig
+from ros_sugar_monitor import Launcher
 from ros_sugar_monitor.processes import Respawn, RespawnPolicy, RespawnState
+from ros_sugar_monitor.recipe_params import InvalidRecipe
 
 POLICY = RespawnPolicy(max_retries=3, backoff=Backoff(initial=1.0, factor=2.0, max_delay=3.0), stable_after=10.0)
 
@@ -112,9 +115,12 @@ def test_first_start_is_not_a_respawn() -> None:
     {"stable_after": -1.0}, {"stable_after": math.nan}, {"stable_after": "10"}, {"backoff": 1.0},
 ])
 def test_invalid_policy_is_refused(kwargs: dict[str, object]) -> None:
-    """A policy outside its domain raises at construction, naming the field."""
-    with pytest.raises((ValueError, TypeError), match=next(iter(kwargs))):
+    """A policy outside its domain raises an InvalidConfig at construction, naming the field; through
+    Launcher.on_process_fail, an InvalidRecipe (a SugarError, not attrs' TypeError)."""
+    with pytest.raises(InvalidConfig, match=next(iter(kwargs))):
         RespawnPolicy(**kwargs)  # type: ignore[arg-type]
+    with pytest.raises(InvalidRecipe, match=rf"^Launcher.on_process_fail: RespawnPolicy.{next(iter(kwargs))}"):
+        Launcher().on_process_fail(**kwargs)
 
 
 def test_requested_respawns_count_like_crashes_in_a_row() -> None:
