@@ -351,6 +351,20 @@ def test_a_raising_transition_callback_gives_its_reason(ros_context: Context, ca
            "ValueError: calibration file missing" in err
 
 
+class Unreadable(Worker):
+    def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
+        raise Unprintable
+
+
+def test_a_transition_raising_an_unprintable_error_still_gives_a_reason(ros_context: Context) -> None:
+    """An exception whose str() raises: start() is False with a reason naming it (it was '', the reason lost)."""
+    comp = Unreadable("unreadable", config=FAST)
+    with running(ros_context, comp):
+        assert comp.start() is False and comp.lifecycle_state == "unconfigured"
+        assert comp.last_transition_error == \
+            "on_configure raised Unprintable: <Unprintable that cannot be shown: RuntimeError>"
+
+
 class FailsLate(Worker):
     """Its activation raises after the base class started the loop; its inputs and outputs were made."""
 
@@ -410,6 +424,32 @@ def test_a_step_raising_at_50_hz_is_throttled_in_the_log_and_on_the_status_topic
     # 2 s: about 10 heartbeats at 5 Hz, the change to failure and ~5 backed-off broadcasts; not 100
     assert len(status.snapshot()) <= 25, len(status.snapshot())
     assert any("out of range" in m.msg for m in status.snapshot())
+
+
+class Garbled(Worker):
+    """Its steps raise an exception whose str() raises, then one with a 1 MB message, in turn."""
+
+    steps = 0
+
+    def _execution_step(self) -> None:
+        self.steps += 1
+        if self.steps % 2:
+            raise Unprintable
+        raise ValueError("x" * 1_000_000)
+
+
+def test_a_step_raising_what_cannot_be_shown_is_a_bounded_failure_and_the_loop_goes_on(ros_context: Context) -> None:
+    """An exception whose str() raises, or one of 1 MB: a component-level failure with a bounded text, and the
+    loop goes on (the first ended the step thread: no step ran again, and the component stayed HEALTHY)."""
+    comp = Garbled("garbled", config=FAST)
+    with running(ros_context, comp) as status:
+        assert comp.start()
+        wait_for(lambda: comp.steps >= 10, 10.0, what="steps after the raising ones")
+        assert comp.health_status.level is StatusLevel.FAILURE_COMPONENT_LEVEL
+        heartbeats_pass(status, 3)
+        texts = {m.msg for m in status.snapshot()}
+    assert texts and max(map(len, texts)) < 1000
+    assert all(t == "" or t.startswith("execution step raised ") for t in texts), texts
 
 
 # --- 7: concurrent callers -------------------------------------------------------------------------------

@@ -98,3 +98,18 @@ def test_a_closed_step_loop_does_not_start_again() -> None:
     wait_for(lambda: loop._thread is None, 5.0, what="the step thread to end")
     loop.start()
     assert not loop.running and loop._thread is None
+
+
+def test_a_raising_step_does_not_end_the_loop() -> None:
+    """A step that raises is logged and the next one runs on the same thread (the thread used to die)."""
+    calls: list[int] = []
+
+    def step() -> None:
+        calls.append(len(calls))
+        if len(calls) == 1:
+            raise RuntimeError("first step fails")
+
+    loop = StepLoop(step, rate=200.0, name="raising")
+    loop.start()
+    wait_for(lambda: len(calls) >= 3, 5.0, what="steps after the raising one")
+    loop.close()

@@ -52,6 +52,7 @@ from ros_sugar_msgs.msg import ComponentStatus
 from ros_sugar_msgs.srv import ExecuteMethod
 
 from .. import _json as J
+from .._shown import shown
 from ..errors import InvalidAction, InvalidConfig, InvalidState, SerializationError
 from ..io.msg_json import to_json_value
 from ..io.names import node_name_error
@@ -242,7 +243,7 @@ class BaseComponent(LifecycleNode):
             self._execution_step()
         except BaseException as exc:  # SystemExit too: the step thread is ours, and must go on
             where = traceback.extract_tb(exc.__traceback__)[-1]
-            text = f"execution step raised {type(exc).__name__}: {exc}"
+            text = f"execution step raised {type(exc).__name__}: {shown(exc, str)}"  # bounded, never raising
             line = self._errors.admit((type(exc), where.filename, where.lineno), text, time.monotonic())
             if line is not None:
                 self.get_logger().error(f"component '{self.component_name}': {line}")
@@ -404,7 +405,7 @@ class BaseComponent(LifecycleNode):
             try:
                 result = callback(state)
             except Exception as exc:
-                self.last_transition_error = f"on_{transition} raised {type(exc).__name__}: {exc}"
+                self.last_transition_error = f"on_{transition} raised {type(exc).__name__}: {shown(exc, str)}"
                 result = TransitionCallbackReturn.ERROR
             else:
                 if result != TransitionCallbackReturn.SUCCESS:

@@ -11,9 +11,12 @@ thread once the step returns. `close()` stops it for good. The thread is a daemo
 
 from __future__ import annotations
 
+import logging
 import threading
 import time
 from collections.abc import Callable
+
+_log = logging.getLogger(__name__)
 
 
 class StepLoop:
@@ -73,6 +76,8 @@ class StepLoop:
                 self._step_started = self._clock()
             try:
                 self._step()
+            except Exception:  # the loop must outlive any step: one that raises is logged, the next one runs
+                _log.exception("step of '%s' raised", self._name)
             finally:
                 with self._lock:
                     self._step_started = None
