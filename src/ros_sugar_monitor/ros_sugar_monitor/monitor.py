@@ -57,6 +57,7 @@ from ._monitor_params import PARAMETERS, monitor_arguments
 from ._routing import Route, route
 from .event_polling import EventPolling
 from .health import Health, HealthWatch, Restart, RestartKind, RestartPolicy, Verdict
+from .recipe_params import misspelled_parameters
 from .recording import Recorder, record_path
 
 __all__ = ["EVENTS_TOPIC", "RESPAWN_TOPIC", "STARTED_TOPIC", "Monitor"]
@@ -174,6 +175,8 @@ class Monitor(Node):
         reader = Node("monitor", context=context, allow_undeclared_parameters=True, start_parameter_services=False,
                       enable_rosout=False, automatically_declare_parameters_from_overrides=True)
         try:
+            for line in misspelled_parameters(reader._parameters, PARAMETERS):
+                reader.get_logger().warning(line)
             values = {name: reader.get_parameter(name).value for name in PARAMETERS if reader.has_parameter(name)}
             name = reader.get_name()
         finally:

@@ -23,6 +23,7 @@ so that rcl reads it back as a string, whatever the JSON holds.
 from __future__ import annotations
 
 import ast
+import difflib
 import json
 import os
 import sys
@@ -42,8 +43,8 @@ from ._routing import as_kwargs
 from .health import RestartPolicy
 
 __all__ = ["MONITOR_NODE", "ChildOfRecipe", "InvalidRecipe", "ProcessParams", "RecipeParams", "class_ref",
-           "guard_against_child_bringup", "normalize_events_actions", "params_file_text", "recipe_params",
-           "write_params_file"]
+           "guard_against_child_bringup", "misspelled_parameters", "normalize_events_actions", "params_file_text",
+           "recipe_params", "write_params_file"]
 
 MONITOR_NODE = "monitor"
 CHILD_ENV = "SUGAR_RECIPE_CHILD"  # set in the environment of the processes that import a recipe by path
@@ -364,3 +365,18 @@ def write_params_file(path: str | os.PathLike[str], node: str, params: Mapping[s
     target = Path(path)
     target.write_text(params_file_text(node, params, namespace), encoding="utf-8")
     return target
+
+
+def misspelled_parameters(given: Iterable[str], known: Sequence[str]) -> list[str]:
+    """One line for each of the `given` parameter names that looks like a misspelling of a `known` one
+    (``fallbaks`` for ``fallbacks``): it would be ignored, and the process run without what it meant.
+
+    A warning, not a refusal: a params file given to every process (the Launcher's ``config_file``)
+    also carries the parameters a component declares for itself, which the executables cannot know.
+    """
+    lines = []
+    for name in sorted(set(given) - set(known)):
+        close = difflib.get_close_matches(name, known, n=1, cutoff=0.8)
+        if close:
+            lines.append(f"parameter '{name}' is not one this node reads (did you mean '{close[0]}'?); it is ignored")
+    return lines

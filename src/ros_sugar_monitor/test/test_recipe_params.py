@@ -22,6 +22,7 @@ from ros_sugar.io import Topic
 from ros_sugar_monitor.recipe_params import (
     InvalidRecipe,
     class_ref,
+    misspelled_parameters,
     normalize_events_actions,
     recipe_params,
     unguarded_bringup,
@@ -173,3 +174,15 @@ def test_events_actions_must_map_events_to_actions() -> None:
     low = Event(BATTERY.msg.data < 10.0, name="low_battery")
     with pytest.raises(InvalidRecipe, match="event 'low_battery': expected an Action"):
         normalize_events_actions({low: [alarm]})  # type: ignore[list-item]
+
+
+def test_a_misspelled_parameter_is_named_with_the_one_it_resembles() -> None:
+    """'fallbaks' and 'confg' (silently ignored: the component ran without them) get a line each naming
+    the parameter meant; the known ones, a component's own (`max_speed`) and ROS's are not named."""
+    known = ("component_class", "config", "inputs", "outputs", "fallbacks", "allowed_functions")
+    given = ["fallbaks", "confg", "config", "max_speed", "use_sim_time", "inptus"]
+    assert misspelled_parameters(given, known) == [
+        "parameter 'confg' is not one this node reads (did you mean 'config'?); it is ignored",
+        "parameter 'fallbaks' is not one this node reads (did you mean 'fallbacks'?); it is ignored",
+        "parameter 'inptus' is not one this node reads (did you mean 'inputs'?); it is ignored",
+    ]

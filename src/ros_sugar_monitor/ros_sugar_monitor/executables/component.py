@@ -24,6 +24,7 @@ from ros_sugar.errors import InvalidConfig, SerializationError
 from ros_sugar.io import Topic
 
 from .._spin import spin_node
+from ..recipe_params import misspelled_parameters
 
 _CLASS_PARAM = "component_class"
 _JSON_PARAMS = ("config", "inputs", "outputs", "fallbacks", "allowed_functions")
@@ -53,6 +54,8 @@ def _startup_parameters(context: Context) -> tuple[str, dict[str, str]]:
                   enable_rosout=False, automatically_declare_parameters_from_overrides=True)
     try:
         params = {}
+        for line in misspelled_parameters(reader._parameters, (_CLASS_PARAM, *_JSON_PARAMS)):
+            reader.get_logger().warning(line)
         for name in (_CLASS_PARAM, *_JSON_PARAMS):
             if reader.has_parameter(name):
                 value = reader.get_parameter(name).value
