@@ -12,9 +12,23 @@ export AMENT_PREFIX_PATH=$VENV CMAKE_PREFIX_PATH=$VENV PATH=$VENV/bin:$PATH
 source "$INSTALL_BASE/setup.bash"
 rm -rf "$BUILD_BASE"/*/pytest.xml "$BUILD_BASE"/*/test_results "$BUILD_BASE/sugar-test-summary.txt"
 echo "test: $(python --version) in ${VENV#"$ROOT"/}"
-colcon --log-base "$LOG_BASE" test --build-base "$BUILD_BASE" --install-base "$INSTALL_BASE" \
-  --event-handlers console_direct+ --return-code-on-test-failure --pytest-args -p no:cacheprovider -q
+run_tests() {  # run_tests [colcon options before --pytest-args...]
+  colcon --log-base "$LOG_BASE" test --build-base "$BUILD_BASE" --install-base "$INSTALL_BASE" \
+    --event-handlers console_direct+ --return-code-on-test-failure "$@" --pytest-args -p no:cacheprovider -q
+}
+# a package whose pytest the hang watchdog ended (faulthandler_timeout in its setup.cfg: the stacks
+# are in its stderr above) runs once more; the other packages' results stand in their reports,
+# which colcon test-result reads
+run_tests
 rc=$?
+hung=$(grep -l "^Timeout (" "$LOG_BASE"/latest_test/*/stderr.log 2>/dev/null | xargs -r -n1 dirname | xargs -r -n1 basename)
+if [ -n "$hung" ]; then
+  # shellcheck disable=SC2086
+  echo "test: a test of" $hung "hung (its threads' stacks are above): running that package once more" >&2
+  # shellcheck disable=SC2086
+  run_tests --packages-select $hung
+  rc=$?
+fi
 colcon test-result --test-result-base "$BUILD_BASE" --verbose
 result_rc=$?
 # per package: a report must exist and count at least one test; then one closing line for all

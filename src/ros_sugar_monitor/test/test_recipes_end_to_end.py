@@ -170,8 +170,11 @@ def _ping_values(probe: Probe) -> list[float]:
     return [json.loads(t.values_json)["/e2e/ping.data"] for t in probe.fired("ping") if t.success]
 
 
-def _reach(probe: Probe, start: float, what: str) -> float:
-    """Publish pings start, start+1, ... (one a second at most) until one is traced; return the next value."""
+def _reach(probe: Probe, start: float, what: str, unconfirmed: set[float] | None = None) -> float:
+    """Publish pings start, start+1, ... (one a second at most) until one is traced; return the next value.
+
+    The pings before that one are added to `unconfirmed`: a new Monitor may run one while the probe has not
+    matched its trace publisher yet (discovery is pairwise), so its trace can be missed, not its action."""
     value = start
     deadline = time.monotonic() + WAIT
     while True:
@@ -181,6 +184,8 @@ def _reach(probe: Probe, start: float, what: str) -> float:
             wait_for(lambda v=value - 1.0: v in _ping_values(probe), 1.0, what=what)  # type: ignore[misc]
             return value
         except TimeoutError:
+            if unconfirmed is not None:
+                unconfirmed.add(value - 1.0)
             if time.monotonic() >= deadline:
                 raise
 
@@ -191,12 +196,13 @@ def _pings(probe: Probe, values: list[float]) -> None:
         wait_for(lambda v=value: v in _ping_values(probe), WAIT, what=f"ping {value}")  # type: ignore[misc]
 
 
-def _assert_once_each(probe: Probe, recorded: list[list[Any]]) -> None:
+def _assert_once_each(probe: Probe, recorded: list[list[Any]], unconfirmed: set[float]) -> None:
+    """No ping fired twice nor ran twice; each that ran was traced (or is one `_reach` could not confirm)."""
     traced = _ping_values(probe)
     assert len(traced) == len(set(traced)), f"a ping fired twice: {sorted(traced)}"
     values = [v[1] for v in recorded if v[0] == "ping"]
     assert len(values) == len(set(values)), f"a ping ran twice in the navigator: {sorted(values)}"
-    assert set(values) <= set(traced)
+    assert set(values) <= set(traced) | unconfirmed, f"ran, never traced: {sorted(set(values) - set(traced))}"
 
 
 RESPAWNS = 10  # kill -9s in a row, alternately of the navigator and of the Monitor
@@ -213,6 +219,7 @@ def test_ten_kill_9s_in_a_row_respawn_and_each_action_still_fires_once_per_firin
         launcher.start()
         probe.wait_subscribed()
         _pings(probe, [1.0, 2.0, 3.0])
+        unconfirmed: set[float] = set()
         for i in range(RESPAWNS):
             name = ("navigator", "monitor")[i % 2]
             old = launcher.process(name)
@@ -225,11 +232,11 @@ def test_ten_kill_9s_in_a_row_respawn_and_each_action_still_fires_once_per_firin
             if name == "navigator":
                 wait_for(lambda: probe.state("navigator") == "active", WAIT, what=f"respawn {i + 1}: ACTIVE")
                 assert probe.call("navigator", "pid") == new.pid
-            after = _reach(probe, 100.0 * (i + 1), f"respawn {i + 1}: a ping through the new {name}")
+            after = _reach(probe, 100.0 * (i + 1), f"respawn {i + 1}: a ping through the new {name}", unconfirmed)
             _pings(probe, [after + k for k in range(3)])
             recorded = probe.call("navigator", "recorded")
             assert all(v[1] >= 100.0 * (i + 1 - i % 2) for v in recorded if v[0] == "ping"), recorded
-            _assert_once_each(probe, recorded)
+            _assert_once_each(probe, recorded, unconfirmed)
         assert launcher.respawn_state("navigator").crashes == RESPAWNS // 2
         assert launcher.respawn_state("monitor").crashes == RESPAWNS // 2
         probe.battery.publish(Float32(data=10.0))  # the recipe's own event after both respawns: once each
