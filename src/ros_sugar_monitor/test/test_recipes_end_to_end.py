@@ -293,6 +293,9 @@ def test_process_level_actions_reach_the_launcher(multiprocessing: bool, recipe_
                      what="the second respawn refused")
             assert launcher.process("navigator").pid == second_pid
         else:
+            # the event's restart ends first: a flood while it runs would be refused whole
+            wait_for(lambda: probe.call("navigator", "activated") == 2 and "navigator" not in launcher._restarting,
+                     WAIT, what="the event's lifecycle restart done")
             assert probe.call("navigator", "slow_transitions") is True
             for _ in range(20):  # a flood, faster than a (0.3 s) restart: one restart runs, the rest are not queued
                 launcher._on_respawn_request(String(data="navigator"))
