@@ -240,6 +240,42 @@ def test_hung_fallbacks_time_out_and_the_next_action_recovers(ros_context: Conte
         assert comp.health_status.is_healthy and comp.calls == ["hang", "hang", "reload"]
 
 
+class LateRestart(Failing):
+    """Its fallback waits for a driver (past action_timeout), then asks for a restart."""
+
+    @component_action
+    def reconnect(self) -> bool:
+        self.calls.append("reconnect")
+        self.gate.wait(30.0)
+        restarted = self.restart()
+        self.calls.append(f"late restart {restarted}")
+        return restarted
+
+    def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self.calls.append("deactivate")
+        return super().on_deactivate(state)
+
+
+def test_a_timed_out_fallback_coming_back_late_cannot_restart_the_component(ros_context: Context) -> None:
+    """A fallback past action_timeout is over: once the chain has given up, its thread returns and asks for a
+    restart; the restart is refused (naming why), the component is not deactivated, the late True discarded."""
+    config = BaseComponentConfig(status_rate=20, heartbeat_timeout=0.5, action_timeout=0.3,
+                                 fallback_backoff=Backoff(initial=0.01, max_delay=0.05))
+    comp = LateRestart("laterestart", config=config)
+    comp.fallbacks = ComponentFallbacks(on_component_fail=Fallback(Action(comp.reconnect), max_retries=1))
+    with running(ros_context, comp):
+        assert comp.start()
+        wait_for(lambda: comp.hung_actions == 1 and comp._chain.gave_up, 10.0,
+                 what="the fallback to time out and the chain to give up")
+        comp.gate.set()
+        wait_for(lambda: "late restart" in comp.calls[-1], 10.0, what="the late restart request")
+        assert comp.calls == ["reconnect", "late restart False"]
+        assert "the fallback attempt asking is over" in comp.last_transition_error
+        assert comp.lifecycle_state == "active"
+        assert comp.health_status.level is StatusLevel.FAILURE_COMPONENT_LEVEL
+        wait_for(lambda: comp.hung_actions == 0, 10.0, what="the hung thread to end")
+
+
 # --- 4: a hung step -----------------------------------------------------------------------------------
 class Stuck(Worker):
     """Its first step hangs until `gate` is set."""

@@ -62,6 +62,9 @@ def test_source_names_must_be_strings() -> None:
     ({"step_timeout": float("inf")}, "step_timeout must be a finite number"),
     ({"action_timeout": 1e13}, "action_timeout must be a finite number > 0 and <= 9223372036, got 10000000000000.0"),
     ({"fallback_backoff": {"factor": 10**400}}, "factor must be a finite number >= 1"),
+    # no range check stands in for these two (nan < 1 and inf < 1 are both False): only the NaN check does
+    ({"fallback_backoff": {"factor": float("nan")}}, "factor must be a finite number >= 1, got nan"),
+    ({"fallback_backoff": {"factor": float("inf")}}, "factor must be a finite number >= 1, got inf"),
 ])
 def test_bad_config_is_named(kwargs: dict[str, object], fragment: str) -> None:
     """Configuration outside its domain is an InvalidConfig naming the field."""

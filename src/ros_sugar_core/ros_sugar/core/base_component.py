@@ -29,7 +29,9 @@ Threads (one design for "keep up with the inputs" and "survive a hung step"):
 
 Fallbacks run only while ACTIVE: a component that was deactivated (by an operator, an event
 or a lifecycle tool) stays so, and a deactivate, cleanup or shutdown that does not come from
-a fallback action of its own cancels the recovery in progress.
+a fallback action of its own cancels the recovery in progress. A fallback action past its
+deadline is over too: if its thread ever returns, its answer is discarded and a lifecycle
+request it makes (``self.restart()``...) is refused, as one of a cancelled recovery is.
 """
 
 from __future__ import annotations
@@ -199,7 +201,8 @@ class BaseComponent(LifecycleNode):
                             callback_group=self._reentrant)
         self._chain_lock = threading.Lock()
         self._chain = FallbackChain(self._fallbacks, self.config.fallback_backoff)
-        self._attempt = 0  # id of the fallback attempt out: a cancelled attempt's late answer is ignored
+        self._attempt = 0  # id of the fallback attempt out: a cancelled or timed-out attempt's late
+        # answer is ignored, and the lifecycle requests of its thread are refused
         self._in_fallback = threading.local()  # set on the thread running a fallback attempt
         self.action_context = ActionContext(node=self, topics=self.topics, timeout=self.config.action_timeout)
         for action in self._fallbacks.actions():
@@ -320,6 +323,8 @@ class BaseComponent(LifecycleNode):
         with self._chain_lock:
             if attempt != self._attempt:
                 return  # cancelled meanwhile (the component was stopped): the answer is moot
+            if job is not None and job.status is Status.TIMEOUT:
+                self._attempt += 1  # over: what its thread does if it ever returns (a restart...) is refused
             if recovered:
                 self.health_status.set_healthy()
             self._chain.done(recovered, time.monotonic())
@@ -474,7 +479,8 @@ class BaseComponent(LifecycleNode):
                 return False
             attempt = self._fallback_attempt()
             if attempt is not None and attempt != self._attempt:
-                self.last_transition_error = "the recovery this fallback belongs to was cancelled (component stopped)"
+                self.last_transition_error = ("the fallback attempt asking is over (it timed out, or the "
+                                              "component was stopped since)")
                 self.get_logger().warning(f"component '{self.component_name}': {verb} refused: "
                                           f"{self.last_transition_error}")
                 return False
