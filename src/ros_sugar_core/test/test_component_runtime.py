@@ -328,6 +328,37 @@ def test_deactivate_stops_the_steps(ros_context: Context) -> None:
         assert comp.steps <= steps + 1
 
 
+def test_shutdown_from_active_stops_the_steps_and_cancels_the_recovery(ros_context: Context) -> None:
+    """A shutdown straight from ACTIVE (no deactivate on the way): no step runs after it, and the fallback
+    running at the time does not mark the finalized component healthy when it returns True."""
+    class Finalized(Worker):
+        steps = 0
+
+        def _execution_step(self) -> None:
+            self.steps += 1
+
+        @component_action
+        def slow_fix(self) -> bool:
+            self.calls.append("slow_fix")
+            self.gate.wait(30.0)
+            self.calls.append("fixed")
+            return True
+
+    comp = Finalized("finalized", config=FAST)
+    comp.fallbacks = ComponentFallbacks(on_algorithm_fail=Fallback(Action(comp.slow_fix)))
+    with running(ros_context, comp) as status:
+        assert comp.start()
+        comp.health_status.set_fail_algorithm(algorithm_names=["planner"])
+        wait_for(lambda: comp.calls == ["slow_fix"], 10.0, what="the slow fallback to start")
+        assert comp.shutdown() and comp.lifecycle_state == "finalized"
+        steps = comp.steps
+        comp.gate.set()
+        wait_for(lambda: comp.calls == ["slow_fix", "fixed"], 10.0, what="the fallback to return True")
+        heartbeats_pass(status, 5)
+        assert comp.health_status.level is StatusLevel.FAILURE_ALGORITHM_LEVEL
+        assert comp.steps <= steps + 1
+
+
 # --- 5: a transition callback that raises ---------------------------------------------------------
 class Uncalibrated(Worker):
     def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
