@@ -219,6 +219,36 @@ def test_a_fallback_restart_of_itself_is_not_cancelled_by_its_own_deactivate(ros
         assert ComponentStatus.STATUS_FAILURE_COMPONENT_LEVEL in levels(status)
 
 
+def test_a_cleanup_by_a_lifecycle_tool_cancels_a_fallback_that_stopped_the_component(ros_context: Context) -> None:
+    """A fallback stops its component itself (its own deactivate does not cancel it), then works on; a cleanup
+    over change_state meanwhile cancels it: its late True does not mark the component healthy."""
+    class Parking(Worker):
+        @component_action
+        def park(self) -> bool:
+            self.calls.append(f"stop {self.stop()}")
+            self.gate.wait(30.0)  # stowing the arm
+            self.calls.append("parked")
+            return True
+
+    comp = Parking("parking", config=FAST)
+    comp.fallbacks = ComponentFallbacks(on_algorithm_fail=Fallback(Action(comp.park)))
+    with running(ros_context, comp) as status:
+        probe = Node("operator", context=ros_context)
+        with Spinning(ros_context, probe):
+            assert comp.start()
+            comp.health_status.set_fail_algorithm(algorithm_names=["planner"])
+            wait_for(lambda: comp.calls == ["stop True"], 10.0, what="the fallback to stop its component")
+            request = ChangeState.Request()
+            request.transition.label = "cleanup"
+            assert call_service(probe, ChangeState, "/parking/change_state", request).success
+            comp.gate.set()
+            wait_for(lambda: comp.calls == ["stop True", "parked"], 10.0, what="the fallback to return True")
+            heartbeats_pass(status, 5)
+            assert comp.health_status.level is StatusLevel.FAILURE_ALGORITHM_LEVEL
+            assert comp.lifecycle_state == "unconfigured"
+        probe.destroy_node()
+
+
 # --- 3: hung fallback actions -------------------------------------------------------------------------
 def test_hung_fallbacks_time_out_and_the_next_action_recovers(ros_context: Context) -> None:
     """[hang, hang, reload] with max_retries=1: both hangs time out, reload runs on a live worker and
