@@ -219,6 +219,36 @@ def test_a_fallback_restart_of_itself_is_not_cancelled_by_its_own_deactivate(ros
         assert ComponentStatus.STATUS_FAILURE_COMPONENT_LEVEL in levels(status)
 
 
+def test_a_cleanup_by_a_lifecycle_tool_cancels_a_fallback_that_stopped_the_component(ros_context: Context) -> None:
+    """A fallback stops its component itself (its own deactivate does not cancel it), then works on; a cleanup
+    over change_state meanwhile cancels it: its late True does not mark the component healthy."""
+    class Parking(Worker):
+        @component_action
+        def park(self) -> bool:
+            self.calls.append(f"stop {self.stop()}")
+            self.gate.wait(30.0)  # stowing the arm
+            self.calls.append("parked")
+            return True
+
+    comp = Parking("parking", config=FAST)
+    comp.fallbacks = ComponentFallbacks(on_algorithm_fail=Fallback(Action(comp.park)))
+    with running(ros_context, comp) as status:
+        probe = Node("operator", context=ros_context)
+        with Spinning(ros_context, probe):
+            assert comp.start()
+            comp.health_status.set_fail_algorithm(algorithm_names=["planner"])
+            wait_for(lambda: comp.calls == ["stop True"], 10.0, what="the fallback to stop its component")
+            request = ChangeState.Request()
+            request.transition.label = "cleanup"
+            assert call_service(probe, ChangeState, "/parking/change_state", request).success
+            comp.gate.set()
+            wait_for(lambda: comp.calls == ["stop True", "parked"], 10.0, what="the fallback to return True")
+            heartbeats_pass(status, 5)
+            assert comp.health_status.level is StatusLevel.FAILURE_ALGORITHM_LEVEL
+            assert comp.lifecycle_state == "unconfigured"
+        probe.destroy_node()
+
+
 # --- 3: hung fallback actions -------------------------------------------------------------------------
 def test_hung_fallbacks_time_out_and_the_next_action_recovers(ros_context: Context) -> None:
     """[hang, hang, reload] with max_retries=1: both hangs time out, reload runs on a live worker and
@@ -238,6 +268,42 @@ def test_hung_fallbacks_time_out_and_the_next_action_recovers(ros_context: Conte
         wait_for(lambda: comp.hung_actions == 0, 10.0, what="the hung actions to return")
         heartbeats_pass(status, 3)
         assert comp.health_status.is_healthy and comp.calls == ["hang", "hang", "reload"]
+
+
+class LateRestart(Failing):
+    """Its fallback waits for a driver (past action_timeout), then asks for a restart."""
+
+    @component_action
+    def reconnect(self) -> bool:
+        self.calls.append("reconnect")
+        self.gate.wait(30.0)
+        restarted = self.restart()
+        self.calls.append(f"late restart {restarted}")
+        return restarted
+
+    def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self.calls.append("deactivate")
+        return super().on_deactivate(state)
+
+
+def test_a_timed_out_fallback_coming_back_late_cannot_restart_the_component(ros_context: Context) -> None:
+    """A fallback past action_timeout is over: once the chain has given up, its thread returns and asks for a
+    restart; the restart is refused (naming why), the component is not deactivated, the late True discarded."""
+    config = BaseComponentConfig(status_rate=20, heartbeat_timeout=0.5, action_timeout=0.3,
+                                 fallback_backoff=Backoff(initial=0.01, max_delay=0.05))
+    comp = LateRestart("laterestart", config=config)
+    comp.fallbacks = ComponentFallbacks(on_component_fail=Fallback(Action(comp.reconnect), max_retries=1))
+    with running(ros_context, comp):
+        assert comp.start()
+        wait_for(lambda: comp.hung_actions == 1 and comp._chain.gave_up, 10.0,
+                 what="the fallback to time out and the chain to give up")
+        comp.gate.set()
+        wait_for(lambda: "late restart" in comp.calls[-1], 10.0, what="the late restart request")
+        assert comp.calls == ["reconnect", "late restart False"]
+        assert "the fallback attempt asking is over" in comp.last_transition_error
+        assert comp.lifecycle_state == "active"
+        assert comp.health_status.level is StatusLevel.FAILURE_COMPONENT_LEVEL
+        wait_for(lambda: comp.hung_actions == 0, 10.0, what="the hung thread to end")
 
 
 # --- 4: a hung step -----------------------------------------------------------------------------------
@@ -289,6 +355,37 @@ def test_deactivate_stops_the_steps(ros_context: Context) -> None:
         assert comp.stop()
         steps = comp.steps
         heartbeats_pass(status, 5)
+        assert comp.steps <= steps + 1
+
+
+def test_shutdown_from_active_stops_the_steps_and_cancels_the_recovery(ros_context: Context) -> None:
+    """A shutdown straight from ACTIVE (no deactivate on the way): no step runs after it, and the fallback
+    running at the time does not mark the finalized component healthy when it returns True."""
+    class Finalized(Worker):
+        steps = 0
+
+        def _execution_step(self) -> None:
+            self.steps += 1
+
+        @component_action
+        def slow_fix(self) -> bool:
+            self.calls.append("slow_fix")
+            self.gate.wait(30.0)
+            self.calls.append("fixed")
+            return True
+
+    comp = Finalized("finalized", config=FAST)
+    comp.fallbacks = ComponentFallbacks(on_algorithm_fail=Fallback(Action(comp.slow_fix)))
+    with running(ros_context, comp) as status:
+        assert comp.start()
+        comp.health_status.set_fail_algorithm(algorithm_names=["planner"])
+        wait_for(lambda: comp.calls == ["slow_fix"], 10.0, what="the slow fallback to start")
+        assert comp.shutdown() and comp.lifecycle_state == "finalized"
+        steps = comp.steps
+        comp.gate.set()
+        wait_for(lambda: comp.calls == ["slow_fix", "fixed"], 10.0, what="the fallback to return True")
+        heartbeats_pass(status, 5)
+        assert comp.health_status.level is StatusLevel.FAILURE_ALGORITHM_LEVEL
         assert comp.steps <= steps + 1
 
 
