@@ -175,7 +175,7 @@ class Monitor(Node):
         reader = Node("monitor", context=context, allow_undeclared_parameters=True, start_parameter_services=False,
                       enable_rosout=False, automatically_declare_parameters_from_overrides=True)
         try:
-            for line in misspelled_parameters(reader._parameters, PARAMETERS):
+            for line in misspelled_parameters(reader.get_parameters_by_prefix(""), PARAMETERS):
                 reader.get_logger().warning(line)
             values = {name: reader.get_parameter(name).value for name in PARAMETERS if reader.has_parameter(name)}
             name = reader.get_name()

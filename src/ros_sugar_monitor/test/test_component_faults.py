@@ -159,6 +159,17 @@ def test_bad_start_up_parameters_end_the_process_with_one_clear_line(processes: 
     assert code == 1 and fragment in output and "Traceback" not in output, output
 
 
+def test_a_misspelled_parameter_is_named_by_the_component_process(processes: ProcessSupervisor) -> None:
+    """`-p fallbaks:=...` would be ignored in silence: the process says which parameter was meant."""
+    env = {**os.environ, "PYTHONPATH": f"{_HERE}{os.pathsep}{os.environ.get('PYTHONPATH', '')}"}
+    proc = processes.run_ros("ros_sugar_monitor", "component", "--ros-args", "-r", "__node:=bad", "-p", "fallbaks:=x",
+                             "-p", "component_class:=faulty_components:Nope", env=env)
+    code = proc.wait(timeout=30.0)
+    output = proc.output()
+    assert "parameter 'fallbaks' is not one this node reads (did you mean 'fallbacks'?)" in output, output
+    assert code == 1 and "cannot be imported" in output  # and it goes on to read the others
+
+
 def test_a_slow_configure_over_ros_is_answered_with_its_true_outcome(ros_context: Context,
                                                                     processes: ProcessSupervisor) -> None:
     """ChangeState(configure) whose callback takes longer than action_timeout answers success=True when it

@@ -54,7 +54,7 @@ def _startup_parameters(context: Context) -> tuple[str, dict[str, str]]:
                   enable_rosout=False, automatically_declare_parameters_from_overrides=True)
     try:
         params = {}
-        for line in misspelled_parameters(reader._parameters, (_CLASS_PARAM, *_JSON_PARAMS)):
+        for line in misspelled_parameters(reader.get_parameters_by_prefix(""), (_CLASS_PARAM, *_JSON_PARAMS)):
             reader.get_logger().warning(line)
         for name in (_CLASS_PARAM, *_JSON_PARAMS):
             if reader.has_parameter(name):
