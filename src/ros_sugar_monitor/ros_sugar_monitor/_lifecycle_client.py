@@ -6,6 +6,10 @@ available" as long as the graph counts a dead server's request reader and reply 
 (until its lease ends, ~20 s), even when the live server has matched. So readiness is a
 `get_state` that gets an answer, sent again every `_PROBE_ATTEMPT` until the deadline, with no
 graph look-up first.
+An answer can also be lost after the request was served: rmw_fastrtps drops a reply to a client
+whose reply reader the server has not matched yet ("failed to send response (timeout)"), which
+a fresh client can meet on its first call. So a change_state unanswered for `_ANSWER_ATTEMPT`
+looks at the node's state: once it is the transition's goal, the change is done.
 Calls wait on their future's done callback (the launcher's node spins on an executor thread
 of its own): no executor per call.
 """
@@ -24,6 +28,9 @@ from rclpy.node import Node
 
 _PROBE_ATTEMPT = 0.5  # seconds one get_state probe waits for an answer before it is sent again
 _GRAPH_POLL = 0.01  # seconds between looks at the answer and at the graph during a probe
+_ANSWER_ATTEMPT = 1.0  # seconds a change_state waits for its answer before it looks at the state
+_GOALS = {"configure": "inactive", "activate": "active", "deactivate": "inactive", "cleanup": "unconfigured",
+          "shutdown": "finalized"}  # the state each transition ends in when it succeeds
 
 
 class LifecycleClient:
@@ -41,12 +48,19 @@ class LifecycleClient:
         self._node.destroy_client(self._change)
 
     def _call(self, client: Any, request: Any, deadline: float) -> Any:
+        """The answer by `deadline`, else None (the request is then dropped)."""
         future = client.call_async(request)
+        response = self._answer(future, deadline)
+        if response is None:
+            client.remove_pending_request(future)
+        return response
+
+    def _answer(self, future: Any, until: float) -> Any:
+        """`future`'s answer once it is in; None at `until`, or at once on a shutdown."""
         done = threading.Event()
         future.add_done_callback(lambda _f: done.set())
-        while not done.wait(min(_GRAPH_POLL * 5, max(0.0, deadline - time.monotonic()))):
-            if time.monotonic() >= deadline or self._interrupted():
-                client.remove_pending_request(future)
+        while not done.wait(min(_GRAPH_POLL * 5, max(0.0, until - time.monotonic()))):
+            if time.monotonic() >= until or self._interrupted():
                 return None
         return future.result()
 
@@ -73,11 +87,24 @@ class LifecycleClient:
         return None if response is None else str(response.current_state.label)
 
     def change(self, label: str, deadline: float) -> bool:
-        """Request the transition `label` (configure, activate, deactivate, shutdown...); True on success."""
+        """Request the transition `label` (configure, activate, deactivate, shutdown...); True on success, or
+        when its answer is late and the node is in the transition's goal state (the answer was lost)."""
         request = ChangeState.Request()
         request.transition.label = label
-        response = self._call(self._change, request, deadline)
-        return bool(response is not None and response.success)
+        goal = _GOALS.get(label)
+        future = self._change.call_async(request)
+        try:
+            while True:
+                response = self._answer(future, min(deadline, time.monotonic() + _ANSWER_ATTEMPT))
+                if response is not None:
+                    return bool(response.success)
+                if time.monotonic() >= deadline or self._interrupted():
+                    return False
+                if goal is not None and self.state(min(deadline, time.monotonic() + _PROBE_ATTEMPT)) == goal:
+                    return True  # served, and its answer lost
+        finally:
+            if not future.done():
+                self._change.remove_pending_request(future)
 
     def bring_to(self, target: str, deadline: float) -> bool:
         """Configure and/or activate until the node is `target` (``inactive`` or ``active``)."""

@@ -20,12 +20,14 @@ from std_msgs.msg import Header
 from ros_sugar.core import Action, ComponentFallbacks, Fallback
 from ros_sugar.io import Topic
 from ros_sugar.testing import Recorder, Spinning, call_service, wait_for
+from ros_sugar_monitor._lifecycle_client import LifecycleClient
 from ros_sugar_monitor.processes import ManagedProcess, ProcessSupervisor
 from ros_sugar_msgs.msg import ComponentStatus
 from ros_sugar_msgs.srv import ExecuteMethod
 
 _HERE = Path(__file__).resolve().parent
 SIGNAL_DEADLINE = 5.0  # seconds a component process has to exit after SIGINT/SIGTERM
+WAIT = 20.0  # seconds a lifecycle call may take
 
 
 def _start(processes: ProcessSupervisor, name: str, cls: str | None = None, **config: Any) -> ManagedProcess:
@@ -39,10 +41,14 @@ def _start(processes: ProcessSupervisor, name: str, cls: str | None = None, **co
 
 
 def _activate(node: Node, name: str) -> None:
-    for label in ("configure", "activate"):
-        request = ChangeState.Request()
-        request.transition.label = label
-        assert call_service(node, ChangeState, f"/{name}/change_state", request).success, label
+    """Configure and activate `name` through the Launcher's client (a lost answer is seen in the state)."""
+    client = LifecycleClient(node, f"/{name}")
+    try:
+        assert client.wait_ready(time.monotonic() + WAIT, alive=lambda: True), f"{name} never answered get_state"
+        for label in ("configure", "activate"):
+            assert client.change(label, time.monotonic() + WAIT), label
+    finally:
+        client.destroy()
 
 
 def _state(node: Node, name: str) -> str:
