@@ -9,6 +9,8 @@ find_package(std_msgs REQUIRED)
 rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/ComponentStatus.msg"
   "msg/EventTrace.msg"
+  "msg/RecoveryAttempt.msg"
+  "msg/RecoveryEpisode.msg"
   "srv/ExecuteMethod.srv"
   DEPENDENCIES builtin_interfaces std_msgs
 )

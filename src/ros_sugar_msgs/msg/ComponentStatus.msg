@@ -18,3 +18,5 @@ string msg               # human-readable detail, empty when healthy
 string[] src_topics      # topics at the source of a system-level failure
 string[] src_components  # components at the source of a component- or system-level failure
 string[] src_algorithms  # algorithms at the source of an algorithm-level failure
+string instance_id       # the process instance publishing it (set by the Launcher, or "<pid>-<start ns>");
+                         # a watcher counts only the instance it expects

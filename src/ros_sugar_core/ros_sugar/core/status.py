@@ -9,13 +9,23 @@ does not flood the status topic. The source lists are cleared when healthy.
 from __future__ import annotations
 
 import enum
+import os
 import threading
+import time
 from collections.abc import Callable, Sequence
 
 import attrs
 
 from .._shown import shown
 from ..errors import InvalidType
+
+
+INSTANCE_ENV = "SUGAR_INSTANCE_ID"  # set by the Launcher for each process it starts
+
+
+def new_instance_id() -> str:
+    """This process instance's id: the Launcher's (``SUGAR_INSTANCE_ID``), else ``<pid>-<start ns>``."""
+    return os.environ.get(INSTANCE_ENV) or f"{os.getpid()}-{time.time_ns()}"
 
 
 class StatusLevel(enum.IntEnum):
