@@ -11,12 +11,15 @@ from rclpy.node import Node
 
 from ros_sugar.core import Backoff, BaseComponentConfig
 from ros_sugar.core.base_component import BaseComponent
+from ros_sugar.core.config import RecoveryPolicy
 from ros_sugar.testing import Recorder, ServiceCaller, Spinning, wait_for
 from ros_sugar_msgs.msg import ComponentStatus
 from ros_sugar_msgs.srv import ExecuteMethod
 
+QUICK_RECOVERY = RecoveryPolicy(verify_for=0.1, episode_backoff=Backoff(initial=0.01, factor=2.0, max_delay=0.05),
+                                max_episodes=10_000)  # a real window, short; no intensity limit in the way
 FAST = BaseComponentConfig(loop_rate=50, status_rate=20, heartbeat_timeout=0.5,
-                           fallback_backoff=Backoff(initial=0.01, factor=2.0, max_delay=0.05))
+                           fallback_backoff=Backoff(initial=0.01, factor=2.0, max_delay=0.05), recovery=QUICK_RECOVERY)
 
 
 @contextlib.contextmanager

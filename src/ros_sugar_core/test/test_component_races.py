@@ -85,8 +85,8 @@ def test_a_stop_racing_the_fallback_tick_is_not_undone(ros_context: Context) -> 
     with running(ros_context, comp) as status:
         real_due = comp._chain.due
 
-        def gated_due(level: Any, now: float) -> Any:
-            action = real_due(level, now)
+        def gated_due(level: Any, now: float, **kwargs: Any) -> Any:
+            action = real_due(level, now, **kwargs)
             if action is not None and not in_due.is_set():
                 in_due.set()
                 go_on.wait(5.0)  # the tick has decided; the operator acts now

@@ -5,6 +5,7 @@ from __future__ import annotations
 import pytest
 
 from ros_sugar.core import Action, Backoff, ComponentFallbacks, Fallback, FallbackChain, StatusLevel
+from ros_sugar.core.config import RecoveryPolicy
 from ros_sugar.errors import InvalidAction
 
 ALG = StatusLevel.FAILURE_ALGORITHM_LEVEL
@@ -13,6 +14,7 @@ SYS = StatusLevel.FAILURE_SYSTEM_LEVEL
 GEN = StatusLevel.GENERAL_FAILURE
 OK = StatusLevel.HEALTHY
 NO_WAIT = Backoff(initial=1e-9, factor=1.0, max_delay=1e-9)
+AT_ONCE = RecoveryPolicy(verify_for=0, episode_backoff=NO_WAIT)  # Sugarcoat's rule: a True ends the episode
 
 
 def named(name: str) -> Action:
@@ -78,20 +80,22 @@ def test_specific_level_first_then_on_any_fail() -> None:
 
 
 def test_success_rearms_the_chain_for_the_next_episode() -> None:
-    """reset fails twice, restart succeeds; the next failure starts again from reset."""
+    """reset fails twice, restart succeeds (nothing to verify); the next failure starts again from reset."""
     fbs = ComponentFallbacks(on_algorithm_fail=Fallback([reset, restart], max_retries=2))
-    chain = FallbackChain(fbs, NO_WAIT)
+    chain = FallbackChain(fbs, NO_WAIT, AT_ONCE)
     assert drive(chain, ALG, [False, False, True]) == ["reset", "reset", "restart"]
     assert chain.pending is None and not chain.gave_up and chain.failures == 0
     assert drive(chain, ALG, [False]) == ["reset"]
 
 
 def test_healthy_rearms_even_after_giveup() -> None:
-    """Becoming healthy by other means re-arms a chain that had given up."""
+    """Becoming healthy by other means, for the verification window, re-arms a chain that had given up."""
     chain = FallbackChain(ComponentFallbacks(on_any_fail=Fallback(reset, max_retries=1)), NO_WAIT)
     drive(chain, GEN, [False, False])
     assert chain.gave_up
     assert chain.due(OK, 100.0) is None
+    assert chain.due(OK, 102.9) is None and chain.gave_up  # a healthy blip is no recovery
+    assert chain.due(OK, 103.0) is None
     assert not chain.gave_up
     assert drive(chain, GEN, [False]) == ["reset"]
 
@@ -219,4 +223,5 @@ def test_a_healthy_report_while_an_action_is_out_does_not_start_a_second_one() -
     assert chain.due(OK, 0.1) is None
     assert chain.due(GEN, 0.2) is None  # the first action is still out
     chain.done(True, 0.3)
-    assert chain.due(GEN, 0.4) is reset
+    assert chain.due(GEN, 0.4) is None  # failed inside its verification window: a retry, after the back-off
+    assert chain.due(GEN, 0.5) is reset

@@ -11,6 +11,7 @@ string SOURCE_LAUNCHER=launcher    # the Launcher's RespawnPolicy (process crash
 # RecoveryAttempt.outcome values
 string OUTCOME_RUNNING=running     # the action is still out
 string OUTCOME_VERIFYING=verifying # it returned True; the verification window is open
+string OUTCOME_SUCCEEDED=succeeded # returned True where nothing is verified (a give-up action, verify_for 0)
 string OUTCOME_VERIFIED=verified   # and the component stayed healthy through the window
 string OUTCOME_UNVERIFIED=unverified  # returned True, but the component failed inside the window
 string OUTCOME_FAILED=failed       # returned something other than True

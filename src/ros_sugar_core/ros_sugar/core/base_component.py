@@ -50,7 +50,7 @@ from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackRet
 from rclpy.parameter import Parameter
 from rclpy.task import Future
 
-from ros_sugar_msgs.msg import ComponentStatus
+from ros_sugar_msgs.msg import ComponentStatus, RecoveryEpisode
 from ros_sugar_msgs.srv import ExecuteMethod
 
 from .. import _json as J
@@ -66,13 +66,15 @@ from .action_runner import ActionRunner, Job, RunnerFull, Status
 from .config import BaseComponentConfig
 from .error_throttle import ErrorThrottle
 from .fallbacks import ComponentFallbacks, Fallback, FallbackChain, bind_fallbacks
-from .status import HealthStatus, StatusSnapshot
+from .recovery_record import RECOVERIES_TOPIC, EpisodeRecord
+from .status import HealthStatus, StatusLevel, StatusSnapshot, new_instance_id
 from .step_loop import StepLoop
 from .topic_cache import TopicCache
 
 DESTROY_WAIT = 1.0  # seconds destroy_node waits for a transition in progress (a hung one is left behind)
 MAX_KWARGS_JSON = 65536  # bytes of an execute_method request's kwargs_json
 LIFECYCLE_VERBS = ("start", "stop", "restart", "shutdown")
+_JOB_OUTCOMES = {Status.RAISED: "raised", Status.TIMEOUT: "timed_out"}  # a fallback attempt's, in its record
 _TRANSITION_CALLBACKS = ("configure", "cleanup", "shutdown", "activate", "deactivate", "error")
 
 
@@ -196,13 +198,16 @@ class BaseComponent(LifecycleNode):
         self._wrap_transition_callbacks()
         self._serve_change_state_off_the_executor()
         self._fallbacks = bind_fallbacks(self._fallbacks, self)
+        self.instance_id = new_instance_id()
         self._status_pub = self.create_publisher(ComponentStatus, f"{name}/status", 10)
+        self._recovery_pub = self.create_publisher(RecoveryEpisode, RECOVERIES_TOPIC, 10)
         self._heartbeat = self.create_timer(1.0 / self.config.status_rate, self._heartbeat_tick)
         self.health_status.subscribe(self._publish_status)
         self.create_service(ExecuteMethod, f"{name}/execute_method", self._on_execute_method,
                             callback_group=self._reentrant)
         self._chain_lock = threading.Lock()
-        self._chain = FallbackChain(self._fallbacks, self.config.fallback_backoff)
+        self._chain = FallbackChain(self._fallbacks, self.config.fallback_backoff, self.config.recovery,
+                                    component=name, on_record=self._publish_record)
         self._attempt = 0  # id of the fallback attempt out: a cancelled or timed-out attempt's late
         # answer is ignored, and the lifecycle requests of its thread are refused
         self._in_fallback = threading.local()  # set on the thread running a fallback attempt
@@ -279,7 +284,8 @@ class BaseComponent(LifecycleNode):
 
     def _status_msg(self, state: StatusSnapshot) -> ComponentStatus:
         msg = ComponentStatus(status=int(state.level), msg=state.msg, src_topics=list(state.topics),
-                              src_components=list(state.components), src_algorithms=list(state.algorithms))
+                              src_components=list(state.components), src_algorithms=list(state.algorithms),
+                              instance_id=self.instance_id)
         msg.header.stamp = self.get_clock().now().to_msg()
         return msg
 
@@ -288,12 +294,28 @@ class BaseComponent(LifecycleNode):
             if self._alive and self.context.ok():
                 self._status_pub.publish(self._status_msg(state))
 
+    def _publish_record(self, record: EpisodeRecord) -> None:
+        """A change of the recovery episode: logged, and sent on sugar/recoveries."""
+        record.instance_id = self.instance_id
+        if record.closed or record.state in ("verifying", "giving_up"):
+            self.get_logger().info(f"component '{self.component_name}': recovery episode {record.episode} "
+                                   f"{record.state}" + (f": {record.detail}" if record.detail else ""))
+        with self._publish_lock:
+            if self._alive and self.context.ok():
+                self._recovery_pub.publish(record.to_msg(self.get_clock().now().to_msg()))
+
     # --- fallback chain --------------------------------------------------------------------------
     def _fallback_tick(self) -> None:
         with self._chain_lock:
-            if self.lifecycle_state != "active":
+            state = self.lifecycle_state
+            active = state == "active"
+            if not active and self._chain.record is None:
                 return  # a stopped component stays stopped: no recovery runs
-            action = self._chain.due(self.health_status.level, time.monotonic())
+            health = self.health_status.snapshot
+            level, detail = health.level, health.msg
+            if not active and level is StatusLevel.HEALTHY:  # left inactive by its own fallback action
+                level, detail = StatusLevel.FAILURE_COMPONENT_LEVEL, f"{state}, not active"
+            action = self._chain.due(level, time.monotonic(), detail=detail, can_act=active)
             if action is None:
                 return
             self._attempt += 1
@@ -331,7 +353,13 @@ class BaseComponent(LifecycleNode):
                 self._attempt += 1  # over: what its thread does if it ever returns (a restart...) is refused
             if recovered:
                 self.health_status.set_healthy()
-            self._chain.done(recovered, time.monotonic())
+            if job is None:
+                outcome, detail = "failed", "the fallback runner was busy"
+            elif recovered or job.status is Status.SUCCEEDED:
+                outcome, detail = "failed", "" if recovered else f"returned {shown(job.value)}"
+            else:
+                outcome, detail = _JOB_OUTCOMES.get(job.status, "failed"), job.describe()
+            self._chain.done(recovered, time.monotonic(), outcome=outcome, detail=detail)
 
     def _cancel_recovery(self) -> None:
         """Forget the recovery in progress, unless this transition is one of its own actions."""
@@ -339,7 +367,7 @@ class BaseComponent(LifecycleNode):
             return
         with self._chain_lock:
             self._attempt += 1
-            self._chain.rearm()
+            self._chain.rearm(time.monotonic())
 
     # --- lifecycle -------------------------------------------------------------------------------
     @property

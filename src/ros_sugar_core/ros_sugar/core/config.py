@@ -52,15 +52,55 @@ class Backoff:
         return min(delay, self.max_delay)
 
 
-def _to_backoff(value: Any) -> Backoff:
-    if isinstance(value, Backoff):
-        return value
-    if isinstance(value, dict):
-        try:
-            return Backoff(**value)
-        except TypeError as exc:
-            raise InvalidConfig(f"fallback_backoff: {exc}") from exc
-    raise InvalidConfig(f"fallback_backoff must be a Backoff, got {shown(value)}")
+def _non_negative(_inst: Any, attribute: attrs.Attribute[float], value: Any) -> None:
+    """A duration that may be 0 (off): finite, >= 0, and a wait a thread can do."""
+    expected = f"a finite number >= 0 and <= {_MAX_SECONDS:.0f}"
+    if not 0 <= _finite(attribute.name, value, expected) <= _MAX_SECONDS:
+        raise InvalidConfig(f"{attribute.name} must be {expected}, got {shown(value)}")
+
+
+def _count(_inst: Any, attribute: attrs.Attribute[int], value: Any) -> None:
+    if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+        raise InvalidConfig(f"{attribute.name} must be an int >= 1, got {shown(value)}")
+
+
+def _converter(cls: type, field: str) -> Any:
+    """An attrs converter taking a `cls` or the dict of its fields (as JSON gives it)."""
+
+    def convert(value: Any) -> Any:
+        if isinstance(value, cls):
+            return value
+        if isinstance(value, dict):
+            try:
+                return cls(**value)
+            except TypeError as exc:
+                raise InvalidConfig(f"{field}: {exc}") from exc
+        raise InvalidConfig(f"{field} must be a {cls.__name__}, got {shown(value)}")
+
+    return convert
+
+
+@attrs.frozen
+class RecoveryPolicy:
+    """How a component's fallback chain judges its recoveries (rules in `ros_sugar.core.fallbacks`).
+
+    - ``verify_for``: an attempt that returns True is a success only once the component has stayed
+      HEALTHY and ACTIVE this long after it (0: at once, Sugarcoat's rule); a failure inside the
+      window is a failed attempt of the same episode. A `Fallback` may set its own.
+    - ``episode_backoff``: the wait before the first attempt of episode k+1 when episode k ended less
+      than ``stable_after`` before it failed again (a flapping component); ``stable_after`` healthy
+      seconds forget the streak.
+    - ``max_episodes`` in ``episode_window`` seconds: the intensity limit. One episode more gives up
+      (``on_giveup`` runs, the record says why) and the chain stays given up until the component
+      has been healthy for ``stable_after`` or is restarted from outside.
+    """
+
+    verify_for: float = attrs.field(default=3.0, validator=_non_negative)
+    episode_backoff: Backoff = attrs.field(factory=lambda: Backoff(initial=1.0, factor=2.0, max_delay=60.0),
+                                           converter=_converter(Backoff, "recovery.episode_backoff"))
+    stable_after: float = attrs.field(default=60.0, validator=_positive)
+    max_episodes: int = attrs.field(default=5, validator=_count)
+    episode_window: float = attrs.field(default=60.0, validator=_positive)
 
 
 @attrs.frozen
@@ -78,15 +118,18 @@ class BaseComponentConfig:
       lifecycle transition requested over ROS (and how long a built-in waits for a service).
     - ``step_timeout``: a `_execution_step` running longer is reported as a component-level
       failure ("step hung for N s") while it goes on.
+    - ``recovery``: how recoveries are judged (`RecoveryPolicy`: verification window, episode
+      back-off, intensity limit).
     """
 
     loop_rate: float = attrs.field(default=10.0, validator=_positive)
     status_rate: float = attrs.field(default=5.0, validator=_positive)
     heartbeat_timeout: float = attrs.field(default=1.0, validator=_positive)
-    fallback_backoff: Backoff = attrs.field(factory=Backoff, converter=_to_backoff)
+    fallback_backoff: Backoff = attrs.field(factory=Backoff, converter=_converter(Backoff, "fallback_backoff"))
     fallback_rate: float = attrs.field(default=50.0, validator=_positive)
     action_timeout: float = attrs.field(default=5.0, validator=_positive)
     step_timeout: float = attrs.field(default=3.0, validator=_positive)
+    recovery: RecoveryPolicy = attrs.field(factory=RecoveryPolicy, converter=_converter(RecoveryPolicy, "recovery"))
 
     def __attrs_post_init__(self) -> None:
         if self.heartbeat_timeout < 2.0 / self.status_rate:

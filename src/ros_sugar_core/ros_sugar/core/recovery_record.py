@@ -19,7 +19,7 @@ RECOVERIES_TOPIC = "sugar/recoveries"  # relative: /<namespace>/sugar/recoveries
 SOURCES = ("fallbacks", "monitor", "launcher")
 STATES = ("recovering", "verifying", "recovered", "giving_up", "gave_up", "cancelled")
 FINAL_STATES = ("recovered", "gave_up", "cancelled")
-OUTCOMES = ("running", "verifying", "verified", "unverified", "failed", "raised", "timed_out", "cancelled")
+OUTCOMES = ("running", "verifying", "succeeded", "verified", "unverified", "failed", "raised", "timed_out", "cancelled")
 MAX_DETAIL = 300  # characters of one detail or trigger line
 MAX_ATTEMPTS = 100  # attempts kept in one record (the first ones and the last ones); the rest are counted
 
