@@ -121,3 +121,26 @@ class HangingConfigure(BaseComponent):
     def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
         _FOREVER.wait()
         return super().on_configure(state)
+
+
+class AlwaysBroken(BaseComponent):
+    """Its step raises every time: a fault that no restart fixes."""
+
+    def _execution_step(self) -> None:
+        raise RuntimeError("encoder cable cut")
+
+
+class FixedByRestart(BaseComponent):
+    """Its step raises until its second activation: one restart fixes it."""
+
+    def __init__(self, name: str, **kwargs: Any) -> None:
+        super().__init__(name, **kwargs)
+        self.activations = 0
+
+    def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self.activations += 1
+        return super().on_activate(state)
+
+    def _execution_step(self) -> None:
+        if self.activations < 2:
+            raise RuntimeError("driver stuck until reset")
