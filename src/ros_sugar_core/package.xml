@@ -14,13 +14,13 @@
   <exec_depend>nav_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
+  <exec_depend>builtin_interfaces</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
   <exec_depend>rosidl_parser</exec_depend>
   <exec_depend>python3-attrs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <test_depend>python3-hypothesis</test_depend>
   <test_depend>std_srvs</test_depend>
-  <test_depend>builtin_interfaces</test_depend>
   <test_depend>python3-pytest</test_depend>
 
   <export>

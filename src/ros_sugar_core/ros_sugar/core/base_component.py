@@ -48,6 +48,7 @@ import attrs
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.task import Future
 
 from ros_sugar_msgs.msg import ComponentStatus, RecoveryEpisode
@@ -66,7 +67,7 @@ from .action_runner import ActionRunner, Job, RunnerFull, Status
 from .config import BaseComponentConfig
 from .error_throttle import ErrorThrottle
 from .fallbacks import ComponentFallbacks, Fallback, FallbackChain, bind_fallbacks
-from .recovery_record import RECOVERIES_TOPIC, EpisodeRecord
+from .recovery_record import RECOVERIES_DEPTH, RECOVERIES_TOPIC, EpisodeRecord
 from .status import HealthStatus, StatusLevel, StatusSnapshot, new_instance_id
 from .step_loop import StepLoop
 from .topic_cache import TopicCache
@@ -200,7 +201,8 @@ class BaseComponent(LifecycleNode):
         self._fallbacks = bind_fallbacks(self._fallbacks, self)
         self.instance_id = new_instance_id()
         self._status_pub = self.create_publisher(ComponentStatus, f"{name}/status", 10)
-        self._recovery_pub = self.create_publisher(RecoveryEpisode, RECOVERIES_TOPIC, 10)
+        self._recovery_pub = self.create_publisher(RecoveryEpisode, RECOVERIES_TOPIC, QoSProfile(
+            depth=RECOVERIES_DEPTH, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE))
         self._heartbeat = self.create_timer(1.0 / self.config.status_rate, self._heartbeat_tick)
         self.health_status.subscribe(self._publish_status)
         self.create_service(ExecuteMethod, f"{name}/execute_method", self._on_execute_method,

@@ -15,6 +15,7 @@ import attrs
 from .._shown import shown
 
 RECOVERIES_TOPIC = "sugar/recoveries"  # relative: /<namespace>/sugar/recoveries
+RECOVERIES_DEPTH = 20  # records a late subscriber (``sugar status``) still gets: the topic is TRANSIENT_LOCAL
 
 SOURCES = ("fallbacks", "monitor", "launcher")
 STATES = ("recovering", "verifying", "recovered", "giving_up", "gave_up", "cancelled")
