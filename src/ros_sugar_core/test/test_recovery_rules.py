@@ -3,14 +3,23 @@ on_giveup's retries, and the episode records (ros_sugar.core.fallbacks, rules 3-
 
 from __future__ import annotations
 
+import itertools
 import math
 import re
+from typing import Any
 
 import attrs
 import pytest
 
-from ros_sugar.core import Action, Backoff, BaseComponentConfig, ComponentFallbacks, Fallback, FallbackChain
-from ros_sugar.core import StatusLevel
+from ros_sugar.core import (
+    Action,
+    Backoff,
+    BaseComponentConfig,
+    ComponentFallbacks,
+    Fallback,
+    FallbackChain,
+    StatusLevel,
+)
 from ros_sugar.core.config import RecoveryPolicy
 from ros_sugar.core.recovery_record import EpisodeRecord
 from ros_sugar.errors import InvalidAction, InvalidConfig
@@ -44,7 +53,7 @@ class Robot:
     backoff: Backoff = attrs.Factory(lambda: Backoff(initial=0.1, factor=2.0, max_delay=5.0))
     results: dict[str, bool] = attrs.Factory(dict)
     ran: list[tuple[float, str]] = attrs.Factory(list)
-    records: list[dict] = attrs.Factory(list)
+    records: list[dict[str, object]] = attrs.Factory(list)
     healthy_until: float = -math.inf
     active: bool = True
     chain: FallbackChain = attrs.field(init=False)
@@ -74,7 +83,7 @@ class Robot:
     def names(self) -> list[str]:
         return [name for _, name in self.ran]
 
-    def finals(self) -> list[dict]:
+    def finals(self) -> list[dict[str, Any]]:
         return [r for r in self.records if r["closed"]]
 
 
@@ -148,13 +157,11 @@ def test_a_flapping_component_waits_longer_before_each_new_episode_and_the_strea
     robot = Robot(SEED, relapse=1.0, policy=policy)
     robot.run(0.0, 20.0)
     starts = [t for t, _ in robot.ran]
-    gaps = [b - a for a, b in zip(starts, starts[1:], strict=False)]
+    gaps = [b - a for a, b in itertools.pairwise(starts)]
     assert gaps[:4] == pytest.approx([1.0 + 1.0, 1.0 + 2.0, 1.0 + 4.0, 1.0 + 8.0], abs=3 * TICK)
     assert all(r["state"] == "recovered" for r in robot.finals())
     # healthy for stable_after: the next episode starts at once
-    robot.relapse = None
-    robot.healthy_until = robot.ran[-1][0] + 1.0 + 0.0  # keep the last restart's effect, then fixed
-    robot.healthy_until = math.inf
+    robot.relapse, robot.healthy_until = None, math.inf  # fixed: healthy from now on
     robot.run(20.0, 45.0)
     robot.healthy_until = 45.0
     n = len(robot.ran)

@@ -4,21 +4,21 @@ through the Launcher in both modes, watched on sugar/recoveries (issue 15, item 
 from __future__ import annotations
 
 import os
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 
 import pytest
+from faulty_components import AlwaysBroken, FixedByRestart
 from rclpy.context import Context
 from rclpy.node import Node
 
 from ros_sugar.core import Action, BaseComponentConfig, ComponentFallbacks, Fallback
+from ros_sugar.core.base_component import BaseComponent
 from ros_sugar.core.config import RecoveryPolicy
 from ros_sugar.core.recovery_record import RECOVERIES_TOPIC
 from ros_sugar.testing import Recorder, Spinning, wait_for
 from ros_sugar_monitor import Launcher
 from ros_sugar_msgs.msg import RecoveryEpisode
-
-from faulty_components import AlwaysBroken, FixedByRestart
 
 _HERE = Path(__file__).resolve().parent
 CONFIG = BaseComponentConfig(recovery=RecoveryPolicy(verify_for=1.0))
@@ -43,7 +43,7 @@ def _closed(recorder: Recorder, name: str) -> list[RecoveryEpisode]:
     return [m for m in recorder.snapshot() if m.component == name and m.source == "fallbacks" and m.closed]
 
 
-def _run(component: object, multiprocessing: bool, recorder: Recorder, until: object, what: str) -> Launcher:
+def _run(component: BaseComponent, multiprocessing: bool, until: Callable[[], object], what: str) -> None:
     launcher = Launcher(activation_timeout=20.0)
     launcher.add_pkg(components=[component], multiprocessing=multiprocessing)
     launcher.start()
@@ -51,7 +51,6 @@ def _run(component: object, multiprocessing: bool, recorder: Recorder, until: ob
         wait_for(until, 30.0, what=what)
     finally:
         launcher.stop()
-    return launcher
 
 
 @pytest.mark.parametrize("multiprocessing", [False, True], ids=["threaded", "multiprocess"])
@@ -63,7 +62,7 @@ def test_a_persistent_fault_restarts_three_times_then_shuts_down_then_gives_up(
     fallbacks = ComponentFallbacks(on_component_fail=Fallback(
         action=[Action(component.restart), Action(component.shutdown)], max_retries=3))
     component.fallbacks = fallbacks
-    _run(component, multiprocessing, records, lambda: _closed(records, "broken"), "the episode to close")
+    _run(component, multiprocessing, lambda: _closed(records, "broken"), "the episode to close")
     [episode] = _closed(records, "broken")
     actions = [a.action.rsplit(".", 1)[-1] for a in episode.attempts]
     assert actions == ["restart"] * 3 + ["shutdown"], actions
@@ -84,7 +83,7 @@ def test_a_fault_one_restart_fixes_is_one_restart_then_recovered(
     component = FixedByRestart("fixable", config=CONFIG)
     component.fallbacks = ComponentFallbacks(on_component_fail=Fallback(
         action=[Action(component.restart), Action(component.shutdown)], max_retries=3))
-    _run(component, multiprocessing, records, lambda: _closed(records, "fixable"), "the episode to close")
+    _run(component, multiprocessing, lambda: _closed(records, "fixable"), "the episode to close")
     [episode] = _closed(records, "fixable")
     assert [(a.action.rsplit(".", 1)[-1], a.outcome) for a in episode.attempts] == [("restart", "verified")]
     assert episode.state == "recovered" and episode.detail == "verified: healthy through the window"

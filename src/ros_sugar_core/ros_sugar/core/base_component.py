@@ -72,6 +72,8 @@ from .status import HealthStatus, StatusLevel, StatusSnapshot, new_instance_id
 from .step_loop import StepLoop
 from .topic_cache import TopicCache
 
+RECOVERIES_QOS = QoSProfile(depth=RECOVERIES_DEPTH, durability=DurabilityPolicy.TRANSIENT_LOCAL,
+                            reliability=ReliabilityPolicy.RELIABLE)  # sugar/recoveries: late readers get the last
 DESTROY_WAIT = 1.0  # seconds destroy_node waits for a transition in progress (a hung one is left behind)
 MAX_KWARGS_JSON = 65536  # bytes of an execute_method request's kwargs_json
 LIFECYCLE_VERBS = ("start", "stop", "restart", "shutdown")
@@ -201,8 +203,7 @@ class BaseComponent(LifecycleNode):
         self._fallbacks = bind_fallbacks(self._fallbacks, self)
         self.instance_id = new_instance_id()
         self._status_pub = self.create_publisher(ComponentStatus, f"{name}/status", 10)
-        self._recovery_pub = self.create_publisher(RecoveryEpisode, RECOVERIES_TOPIC, QoSProfile(
-            depth=RECOVERIES_DEPTH, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE))
+        self._recovery_pub = self.create_publisher(RecoveryEpisode, RECOVERIES_TOPIC, RECOVERIES_QOS)
         self._heartbeat = self.create_timer(1.0 / self.config.status_rate, self._heartbeat_tick)
         self.health_status.subscribe(self._publish_status)
         self.create_service(ExecuteMethod, f"{name}/execute_method", self._on_execute_method,

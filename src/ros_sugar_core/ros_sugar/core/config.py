@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, TypeVar
 
 import attrs
 
@@ -64,20 +64,27 @@ def _count(_inst: Any, attribute: attrs.Attribute[int], value: Any) -> None:
         raise InvalidConfig(f"{attribute.name} must be an int >= 1, got {shown(value)}")
 
 
-def _converter(cls: type, field: str) -> Any:
-    """An attrs converter taking a `cls` or the dict of its fields (as JSON gives it)."""
+_T = TypeVar("_T")
 
-    def convert(value: Any) -> Any:
-        if isinstance(value, cls):
-            return value
-        if isinstance(value, dict):
-            try:
-                return cls(**value)
-            except TypeError as exc:
-                raise InvalidConfig(f"{field}: {exc}") from exc
-        raise InvalidConfig(f"{field} must be a {cls.__name__}, got {shown(value)}")
 
-    return convert
+def _convert(cls: type[_T], field: str, value: Any) -> _T:
+    """`value` as a `cls`: one already, or the dict of its fields (as JSON gives it)."""
+    if isinstance(value, cls):
+        return value
+    if isinstance(value, dict):
+        try:
+            return cls(**value)
+        except TypeError as exc:
+            raise InvalidConfig(f"{field}: {exc}") from exc
+    raise InvalidConfig(f"{field} must be a {cls.__name__}, got {shown(value)}")
+
+
+def _to_backoff(value: Any) -> Backoff:
+    return _convert(Backoff, "fallback_backoff", value)
+
+
+def _to_episode_backoff(value: Any) -> Backoff:
+    return _convert(Backoff, "recovery.episode_backoff", value)
 
 
 @attrs.frozen
@@ -97,10 +104,14 @@ class RecoveryPolicy:
 
     verify_for: float = attrs.field(default=3.0, validator=_non_negative)
     episode_backoff: Backoff = attrs.field(factory=lambda: Backoff(initial=1.0, factor=2.0, max_delay=60.0),
-                                           converter=_converter(Backoff, "recovery.episode_backoff"))
+                                           converter=_to_episode_backoff)
     stable_after: float = attrs.field(default=60.0, validator=_positive)
     max_episodes: int = attrs.field(default=5, validator=_count)
     episode_window: float = attrs.field(default=60.0, validator=_positive)
+
+
+def _to_recovery(value: Any) -> RecoveryPolicy:
+    return _convert(RecoveryPolicy, "recovery", value)
 
 
 @attrs.frozen
@@ -125,11 +136,11 @@ class BaseComponentConfig:
     loop_rate: float = attrs.field(default=10.0, validator=_positive)
     status_rate: float = attrs.field(default=5.0, validator=_positive)
     heartbeat_timeout: float = attrs.field(default=1.0, validator=_positive)
-    fallback_backoff: Backoff = attrs.field(factory=Backoff, converter=_converter(Backoff, "fallback_backoff"))
+    fallback_backoff: Backoff = attrs.field(factory=Backoff, converter=_to_backoff)
     fallback_rate: float = attrs.field(default=50.0, validator=_positive)
     action_timeout: float = attrs.field(default=5.0, validator=_positive)
     step_timeout: float = attrs.field(default=3.0, validator=_positive)
-    recovery: RecoveryPolicy = attrs.field(factory=RecoveryPolicy, converter=_converter(RecoveryPolicy, "recovery"))
+    recovery: RecoveryPolicy = attrs.field(factory=RecoveryPolicy, converter=_to_recovery)
 
     def __attrs_post_init__(self) -> None:
         if self.heartbeat_timeout < 2.0 / self.status_rate:

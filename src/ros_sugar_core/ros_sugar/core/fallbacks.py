@@ -46,8 +46,8 @@ import attrs
 from .. import _json as J
 from .._shown import shown
 from ..errors import InvalidAction, InvalidState, SerializationError
-from .action import Action, allowlist
 from ..limits import MAX_SECONDS, finite_real
+from .action import Action, allowlist
 from .config import Backoff, RecoveryPolicy
 from .recovery_record import EpisodeRecord
 from .status import StatusLevel

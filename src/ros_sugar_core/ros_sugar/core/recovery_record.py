@@ -115,6 +115,7 @@ class EpisodeRecord:
     def to_msg(self, stamp: Any = None) -> Any:
         """A ``ros_sugar_msgs/RecoveryEpisode`` (`stamp`: a builtin_interfaces Time for the header)."""
         from builtin_interfaces.msg import Time
+
         from ros_sugar_msgs.msg import RecoveryAttempt, RecoveryEpisode
 
         msg = RecoveryEpisode(component=self.component, instance_id=self.instance_id, source=self.source,

@@ -19,7 +19,6 @@ import attrs
 from .._shown import shown
 from ..errors import InvalidType
 
-
 INSTANCE_ENV = "SUGAR_INSTANCE_ID"  # set by the Launcher for each process it starts
 
 
