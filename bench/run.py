@@ -9,6 +9,7 @@ One module per section, each with ``run() -> list[dict]`` (bench/_common.py says
     delivery    (f) messages delivered to the Monitor and to a component's inputs at 1 and 2 kHz
     bringup     (d) bring-up time and resident memory of 1, 5, 20 components, multi-process
     recovery    (e) kill -9 of a component -> ACTIVE again; hung step -> restarted
+    persistent_fault  (e) a fault no restart fixes -> the seed's [restart, shutdown] x3 -> give-up
     replay      `sugar replay` (when bench/replay.py exists)
 
 ``python bench/run.py [section ...]`` runs the sections named (default: all), prints one table and
@@ -33,7 +34,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from _common import BENCH_DIR, Figure, ros_environment
 
-SECTIONS = ["conditions", "dispatch", "latency", "throughput", "delivery", "bringup", "recovery"]
+SECTIONS = ["conditions", "dispatch", "latency", "throughput", "delivery", "bringup", "recovery", "persistent_fault"]
 if (BENCH_DIR / "replay.py").exists():
     SECTIONS.append("replay")
 
