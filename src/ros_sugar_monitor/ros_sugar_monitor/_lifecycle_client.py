@@ -11,7 +11,8 @@ whose reply reader the server has not matched yet ("failed to send response (tim
 a fresh client can meet on its first call. So a change_state unanswered for `_ANSWER_ATTEMPT`
 looks at the node's state: once it is the transition's goal, the change is done.
 Calls wait on their future's done callback (the launcher's node spins on an executor thread
-of its own): no executor per call.
+of its own): no executor per call. Every wait also ends as soon as `alive()` says the process
+it is for has exited (a crash during the bring-up is seen at once, not at the deadline).
 """
 
 # mypy: disallow-untyped-calls=False
@@ -22,6 +23,8 @@ import threading
 import time
 from collections.abc import Callable
 from typing import Any
+
+_Alive = Callable[[], bool]
 
 from lifecycle_msgs.srv import ChangeState, GetState
 from rclpy.node import Node
@@ -47,20 +50,20 @@ class LifecycleClient:
         self._node.destroy_client(self._get)
         self._node.destroy_client(self._change)
 
-    def _call(self, client: Any, request: Any, deadline: float) -> Any:
+    def _call(self, client: Any, request: Any, deadline: float, alive: _Alive) -> Any:
         """The answer by `deadline`, else None (the request is then dropped)."""
         future = client.call_async(request)
-        response = self._answer(future, deadline)
+        response = self._answer(future, deadline, alive)
         if response is None:
             client.remove_pending_request(future)
         return response
 
-    def _answer(self, future: Any, until: float) -> Any:
-        """`future`'s answer once it is in; None at `until`, or at once on a shutdown."""
+    def _answer(self, future: Any, until: float, alive: _Alive) -> Any:
+        """`future`'s answer once it is in; None at `until`, or at once on a shutdown or an exit."""
         done = threading.Event()
         future.add_done_callback(lambda _f: done.set())
         while not done.wait(min(_GRAPH_POLL * 5, max(0.0, until - time.monotonic()))):
-            if time.monotonic() >= until or self._interrupted():
+            if time.monotonic() >= until or self._interrupted() or not alive():
                 return None
         return future.result()
 
@@ -81,12 +84,12 @@ class LifecycleClient:
             self._get.remove_pending_request(future)
         return False
 
-    def state(self, deadline: float) -> str | None:
+    def state(self, deadline: float, alive: _Alive = lambda: True) -> str | None:
         """The node's lifecycle state label (``active``...), None without an answer by `deadline`."""
-        response = self._call(self._get, GetState.Request(), deadline)
+        response = self._call(self._get, GetState.Request(), deadline, alive)
         return None if response is None else str(response.current_state.label)
 
-    def change(self, label: str, deadline: float) -> bool:
+    def change(self, label: str, deadline: float, alive: _Alive = lambda: True) -> bool:
         """Request the transition `label` (configure, activate, deactivate, shutdown...); True on success, or
         when its answer is late and the node is in the transition's goal state (the answer was lost)."""
         request = ChangeState.Request()
@@ -95,22 +98,23 @@ class LifecycleClient:
         future = self._change.call_async(request)
         try:
             while True:
-                response = self._answer(future, min(deadline, time.monotonic() + _ANSWER_ATTEMPT))
+                response = self._answer(future, min(deadline, time.monotonic() + _ANSWER_ATTEMPT), alive)
                 if response is not None:
                     return bool(response.success)
-                if time.monotonic() >= deadline or self._interrupted():
+                if time.monotonic() >= deadline or self._interrupted() or not alive():
                     return False
-                if goal is not None and self.state(min(deadline, time.monotonic() + _PROBE_ATTEMPT)) == goal:
+                if goal is not None and self.state(min(deadline, time.monotonic() + _PROBE_ATTEMPT), alive) == goal:
                     return True  # served, and its answer lost
         finally:
             if not future.done():
                 self._change.remove_pending_request(future)
 
-    def bring_to(self, target: str, deadline: float) -> bool:
-        """Configure and/or activate until the node is `target` (``inactive`` or ``active``)."""
+    def bring_to(self, target: str, deadline: float, alive: _Alive = lambda: True) -> bool:
+        """Configure and/or activate until the node is `target` (``inactive`` or ``active``); False at
+        `deadline`, on a refused transition, or as soon as `alive()` is False (its process exited)."""
         steps = {"unconfigured": "configure", "inactive": "activate"}
         while True:
-            state = self.state(deadline)
+            state = self.state(deadline, alive)
             if state is None:
                 return False
             if state == target:
@@ -118,7 +122,7 @@ class LifecycleClient:
             label = steps.get(state)
             if label is None or (target == "inactive" and state == "inactive"):
                 return False
-            if not self.change(label, deadline):
+            if not self.change(label, deadline, alive):
                 return False
 
     def wind_down(self, deadline: float) -> bool:

@@ -12,10 +12,17 @@ log lines echoed as ``[name] line``. Each component is brought to ACTIVE through
 ``lifecycle_msgs`` services (readiness: its services in the graph, then an answered get_state;
 ``activation_timeout`` seconds for each). A component process that crashes is started again after
 the `RespawnPolicy` back-off, up to ``on_process_fail(max_retries)`` crashes in a row, then
-configured and activated again; one that crashes more often is given up (logged). The Monitor
-process is supervised the same way (no lifecycle). A ``std_msgs/String`` with a component's name on
-``sugar/respawn`` (the Monitor's request for a hung component, or the ``respawn`` action) restarts
-that process at once.
+configured and activated again; one that crashes more often is given up (logged, a closed
+``sugar/recoveries`` record, the ``on_giveup`` hook run). A crash is any exit the Launcher did not ask
+for (exit code 0 too), also during the bring-up: a bring-up's waits end as soon as the process they
+are for has exited, and each bring-up thread acts on that process instance only. The Monitor
+process is supervised the same way (no lifecycle), and also by its heartbeat (``monitor/status``,
+`MonitorWatch`): silent for ``monitor_heartbeat_timeout`` it is killed (SIGKILL) and respawned;
+``on_monitor_fail="respawn"`` respawns it without a budget, ``"shutdown"`` within the
+``on_process_fail`` budget and then shuts the recipe down (a recipe never runs on without a Monitor).
+A ``std_msgs/String`` with a component's name on ``sugar/respawn`` (the Monitor's request for a hung
+component, or the ``respawn`` action) restarts that process at once; a frozen one (SIGSTOP: it
+handles no signal) gets SIGKILL at once, and is gone and reaped before the new one starts.
 A component class must be importable by its process: a class of a module (``pkg.mod:Class``), or
 one defined in the recipe file itself, which the process then imports *by path* (the file's
 directory on its ``PYTHONPATH``); such a recipe must guard its bring-up under
@@ -26,8 +33,8 @@ process, brought up with `BaseComponent.drive_lifecycle`; the Monitor likewise, 
 recipe's objects as they are (lambdas and local functions work here), calling the components'
 methods on their instances.
 
-A component process the Launcher starts (at bring-up, after a crash) is announced on
-``sugar/started`` (``std_msgs/String``, its name), so that the Monitor gives the new process its
+A component process the Launcher starts (at bring-up, after a crash) gets a fresh ``SUGAR_INSTANCE_ID``
+and is announced on ``sugar/started`` (``std_msgs/String``, ``"<name> <instance_id>"``), so that the Monitor gives the new process its
 start grace instead of judging it silent before discovery has found it; and a respawn request for a
 component whose new process is still being brought up is ignored (logged).
 
@@ -36,8 +43,13 @@ modes (the seed's InternalEvent; `ros_sugar.actions`): ``actions.respawn(compone
 threaded mode, a lifecycle restart: there is no process to replace), ``actions.shutdown_all(reason=)``
 on ``sugar/shutdown``, which ends `wait()` and so `bringup()`, as SIGINT does.
 
+Process-level episodes (crashes, respawns, give-ups) are published on ``sugar/recoveries`` as
+``RecoveryEpisode`` records of source ``"launcher"`` (`ProcessEpisodes`).
+
 Shutdown (both modes): each component is deactivated and shut down (lifecycle), then every
-process gets SIGINT, what is left after a deadline SIGTERM, then SIGKILL; everything is reaped.
+process gets SIGINT (a frozen one SIGKILL), what is left after a deadline SIGTERM, then SIGKILL;
+everything is reaped. `bringup()` of a system that could not be brought up logs one line per cause
+and exits with code 1 (`SystemExit`), without a traceback.
 """
 
 # mypy: disallow-untyped-calls=False
@@ -49,6 +61,7 @@ import json
 import logging
 import math
 import os
+import secrets
 import select
 import shutil
 import signal
@@ -66,6 +79,7 @@ import rclpy
 from rclpy.context import Context
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 from rclpy.utilities import try_shutdown
 from std_msgs.msg import String
@@ -75,12 +89,19 @@ from ros_sugar.core.action import Action
 from ros_sugar.core.base_component import BaseComponent
 from ros_sugar.core.config import Backoff
 from ros_sugar.core.event import Event
+from ros_sugar.core.recovery_record import RECOVERIES_TOPIC, EpisodeRecord
+from ros_sugar.core.status import INSTANCE_ENV
 from ros_sugar.errors import SugarError
+from ros_sugar.limits import MAX_SECONDS, finite_real
+from ros_sugar_msgs.msg import ComponentStatus, RecoveryEpisode
 
 from ._lifecycle_client import LifecycleClient
+from ._monitor_watch import MonitorWatch
+from ._process_episodes import ProcessEpisodes
+from ._process_giveup import GiveupHook
 from .health import RestartPolicy
 from .monitor import STARTED_TOPIC, Monitor
-from .processes import ManagedProcess, ProcessSupervisor, Respawn, RespawnPolicy, resolve_executable
+from .processes import ManagedProcess, ProcessSupervisor, Respawn, RespawnPolicy, RespawnState, resolve_executable
 from .recipe_params import (
     CHILD_ENV,
     MONITOR_NODE,
@@ -104,11 +125,17 @@ _log = logging.getLogger(__name__)
 DEFAULT_ACTIVATION_TIMEOUT = 30.0  # seconds for a component to become ACTIVE when activation_timeout is None
 WIND_DOWN_TIMEOUT = 5.0  # seconds for the lifecycle deactivate + shutdown of all components at stop
 SIGINT_TIMEOUT = 5.0  # seconds a process has after SIGINT, then after SIGTERM, before SIGKILL
+DEFAULT_MONITOR_HEARTBEAT_TIMEOUT = 3.0  # seconds of Monitor silence before it is killed and respawned
+MONITOR_FAIL_CHOICES = ("respawn", "shutdown")
 _DEFAULT_PACKAGE, _COMPONENT_EXE, _MONITOR_EXE = "ros_sugar_monitor", "component", "monitor"
 
 
 class LaunchError(SugarError, RuntimeError):
-    """The system could not be brought up (a component did not become ACTIVE in time, ...)."""
+    """The system could not be brought up (a component did not become ACTIVE in time, ...); `causes`: one line each."""
+
+    def __init__(self, causes: Sequence[str]) -> None:
+        self.causes = list(causes)
+        super().__init__("; ".join(self.causes))
 
 
 def _all_up(jobs: Sequence[tuple[str, Callable[[], list[str]]]]) -> None:
@@ -121,7 +148,7 @@ def _all_up(jobs: Sequence[tuple[str, Callable[[], list[str]]]]) -> None:
     for t in threads:
         t.join()
     if failures:
-        raise LaunchError("; ".join(failures))
+        raise LaunchError(failures)
 
 
 def _child_env(params: ProcessParams) -> dict[str, str]:
@@ -152,7 +179,9 @@ class _Process:
         self.lifecycle, self.activate = lifecycle, activate
         self.proc: ManagedProcess | None = None
         self.replacing = False  # stopped on purpose to be started again (a respawn request)
-        self.bringing_up = False  # its (new) process is being configured and activated
+        self.bringing_up: ManagedProcess | None = None  # the process being configured and activated
+        self.starts = 0
+        self.instance_id = ""  # SUGAR_INSTANCE_ID of the current process
 
 
 class Launcher:
@@ -165,16 +194,30 @@ class Launcher:
     process respawn is not possible, so the Monitor's restarts are lifecycle restarts only.
     `record`: the path of an MCAP file the Monitor writes the events' topics and ``/sugar/events``
     to (its ``record`` parameter; `ros_sugar_monitor.recording`), for ``sugar replay`` and Foxglove.
+    `monitor_heartbeat_timeout`: seconds without the Monitor's heartbeat before it is killed and started
+    again (multi-process mode). `on_monitor_fail`: ``"respawn"`` (a Monitor that keeps failing is
+    respawned with the back-off, without a budget) or ``"shutdown"`` (respawned within the
+    ``on_process_fail`` budget, then the whole recipe is shut down, in one line saying why).
     """
 
     def __init__(self, namespace: str = "", config_file: str | None = None,
                  activation_timeout: float | None = None, *, health_policy: RestartPolicy | None = None,
-                 record: str | os.PathLike[str] | None = None) -> None:
+                 record: str | os.PathLike[str] | None = None,
+                 monitor_heartbeat_timeout: float = DEFAULT_MONITOR_HEARTBEAT_TIMEOUT,
+                 on_monitor_fail: str = "respawn") -> None:
         if activation_timeout is not None and not (isinstance(activation_timeout, (int, float))
                                                    and math.isfinite(activation_timeout) and activation_timeout > 0):
             raise InvalidRecipe(f"Launcher: activation_timeout must be seconds > 0 or None, got {activation_timeout!r}")
         if config_file is not None and not Path(config_file).is_file():
             raise InvalidRecipe(f"Launcher: config_file {config_file!r} is not a file")
+        beat = finite_real(monitor_heartbeat_timeout)
+        if beat is None or not 0 < beat <= MAX_SECONDS:
+            raise InvalidRecipe("Launcher: monitor_heartbeat_timeout must be a finite number of seconds > 0, "
+                                f"got {monitor_heartbeat_timeout!r:.60}")
+        if on_monitor_fail not in MONITOR_FAIL_CHOICES:
+            raise InvalidRecipe(f"Launcher: on_monitor_fail must be one of {', '.join(map(repr, MONITOR_FAIL_CHOICES))}, "
+                                f"got {on_monitor_fail!r:.60}")
+        self.monitor_heartbeat_timeout, self.on_monitor_fail = beat, on_monitor_fail
         if health_policy is not None and not isinstance(health_policy, RestartPolicy):
             raise InvalidRecipe(f"Launcher: health_policy must be a RestartPolicy or None, got {health_policy!r:.80}")
         self.health_policy = health_policy
@@ -188,6 +231,10 @@ class Launcher:
         self._packages: list[_Package] = []
         self._pairs: list[tuple[Event, list[Action]]] = []
         self._policy = RespawnPolicy()
+        self._giveup: GiveupHook | None = None
+        self._episodes = ProcessEpisodes()
+        self._monitor_watch = MonitorWatch(beat)
+        self._recoveries_pub: Any = None
         self._fallback_rate: float | None = None
         self._started = False
         self._stopping = threading.Event()
@@ -249,13 +296,19 @@ class Launcher:
         self._pairs.extend(normalize_events_actions({event: action}, "Launcher.on"))
 
     def on_process_fail(self, max_retries: int | None = 3, *, backoff: Backoff | None = None,
-                        stable_after: float = 10.0) -> None:
-        """Respawn a crashed process up to `max_retries` times in a row (None: forever), `backoff` apart."""
+                        stable_after: float = 10.0, on_giveup: Action | Callable[[str], Any] | None = None) -> None:
+        """Respawn a crashed process up to `max_retries` times in a row (None: forever), `backoff` apart;
+        when that budget is spent, run `on_giveup` once (`GiveupHook`: an Action, or a callable given the
+        process's name), in this process."""
         try:
-            self._policy = RespawnPolicy(max_retries=max_retries, stable_after=stable_after,
-                                         **({"backoff": backoff} if backoff is not None else {}))
+            policy = RespawnPolicy(max_retries=max_retries, stable_after=stable_after,
+                                   **({"backoff": backoff} if backoff is not None else {}))
+            hook = None if on_giveup is None else GiveupHook(on_giveup, "Launcher.on_process_fail")
         except SugarError as exc:
             raise InvalidRecipe(f"Launcher.on_process_fail: {exc}") from exc
+        except TypeError as exc:
+            raise InvalidRecipe(str(exc)) from exc
+        self._policy, self._giveup = policy, hook
 
     @property
     def fallback_rate(self) -> float | None:
@@ -320,7 +373,12 @@ class Launcher:
             for sig in (signal.SIGINT, signal.SIGTERM):
                 previous[sig] = signal.signal(sig, handler)
         try:
-            self.start()
+            try:
+                self.start()
+            except LaunchError as exc:  # one line per cause, exit code 1, no traceback
+                for cause in exc.causes:
+                    _log.error("launcher: bring-up failed: %s", cause)
+                raise SystemExit(1) from None
             if not self._shutdown_asked.is_set():
                 _log.info("launcher: up; SIGINT or SIGTERM shuts it down")
             self.wait()
@@ -408,7 +466,26 @@ class Launcher:
         self._node.create_subscription(String, RESPAWN_TOPIC, self._on_respawn_request, 10)
         self._node.create_subscription(String, SHUTDOWN_TOPIC, self._on_shutdown_request, 10)
         self._started_pub = self._node.create_publisher(String, STARTED_TOPIC, 10)
+        self._recoveries_pub = self._node.create_publisher(RecoveryEpisode, RECOVERIES_TOPIC, 50)
+        if self.multiprocessing:  # best effort: matches the Monitor's heartbeat whatever its reliability
+            self._node.create_subscription(ComponentStatus, f"{MONITOR_NODE}/status", self._on_monitor_status,
+                                           QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT))
         self._spin(context, self._node, "launcher")
+
+    def _on_monitor_status(self, msg: ComponentStatus) -> None:
+        if self._monitor_watch.heard(str(msg.instance_id), time.monotonic()):
+            _log.info("launcher: the monitor's heartbeat is in (instance %s): watched, %g s of silence is a freeze",
+                      msg.instance_id or "?", self.monitor_heartbeat_timeout)
+            self._wake()  # the watch loop now has a deadline to keep
+
+    def _publish(self, record: EpisodeRecord | None) -> None:
+        """Publish a process-level episode record on sugar/recoveries (nothing before the node, or for None)."""
+        if record is None or self._recoveries_pub is None or self._node is None:
+            return
+        try:
+            self._recoveries_pub.publish(record.to_msg(self._node.get_clock().now().to_msg()))
+        except Exception as exc:  # the context is going down: the record is lost, the supervision goes on
+            _log.warning("launcher: recovery record of '%s' not published: %s", record.component, exc)
 
     def _on_shutdown_request(self, msg: String) -> None:
         reason = f"shutdown_all: {str(msg.data)[:200]!r}"
@@ -461,7 +538,9 @@ class Launcher:
                                          self.namespace)
         monitor_argv = [str(resolve_executable(_DEFAULT_PACKAGE, _MONITOR_EXE)), *self._ros_args(),
                         "--params-file", str(monitor_file), *extra]
-        entries = [_Process(MONITOR_NODE, monitor_argv, _child_env(recipe.monitor), self._policy, None, False)]
+        monitor_policy = (attrs.evolve(self._policy, max_retries=None) if self.on_monitor_fail == "respawn"
+                          else self._policy)  # a Monitor is never given up silently
+        entries = [_Process(MONITOR_NODE, monitor_argv, _child_env(recipe.monitor), monitor_policy, None, False)]
         for package in self._packages:
             exe = str(resolve_executable(package.package, package.executable))
             for component in package.components:
@@ -476,58 +555,80 @@ class Launcher:
         for entry in entries:
             self._processes[entry.name] = entry
             self._launch(entry)
-        _all_up([(e.name, functools.partial(self._bring_up if e.lifecycle is not None else self._monitor_up, e))
-                 for e in entries])
+            if entry.lifecycle is not None:
+                entry.bringing_up = entry.proc
+        # the watch first: a process that exits during the bring-up is a crash, respawned by its policy
         self._watch = threading.Thread(target=self._watch_loop, name="sugar-launcher-watch", daemon=True)
         self._watch.start()
+        _all_up([(e.name, functools.partial(self._bring_up if e.lifecycle is not None else self._monitor_up, e, p))
+                 for e in entries if (p := e.proc) is not None])
 
     def _launch(self, entry: _Process) -> None:
         assert self._supervisor is not None
-        entry.proc = self._supervisor.start(entry.argv, name=entry.name, echo=True, env=entry.env)
-        entry.respawn.started(time.monotonic())
-        if entry.lifecycle is not None:
-            self._started_pub.publish(String(data=entry.name))  # the Monitor: start grace for the new process
+        entry.starts += 1
+        entry.instance_id = f"{entry.name}-{entry.starts}-{secrets.token_hex(4)}"
+        env = {**entry.env, INSTANCE_ENV: entry.instance_id}
+        entry.proc = self._supervisor.start(entry.argv, name=entry.name, echo=True, env=env)
+        now = time.monotonic()
+        entry.respawn.started(now)
+        self._publish(self._episodes.respawning(entry.name, now, entry.instance_id))
+        if entry.lifecycle is not None:  # the Monitor: start grace for the new process, and its instance
+            self._started_pub.publish(String(data=f"{entry.name} {entry.instance_id}"))
+        else:
+            self._monitor_watch.expect(entry.instance_id, now)
 
-    def _bring_up(self, entry: _Process) -> list[str]:
-        """Bring `entry`'s component to ACTIVE (or INACTIVE if not activated on start); [] or [why not]."""
-        entry.bringing_up = True
+    def _bring_up(self, entry: _Process, proc: ManagedProcess) -> list[str]:
+        """Bring `entry`'s component, in process `proc`, to ACTIVE (or INACTIVE if not activated on start);
+        [] or [why not]. A `proc` that exits meanwhile is left to the respawn policy: [] at once."""
+        if entry.proc is proc:
+            entry.bringing_up = proc
         try:
-            return self._bring_up_now(entry)
+            return self._bring_up_now(entry, proc)
         finally:
-            entry.bringing_up = False
+            if entry.bringing_up is proc:
+                entry.bringing_up = None
 
-    def _bring_up_now(self, entry: _Process) -> list[str]:
-        assert entry.lifecycle is not None and entry.proc is not None
-        proc = entry.proc
+    def _exited_in_bring_up(self, entry: _Process, proc: ManagedProcess, code: int) -> list[str]:
+        tail = " | ".join(proc.output().strip().splitlines()[-3:])
+        _log.error("launcher: '%s' (pid %d) exited with %d during its bring-up%s: a crash, for its respawn policy",
+                   entry.name, proc.pid, code, f" (last output: {tail})" if tail else "")
+        self._wake()
+        return []
+
+    def _bring_up_now(self, entry: _Process, proc: ManagedProcess) -> list[str]:
+        assert entry.lifecycle is not None
         deadline = time.monotonic() + self.activation_timeout
         target = "active" if entry.activate else "inactive"
-        if not entry.lifecycle.wait_ready(deadline, lambda: proc.poll() is None):
+        alive = lambda: proc.poll() is None  # noqa: E731  (this instance only: never its successor)
+        if not entry.lifecycle.wait_ready(deadline, alive):
             if self._interrupted():
                 return []
             code = proc.poll()
-            why = (f"its process exited with {code}" if code is not None
-                   else f"it did not answer within {self.activation_timeout:g} s")
-            tail = " | ".join(proc.output().strip().splitlines()[-3:])
-            return [f"component '{entry.name}' did not come up: {why}" + (f" (last output: {tail})" if tail else "")]
-        if not entry.lifecycle.bring_to(target, deadline):
+            if code is not None:
+                return self._exited_in_bring_up(entry, proc, code)
+            return [f"component '{entry.name}' did not come up: it did not answer within {self.activation_timeout:g} s"]
+        if not entry.lifecycle.bring_to(target, deadline, alive):
             if self._interrupted():
                 return []
+            code = proc.poll()
+            if code is not None:
+                return self._exited_in_bring_up(entry, proc, code)
             return [f"component '{entry.name}' did not become {target.upper()} within {self.activation_timeout:g} s"]
         _log.info("launcher: component '%s' %s (pid %d)", entry.name, target, proc.pid)
+        if entry.proc is proc:
+            self._publish(self._episodes.up(entry.name, time.monotonic()))
         return []
 
-    def _monitor_up(self, entry: _Process) -> list[str]:
+    def _monitor_up(self, entry: _Process, proc: ManagedProcess) -> list[str]:
         """Wait for the Monitor to be ready (it has no lifecycle): its subscription to ``sugar/started``, the
         last one it makes, once its event and status subscriptions exist, is in the graph; [] or [why not]."""
-        assert self._node is not None and entry.proc is not None
-        proc, key = entry.proc, node_key(entry.name, self.namespace)
+        assert self._node is not None
+        key = node_key(entry.name, self.namespace)
         deadline = time.monotonic() + self.activation_timeout
         while not self._interrupted():
             code = proc.poll()
             if code is not None:
-                tail = " | ".join(proc.output().strip().splitlines()[-3:])
-                return [f"the monitor did not come up: its process exited with {code}"
-                        + (f" (last output: {tail})" if tail else "")]
+                return self._exited_in_bring_up(entry, proc, code)
             readers = self._node.get_subscriptions_info_by_topic(self._node.resolve_topic_name(STARTED_TOPIC))
             if any(node_key(r.node_name, r.node_namespace) == key for r in readers):
                 return []
@@ -543,6 +644,14 @@ class Launcher:
             except OSError:
                 pass
 
+    def _wake_at(self) -> float | None:
+        """The next time the watch loop has something to do without an event: a respawn due, a run that
+        will have lasted (its episode recovered), the Monitor's heartbeat deadline."""
+        times = [t for e in self._processes.values() for t in (e.respawn.respawn_at, e.respawn.stable_at)
+                 if t is not None]
+        beat = self._monitor_watch.deadline()
+        return min([*times, *([beat] if beat is not None else [])], default=None)
+
     def _watch_loop(self) -> None:
         """Wait for a process to exit, a respawn to be due, a respawn request, or stop; act on it."""
         while not self._stopping.is_set():
@@ -551,8 +660,8 @@ class Launcher:
                 for entry in self._processes.values():
                     if entry.proc is not None and entry.proc.poll() is None and not entry.replacing:
                         fds.append(os.pidfd_open(entry.proc.pid))
-                due = [e.respawn.respawn_at for e in self._processes.values() if e.respawn.respawn_at is not None]
-                timeout = max(0.0, min(due) - time.monotonic()) if due else None
+                at = self._wake_at()
+                timeout = max(0.0, at - time.monotonic()) if at is not None else None
                 ready, _, _ = select.select([self._wake_r, *fds], [], [], timeout)
             finally:
                 for fd in fds:
@@ -563,6 +672,20 @@ class Launcher:
                 return
             self._handle_requests()
             self._handle_exits()
+            self._watch_monitor()
+
+    def _watch_monitor(self) -> None:
+        """A Monitor silent for `monitor_heartbeat_timeout` is frozen: SIGKILL its group, then it is a crash."""
+        entry = self._processes.get(MONITOR_NODE)
+        silent = self._monitor_watch.silent(time.monotonic())
+        if entry is None or entry.proc is None or silent is None or entry.respawn.state is not RespawnState.RUNNING:
+            return
+        proc = entry.proc
+        _log.error("launcher: the monitor (pid %d) sent no heartbeat for %.1f s (%s): killed (SIGKILL), a crash",
+                   proc.pid, silent, "stopped" if proc.frozen() else "frozen")
+        self._monitor_watch.forget()
+        proc.stop(signal.SIGKILL, timeout=SIGINT_TIMEOUT)
+        self._crashed(entry, f"no heartbeat for {silent:.1f} s: killed", time.monotonic())
 
     def _handle_requests(self) -> None:
         with self._lock:
@@ -575,19 +698,31 @@ class Launcher:
                 _log.warning("launcher: respawn request for %r, which is not a component process of this launcher",
                              name[:200])
                 continue
-            if entry.bringing_up:
+            if entry.bringing_up is not None:
                 # a new process that the Monitor has not heard yet (after a crash, say): replacing it helps nothing
                 _log.info("launcher: respawn of component '%s' requested while its new process (pid %d) is being "
                           "brought up: not replaced", name, entry.proc.pid)
                 continue
-            if not entry.respawn.requested(time.monotonic()):
+            if entry.respawn.state is not RespawnState.RUNNING:
+                _log.info("launcher: respawn of component '%s' requested: not running (%s), nothing to replace",
+                          name, entry.respawn.state.value.replace("_", " "))
+                continue
+            now = time.monotonic()
+            if not entry.respawn.requested(now):
                 _log.error("launcher: respawn of component '%s' requested: refused, %d respawn(s) in a row already "
                            "(on_process_fail max_retries=%s)", name, entry.respawn.crashes, self._policy.max_retries)
                 continue
-            _log.warning("launcher: respawn of component '%s' requested (pid %d): respawn %d of %s", name,
-                         entry.proc.pid, entry.respawn.crashes, self._policy.max_retries)
+            proc, frozen = entry.proc, entry.proc.frozen()
+            _log.warning("launcher: respawn of component '%s' requested (pid %d%s): respawn %d of %s", name,
+                         proc.pid, ", stopped: SIGKILL" if frozen else "", entry.respawn.crashes,
+                         self._policy.max_retries)
+            self._publish(self._episodes.crashed(name, "respawn requested" + (" (process stopped)" if frozen else ""),
+                                                 now, entry.instance_id))
             entry.replacing = True
-            entry.proc.stop(signal.SIGTERM, timeout=2.0, kill_timeout=2.0)
+            if frozen:  # a stopped process handles no SIGTERM: kill it now, gone and reaped before the new one
+                proc.stop(signal.SIGKILL, timeout=SIGINT_TIMEOUT)
+            else:
+                proc.stop(signal.SIGTERM, timeout=2.0, kill_timeout=2.0)
             entry.replacing = False
             self._respawn(entry)
 
@@ -595,44 +730,61 @@ class Launcher:
         now = time.monotonic()
         for entry in self._processes.values():
             proc = entry.proc
-            if proc is not None and entry.respawn.state.value == "running":
+            if proc is not None and entry.respawn.state is RespawnState.RUNNING:
                 code = proc.poll()
                 if code is None:
+                    if entry.respawn.settled(now):
+                        self._publish(self._episodes.recovered(entry.name, now, f"ran {entry.respawn.policy.stable_after:g} s"))
                     continue
                 proc.stop()  # reap it (and whatever it left in its group)
-                at = entry.respawn.exited(code, now)
-                what = "component" if entry.lifecycle is not None else "process"
-                if at is not None:
-                    _log.warning("launcher: %s '%s' exited with %d: respawn %d of %s in %.2f s", what, entry.name,
-                                 code, entry.respawn.crashes, self._policy.max_retries, at - now)
-                elif entry.respawn.gave_up:
-                    _log.error("launcher: %s '%s' exited with %d, crash %d in a row: giving up "
-                               "(on_process_fail max_retries=%s)", what, entry.name, code, entry.respawn.crashes,
-                               self._policy.max_retries)
-                else:
-                    _log.info("launcher: %s '%s' exited with 0: not respawned", what, entry.name)
+                if entry.lifecycle is None:
+                    self._monitor_watch.forget()
+                self._crashed(entry, f"process exited with {code}", now, code)
             elif entry.respawn.due(now):
                 self._respawn(entry)
+
+    def _crashed(self, entry: _Process, why: str, now: float, code: int = -9) -> None:
+        """`entry`'s process ended without being asked (reaped): respawn it after the back-off, or give up."""
+        at = entry.respawn.exited(code, now)
+        self._publish(self._episodes.crashed(entry.name, why, now, entry.instance_id))
+        what = "component" if entry.lifecycle is not None else "process"
+        limit = entry.respawn.policy.max_retries
+        if at is not None:
+            _log.warning("launcher: %s '%s' %s: respawn %d of %s in %.2f s", what, entry.name, why.replace(
+                "process ", ""), entry.respawn.crashes, "unlimited" if limit is None else limit, at - now)
+            return
+        _log.error("launcher: %s '%s' %s, crash %d in a row: giving up (on_process_fail max_retries=%s)", what,
+                   entry.name, why.replace("process ", ""), entry.respawn.crashes, limit)
+        self._publish(self._episodes.gave_up(entry.name, now, f"{entry.respawn.crashes} crashes in a row "
+                                                                f"(on_process_fail max_retries={limit})"))
+        if self._giveup is not None:
+            self._workers.append(self._giveup.run(entry.name))
+        if entry.lifecycle is None:  # on_monitor_fail="shutdown": never run on without a Monitor
+            _log.error("launcher: the monitor was given up: shutting the recipe down (on_monitor_fail='shutdown')")
+            self._ask_shutdown(f"the monitor crashed {entry.respawn.crashes} times in a row "
+                               "(on_monitor_fail='shutdown')")
 
     def _respawn(self, entry: _Process) -> None:
         if self._stopping.is_set():
             return  # no process is started once stop() has begun
         self._launch(entry)
-        _log.info("launcher: respawned '%s' (pid %d)", entry.name, entry.proc.pid if entry.proc else -1)
+        proc = entry.proc
+        assert proc is not None
+        _log.info("launcher: respawned '%s' (pid %d)", entry.name, proc.pid)
         if entry.lifecycle is not None:
-            entry.bringing_up = True  # from now: a respawn request handled before the worker runs sees it
-            worker = threading.Thread(target=self._bring_up_logged, args=(entry,), name=f"sugar-up-{entry.name}",
+            entry.bringing_up = proc  # from now: a respawn request handled before the worker runs sees it
+            worker = threading.Thread(target=self._bring_up_logged, args=(entry, proc), name=f"sugar-up-{entry.name}",
                                       daemon=True)
-            self._workers.append(worker)
+            self._workers = [w for w in self._workers if w.is_alive()] + [worker]
             worker.start()
 
-    def _bring_up_logged(self, entry: _Process) -> None:
-        """A respawned component's bring-up: one that fails is a crash (killed, respawned by the budget)."""
-        problems = self._bring_up(entry)
+    def _bring_up_logged(self, entry: _Process, proc: ManagedProcess) -> None:
+        """A respawned component's bring-up, of process `proc` only: one that fails is a crash (that process
+        killed, respawned by the budget); one whose process exited is left to the watch loop."""
+        problems = self._bring_up(entry, proc)
         for problem in problems:
             _log.error("launcher: %s", problem)
-        proc = entry.proc
-        if problems and not self._stopping.is_set() and proc is not None and proc.poll() is None:
+        if problems and not self._stopping.is_set() and proc.poll() is None:
             _log.error("launcher: component '%s' (pid %d) did not come up after a respawn: killed, counted as a "
                        "crash", entry.name, proc.pid)
             proc.send_signal(signal.SIGKILL)
@@ -699,6 +851,9 @@ class Launcher:
             worker.join(timeout=self.activation_timeout)
         for entry in self._processes.values():
             entry.respawn.stopped()
+        self._monitor_watch.forget()
+        for record in self._episodes.cancelled(time.monotonic()):
+            self._publish(record)
         self._wind_down()
         self._stop_processes()
         for _context, executor, thread in reversed(self._contexts):
@@ -746,8 +901,8 @@ class Launcher:
             return
         procs = [e.proc for e in self._processes.values() if e.proc is not None]
         for proc in procs:
-            if proc.poll() is None:
-                proc.send_signal(signal.SIGINT)
+            if proc.poll() is None:  # a stopped process would not handle SIGINT: no deadline to wait for it
+                proc.send_signal(signal.SIGKILL if proc.frozen() else signal.SIGINT)
         deadline = time.monotonic() + SIGINT_TIMEOUT
         for proc in procs:
             proc.wait(max(0.0, deadline - time.monotonic()))

@@ -364,7 +364,7 @@ class Monitor(Node):
         return on_status
 
     def _on_started(self, msg: Any) -> None:
-        name = str(msg.data)
+        name = str(msg.data).split(" ", 1)[0]  # "<name>" or "<name> <instance_id>" (the Launcher's)
         if name not in self._components:
             return
         with self._health_lock:

@@ -10,9 +10,12 @@
   is still alive at the deadline gets SIGKILL. The group is then empty and reaped: the child, and
   its own children, which the supervisor's process adopts as a child subreaper (Linux), so that
   they do not linger as zombies under an init that does not reap them.
+- `ManagedProcess.frozen()`: the child is stopped (SIGSTOP, a debugger): it cannot handle SIGINT or
+  SIGTERM, so a caller that replaces it sends SIGKILL at once (``stop(signal.SIGKILL)``).
 - `RespawnPolicy` / `Respawn`: when to start a crashed process again (exponential back-off, a
-  budget of consecutive crashes, reset by a run that lasted). Pure: time is passed in, the
-  caller starts the process; driven by the Launcher, tested with a fake clock.
+  budget of consecutive crashes, reset by a run that lasted). Every exit the caller did not ask
+  for is a crash, exit code 0 included (an outside SIGTERM ends a ROS node with 0). Pure: time is
+  passed in, the caller starts the process; driven by the Launcher, tested with a fake clock.
 
 Not covered: a parent killed by SIGKILL cannot stop anything (its children live on in their
 own sessions), nor can a grandchild that moved to a session of its own.
@@ -40,6 +43,7 @@ import attrs
 
 from ros_sugar.core import Backoff
 from ros_sugar.errors import InvalidConfig, SugarError
+from ros_sugar.limits import MAX_SECONDS, finite_real
 
 __all__ = ["ExecutableNotFound", "ManagedProcess", "ProcessSupervisor", "Respawn", "RespawnPolicy",
            "group_members", "resolve_executable"]
@@ -224,8 +228,22 @@ class ManagedProcess:
                 except ChildProcessError:
                     pass
 
+    def frozen(self) -> bool:
+        """True while the child is stopped (state T: SIGSTOP, or traced): it handles no signal but SIGKILL."""
+        if self._reaped is not None:
+            return False
+        try:
+            with open(f"/proc/{self.pid}/stat", "rb") as f:
+                stat = f.read().decode(errors="replace")
+        except OSError:
+            return False
+        return stat[stat.rfind(")") + 2:][:1] in ("T", "t")
+
     def send_signal(self, sig: int) -> None:
-        """Send `sig` to the child's whole process group (nothing if the group is gone)."""
+        """Send `sig` to the child's whole process group (nothing if the group is gone, or reaped: its id
+        may belong to another group by now)."""
+        if self._reaped is not None:
+            return
         self._sent.add(sig)
         try:
             os.killpg(self.pgid, sig)
@@ -339,8 +357,10 @@ def _retries(_inst: object, _attribute: object, value: object) -> None:
 
 
 def _non_negative(_inst: object, attribute: attrs.Attribute[float], value: object) -> None:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not value >= 0:
-        raise InvalidConfig(f"RespawnPolicy.{attribute.name} must be a number >= 0, got {value!r}")
+    number = finite_real(value)
+    if number is None or not 0 <= number <= MAX_SECONDS:
+        raise InvalidConfig(f"RespawnPolicy.{attribute.name} must be a finite number of seconds >= 0, "
+                            f"got {value!r:.60}")
 
 
 def _backoff(_inst: object, _attribute: object, value: object) -> None:
@@ -350,9 +370,10 @@ def _backoff(_inst: object, _attribute: object, value: object) -> None:
 
 @attrs.frozen
 class RespawnPolicy:
-    """Respawn a process that exits non-zero (a crash) up to `max_retries` times in a row (None:
-    forever), waiting ``backoff.delay(k)`` before the k-th respawn; a run that lasted
-    `stable_after` seconds counts as recovered and resets the count. An exit 0 is an end, not a crash."""
+    """Respawn a process that exits without being asked (a crash, whatever its exit code) up to
+    `max_retries` times in a row (None: forever), waiting ``backoff.delay(k)`` before the k-th respawn,
+    so the waits of a crash loop grow; a run that lasted `stable_after` seconds counts as recovered and
+    resets the count (nothing else does)."""
 
     max_retries: int | None = attrs.field(default=3, validator=_retries)
     backoff: Backoff = attrs.field(factory=lambda: Backoff(initial=0.5, factor=2.0, max_delay=10.0),
@@ -365,7 +386,7 @@ class RespawnState(enum.Enum):
     RUNNING = "running"
     WAITING = "waiting"      # crashed; respawn at `respawn_at`
     GAVE_UP = "gave_up"      # crashed more often than the policy allows
-    FINISHED = "finished"    # exited 0, or stopped on purpose: never respawned
+    FINISHED = "finished"    # stopped on purpose: never respawned
 
 
 class Respawn:
@@ -389,12 +410,10 @@ class Respawn:
         self.state, self.respawn_at, self._since = RespawnState.RUNNING, None, now
 
     def exited(self, code: int, now: float) -> float | None:
-        """Report an exit the caller did not ask for; returns when to respawn, or None (not at all)."""
+        """Report an exit the caller did not ask for (a crash, `code` 0 included: nobody asked it to end);
+        returns when to respawn, or None when the budget is spent (given up)."""
         if self.state is not RespawnState.RUNNING:
             raise RuntimeError(f"Respawn.exited() in state {self.state.value}: call started() first")
-        if code == 0:
-            self.state = RespawnState.FINISHED
-            return None
         if now - self._since >= self.policy.stable_after:
             self.crashes = 0
         self.crashes += 1
@@ -418,6 +437,22 @@ class Respawn:
             return False
         self.crashes += 1
         self.respawns += 1
+        return True
+
+    @property
+    def stable_at(self) -> float | None:
+        """When the running process, started after a crash, will have run `stable_after` (its recovery
+        holds then: see `settled`); None when no crash is counted or it is not running."""
+        if self.state is not RespawnState.RUNNING or self.crashes == 0:
+            return None
+        return self._since + self.policy.stable_after
+
+    def settled(self, now: float) -> bool:
+        """True once (the first call at or after `stable_at`): the run lasted, the crash count is reset."""
+        at = self.stable_at
+        if at is None or now < at:
+            return False
+        self.crashes = 0
         return True
 
     def stopped(self) -> None:

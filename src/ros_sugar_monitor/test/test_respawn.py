@@ -53,13 +53,35 @@ def test_a_run_that_lasted_resets_the_count() -> None:
     assert respawn.exited(1, at + 9.99) == at + 9.99 + 2.0 and respawn.crashes == 2  # just short of stable
 
 
-def test_clean_exit_is_an_end_not_a_crash() -> None:
-    """Exit code 0 finishes the process: no respawn, and no crash counted."""
+def test_an_exit_nobody_asked_for_is_a_crash_even_with_code_0() -> None:
+    """Exit code 0 the caller did not ask for (an outside SIGTERM ends a ROS node with 0) is a crash: respawned
+    after the back-off, counted in the budget; only stopped() ends a process for good."""
     respawn = Respawn(POLICY)
     respawn.started(0.0)
-    assert respawn.exited(0, 1.0) is None
-    assert respawn.state is RespawnState.FINISHED and not respawn.gave_up and respawn.crashes == 0
-    assert not respawn.due(1e9)
+    assert respawn.exited(0, 1.0) == 2.0 and respawn.crashes == 1 and respawn.state is RespawnState.WAITING
+    respawn.started(2.0)
+    respawn.stopped()
+    assert respawn.state is RespawnState.FINISHED and not respawn.due(1e9)
+
+
+def test_a_crash_loop_backs_off_more_each_time_and_settles_only_after_a_stable_run() -> None:
+    """Runs of 0.1 s that crash: each wait longer than the one before (to the cap); stable_at is the end of a
+    run of stable_after; settled() then resets the count once, and the next crash waits the first delay."""
+    policy = RespawnPolicy(max_retries=None, backoff=Backoff(initial=0.5, factor=2.0, max_delay=4.0), stable_after=5.0)
+    respawn, now = Respawn(policy), 0.0
+    respawn.started(now)
+    assert respawn.stable_at is None  # no crash counted: nothing to settle
+    waits = []
+    for _ in range(6):
+        crash = now + 0.1
+        now = _crash_and_respawn(respawn, now, run_for=0.1)
+        waits.append(now - crash)
+    assert waits == pytest.approx([0.5, 1.0, 2.0, 4.0, 4.0, 4.0]) and respawn.crashes == 6
+    assert respawn.stable_at == now + 5.0
+    assert not respawn.settled(now + 4.99) and respawn.crashes == 6
+    assert respawn.settled(now + 5.0) and respawn.crashes == 0 and respawn.stable_at is None
+    assert not respawn.settled(now + 6.0)  # once
+    assert respawn.exited(1, now + 7.0) == now + 7.0 + 0.5
 
 
 def test_stopped_on_purpose_cancels_a_pending_respawn() -> None:
@@ -112,7 +134,8 @@ def test_first_start_is_not_a_respawn() -> None:
 
 @pytest.mark.parametrize("kwargs", [
     {"max_retries": -1}, {"max_retries": True}, {"max_retries": 1.5}, {"max_retries": "3"},
-    {"stable_after": -1.0}, {"stable_after": math.nan}, {"stable_after": "10"}, {"backoff": 1.0},
+    {"stable_after": -1.0}, {"stable_after": math.nan}, {"stable_after": math.inf}, {"stable_after": "10"},
+    {"backoff": 1.0},
 ])
 def test_invalid_policy_is_refused(kwargs: dict[str, object]) -> None:
     """A policy outside its domain raises an InvalidConfig at construction, naming the field; through
@@ -138,3 +161,28 @@ def test_requested_respawns_count_like_crashes_in_a_row() -> None:
     assert respawn.requested(now + 0.5 + 10.0) and respawn.crashes == 1  # that run lasted stable_after
     respawn.stopped()
     assert not respawn.requested(1e9)
+
+
+@pytest.mark.parametrize(("kwargs", "field"), [
+    ({"monitor_heartbeat_timeout": 0}, "monitor_heartbeat_timeout"),
+    ({"monitor_heartbeat_timeout": -1.0}, "monitor_heartbeat_timeout"),
+    ({"monitor_heartbeat_timeout": math.nan}, "monitor_heartbeat_timeout"),
+    ({"monitor_heartbeat_timeout": math.inf}, "monitor_heartbeat_timeout"),
+    ({"monitor_heartbeat_timeout": "3"}, "monitor_heartbeat_timeout"),
+    ({"on_monitor_fail": "restart"}, "on_monitor_fail"),
+    ({"on_monitor_fail": None}, "on_monitor_fail"),
+])
+def test_invalid_monitor_supervision_is_refused(kwargs: dict[str, object], field: str) -> None:
+    """A heartbeat timeout that is no finite number of seconds > 0, or an unknown on_monitor_fail: InvalidRecipe
+    naming the field, at construction (before anything starts)."""
+    with pytest.raises(InvalidRecipe, match=rf"^Launcher: {field} must be"):
+        Launcher(**kwargs)  # type: ignore[arg-type]
+
+
+def test_an_on_giveup_that_is_neither_an_action_nor_callable_is_refused() -> None:
+    """on_process_fail(on_giveup=...) takes an Action or a callable; anything else: InvalidRecipe naming it, and
+    the policy in place is kept."""
+    launcher = Launcher()
+    with pytest.raises(InvalidRecipe, match=r"^Launcher.on_process_fail: on_giveup must be an Action or a callable"):
+        launcher.on_process_fail(max_retries=1, on_giveup="shutdown")  # type: ignore[arg-type]
+    assert launcher._policy.max_retries == 3 and launcher._giveup is None
