@@ -121,3 +121,31 @@ class HangingConfigure(BaseComponent):
     def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
         _FOREVER.wait()
         return super().on_configure(state)
+
+
+class ExitsInConfigure(BaseComponent):
+    """Every process of it exits with 3 in on_configure (a crash loop that starts in the bring-up)."""
+
+    def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
+        import os
+
+        print("exits-in-configure: exiting with 3", flush=True)
+        os._exit(3)
+
+
+class DiesInSecondConfigure(BaseComponent):
+    """Its second process exits with 4 in on_configure; the others come up. $SUGAR_TEST_MARKER, a file with one
+    line per process that configured, counts them."""
+
+    def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
+        import os
+
+        marker = os.environ["SUGAR_TEST_MARKER"]
+        with open(marker, "a+", encoding="utf-8") as f:
+            f.seek(0)
+            starts = len(f.read().splitlines()) + 1
+            f.write(f"{os.getpid()}\n")
+        if starts == 2:
+            print("dies-in-second-configure: exiting with 4", flush=True)
+            os._exit(4)
+        return super().on_configure(state)

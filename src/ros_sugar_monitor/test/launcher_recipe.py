@@ -26,11 +26,24 @@ class StuckConfigure(BaseComponent):
         threading.Event().wait()
 
 
+class RefusesActivation(BaseComponent):
+    """Its activation fails (its process lives on): the bring-up fails as a whole."""
+
+    def on_activate(self, state: Any) -> Any:
+        from rclpy.lifecycle import TransitionCallbackReturn
+
+        return TransitionCallbackReturn.FAILURE
+
+
 def main() -> None:
-    """``--stuck``: the second component never configures (and the activation timeout is a minute)."""
+    """``--stuck``: the second component never configures (and the activation timeout is a minute);
+    ``--refuses-activation``: the second component refuses to activate."""
     stuck = "--stuck" in sys.argv[1:]
     launcher = Launcher(activation_timeout=60.0 if stuck else None)
-    second = StuckConfigure("stuck") if stuck else BaseComponent("navigator")
+    if "--refuses-activation" in sys.argv[1:]:
+        second: BaseComponent = RefusesActivation("refuser")
+    else:
+        second = StuckConfigure("stuck") if stuck else BaseComponent("navigator")
     launcher.add_pkg(components=[Beacon("beacon"), second], multiprocessing=True)
     launcher.on_process_fail(max_retries=3)
     launcher.bringup()
