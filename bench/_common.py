@@ -127,6 +127,27 @@ def rss_kib(pid: int) -> int:
     return 0
 
 
+def system_cpu_seconds() -> float:
+    """CPU seconds (user + system) used so far by this process, its reaped children (os.times) and its
+    children not reaped yet (/proc/<pid>/stat utime + stime): the delta of two reads is what the
+    whole system under this process used in between, processes started and ended meanwhile included."""
+    times = os.times()
+    total = times.user + times.system + times.children_user + times.children_system
+    tick = os.sysconf("SC_CLK_TCK")
+    me = os.getpid()
+    for pid, parent, _group, _state in proc_table():
+        if parent != me:
+            continue
+        try:
+            with open(f"/proc/{pid}/stat", "rb") as f:
+                stat = f.read().decode(errors="replace")
+        except OSError:
+            continue  # reaped meanwhile: os.times() has it next time
+        fields = stat[stat.rfind(")") + 2:].split()  # fields[11], fields[12]: utime, stime (ticks)
+        total += (int(fields[11]) + int(fields[12])) / tick
+    return total
+
+
 def descendants(pid: int) -> list[int]:
     """Every live descendant of `pid` (any session), read from /proc."""
     parents: dict[int, list[int]] = {}

@@ -4,6 +4,7 @@
   ``value monotonic-time`` to the file ``$SUGAR_BENCH_STAMPS`` (the time is taken first).
 - `Sink`: a component that counts the messages of each of its inputs (``received``) and keeps
   the value and call time of each ``record(value)``; ``hang_next_step`` makes its next step block.
+- `Crasher`: a component whose every process exits with 3 in its configure (a crash loop).
 """
 
 from __future__ import annotations
@@ -92,3 +93,10 @@ class Sink(BaseComponent):
         """The next step blocks for ever (a hung step)."""
         self._hang.set()
         return True
+
+
+class Crasher(BaseComponent):
+    """Every process of it exits with 3 in on_configure: the Launcher's bring-up sees a crash loop."""
+
+    def on_configure(self, state: Any) -> Any:
+        os._exit(3)

@@ -9,6 +9,8 @@ One module per section, each with ``run() -> list[dict]`` (bench/_common.py says
     delivery    (f) messages delivered to the Monitor and to a component's inputs at 1 and 2 kHz
     bringup     (d) bring-up time and resident memory of 1, 5, 20 components, multi-process
     recovery    (e) kill -9 of a component -> ACTIVE again; hung step -> restarted
+    crashloop   (e) CPU of the whole system while a component crashes on every start
+    giveup      (e) persistent fault to give-up (when bench/giveup.py exists: the fallback chain's figure)
     replay      `sugar replay` (when bench/replay.py exists)
 
 ``python bench/run.py [section ...]`` runs the sections named (default: all), prints one table and
@@ -33,7 +35,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from _common import BENCH_DIR, Figure, ros_environment
 
-SECTIONS = ["conditions", "dispatch", "latency", "throughput", "delivery", "bringup", "recovery"]
+SECTIONS = ["conditions", "dispatch", "latency", "throughput", "delivery", "bringup", "recovery", "crashloop"]
+if (BENCH_DIR / "giveup.py").exists():  # the hook for "persistent fault to give-up": a run() -> list[Figure]
+    SECTIONS.append("giveup")
 if (BENCH_DIR / "replay.py").exists():
     SECTIONS.append("replay")
 
