@@ -9,6 +9,7 @@ Target: the loop costs less than one core of the machine (it must not starve the
 
 from __future__ import annotations
 
+import itertools
 import logging
 import threading
 import time
@@ -65,7 +66,7 @@ def _cpu(crash: bool) -> tuple[float, list[float]]:
 def run() -> list[Figure]:
     healthy, _ = _cpu(crash=False)
     looping, respawns = _cpu(crash=True)
-    gaps = [b - a for a, b in zip(respawns, respawns[1:])]
+    gaps = [b - a for a, b in itertools.pairwise(respawns)]
     print(f"  crash loop: {looping:.3f} cores over {WINDOW:g} s, {len(respawns)} respawn(s), spacing "
           f"{', '.join(f'{g:.2f}' for g in gaps)} s; healthy recipe: {healthy:.3f} cores")
     return [figure(SECTION, f"CPU during a crash loop ({WINDOW:g} s, {len(respawns)} respawns, default back-off) "

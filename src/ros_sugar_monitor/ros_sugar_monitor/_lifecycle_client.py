@@ -24,10 +24,10 @@ import time
 from collections.abc import Callable
 from typing import Any
 
-_Alive = Callable[[], bool]
-
 from lifecycle_msgs.srv import ChangeState, GetState
 from rclpy.node import Node
+
+_Alive = Callable[[], bool]
 
 _PROBE_ATTEMPT = 0.5  # seconds one get_state probe waits for an answer before it is sent again
 _GRAPH_POLL = 0.01  # seconds between looks at the answer and at the graph during a probe

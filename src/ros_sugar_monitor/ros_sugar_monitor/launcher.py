@@ -34,9 +34,10 @@ recipe's objects as they are (lambdas and local functions work here), calling th
 methods on their instances.
 
 A component process the Launcher starts (at bring-up, after a crash) gets a fresh ``SUGAR_INSTANCE_ID``
-and is announced on ``sugar/started`` (``std_msgs/String``, ``"<name> <instance_id>"``), so that the Monitor gives the new process its
-start grace instead of judging it silent before discovery has found it; and a respawn request for a
-component whose new process is still being brought up is ignored (logged).
+and is announced on ``sugar/started`` (``std_msgs/String``, ``"<name> <instance_id>"``), so that the
+Monitor gives the new process its start grace instead of judging it silent before discovery has found
+it, and counts that instance's heartbeats only; and a respawn request for a component whose new process
+is still being brought up is ignored (logged).
 
 Process-level actions reach the Launcher as requests on topics its own node subscribes to, in both
 modes (the seed's InternalEvent; `ros_sugar.actions`): ``actions.respawn(component=)`` as above (in
@@ -133,8 +134,8 @@ _DEFAULT_PACKAGE, _COMPONENT_EXE, _MONITOR_EXE = "ros_sugar_monitor", "component
 class LaunchError(SugarError, RuntimeError):
     """The system could not be brought up (a component did not become ACTIVE in time, ...); `causes`: one line each."""
 
-    def __init__(self, causes: Sequence[str]) -> None:
-        self.causes = list(causes)
+    def __init__(self, causes: str | Sequence[str]) -> None:
+        self.causes = [causes] if isinstance(causes, str) else list(causes)
         super().__init__("; ".join(self.causes))
 
 
@@ -215,8 +216,8 @@ class Launcher:
             raise InvalidRecipe("Launcher: monitor_heartbeat_timeout must be a finite number of seconds > 0, "
                                 f"got {monitor_heartbeat_timeout!r:.60}")
         if on_monitor_fail not in MONITOR_FAIL_CHOICES:
-            raise InvalidRecipe(f"Launcher: on_monitor_fail must be one of {', '.join(map(repr, MONITOR_FAIL_CHOICES))}, "
-                                f"got {on_monitor_fail!r:.60}")
+            choices = ", ".join(map(repr, MONITOR_FAIL_CHOICES))
+            raise InvalidRecipe(f"Launcher: on_monitor_fail must be one of {choices}, got {on_monitor_fail!r:.60}")
         self.monitor_heartbeat_timeout, self.on_monitor_fail = beat, on_monitor_fail
         if health_policy is not None and not isinstance(health_policy, RestartPolicy):
             raise InvalidRecipe(f"Launcher: health_policy must be a RestartPolicy or None, got {health_policy!r:.80}")
@@ -483,7 +484,9 @@ class Launcher:
         if record is None or self._recoveries_pub is None or self._node is None:
             return
         try:
-            self._recoveries_pub.publish(record.to_msg(self._node.get_clock().now().to_msg()))
+            with self._episodes.lock:  # a bring-up thread may move it meanwhile
+                msg = record.to_msg(self._node.get_clock().now().to_msg())
+            self._recoveries_pub.publish(msg)
         except Exception as exc:  # the context is going down: the record is lost, the supervision goes on
             _log.warning("launcher: recovery record of '%s' not published: %s", record.component, exc)
 
@@ -496,8 +499,8 @@ class Launcher:
         if self._stopping.is_set():
             return
         if self.multiprocessing:
-            if self._watch is None:  # the first bring-up is under way: every process is new
-                _log.info("launcher: respawn request for %r during the bring-up: ignored", str(msg.data)[:200])
+            if self._watch is None:  # no process is supervised yet: every process is about to be new
+                _log.info("launcher: respawn request for %r before the processes started: ignored", str(msg.data)[:200])
                 return
             with self._lock:
                 self._requests.append(str(msg.data))
@@ -734,7 +737,8 @@ class Launcher:
                 code = proc.poll()
                 if code is None:
                     if entry.respawn.settled(now):
-                        self._publish(self._episodes.recovered(entry.name, now, f"ran {entry.respawn.policy.stable_after:g} s"))
+                        ran = f"ran {entry.respawn.policy.stable_after:g} s"
+                        self._publish(self._episodes.recovered(entry.name, now, ran))
                     continue
                 proc.stop()  # reap it (and whatever it left in its group)
                 if entry.lifecycle is None:

@@ -4,6 +4,7 @@ next process, an exit 0 nobody asked for, a frozen (SIGSTOPped) component, a bri
 
 from __future__ import annotations
 
+import itertools
 import logging
 import os
 import signal
@@ -107,7 +108,7 @@ def test_a_crash_loop_from_the_bring_up_backs_off_gives_up_runs_the_hook_and_spa
         assert len(exits) == 3 and len(respawned) == 3 and launcher.respawn_state("crasher").respawns == 3
         assert len(_messages(caplog, "'crasher' exited with 3, crash 4 in a row: giving up")) == 1
         waits = [r.created - e.created for e, r in zip(exits, respawned)]
-        assert waits[0] >= 0.3 - 0.05 and all(b > a * 1.5 for a, b in zip(waits, waits[1:])), waits
+        assert waits[0] >= 0.3 - 0.05 and all(b > a * 1.5 for a, b in itertools.pairwise(waits)), waits
         wait_for(lambda: len(_messages(caplog, "exited with 3 during its bring-up")) == 4, 5.0,
                  what="each exit seen by its bring-up, as it happened")
         gave_up = wait_for(lambda: [m for m in records.snapshot() if m.component == "crasher" and m.closed], 10.0,
