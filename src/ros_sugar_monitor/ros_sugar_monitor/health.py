@@ -16,9 +16,15 @@ Verdict of one component (`Health`), at time ``now``:
 
 Restart policy (`RestartPolicy`), per component, in *episodes*:
 
-1. Trouble is NEVER_HEARD, SILENT, or FAILED without a break for ``failure_timeout``
-   (``None``: a reported failure is left to the component's own fallbacks). ComponentStatus
-   does not say whether those gave up; a failure that lasts is taken to mean they did.
+1. Trouble is NEVER_HEARD, SILENT, or *failing over the window*: failure heartbeats covering
+   ``failure_timeout`` seconds or more of the last ``failure_window`` seconds (default: twice
+   ``failure_timeout``), whatever HEALTHY heartbeats came between them, so a flapping component
+   is in trouble too (``failure_timeout`` ``None``: a reported failure is left to the
+   component's own fallbacks). A failure heartbeat at t covers [t, next heartbeat), at most
+   ``heartbeat_timeout`` (past that the component is SILENT). Hysteresis: once failing, it stays
+   failing (verdict FAILED, even between failure heartbeats) until its failing time in the window
+   is below half of ``failure_timeout``. ComponentStatus does not say whether the fallbacks gave
+   up; a failure that lasts is taken to mean they did.
 2. In trouble, the first restart of an episode is a lifecycle restart (``LIFECYCLE``:
    deactivate, activate); every later one a process respawn (``RESPAWN``), or again a
    lifecycle restart where respawning is not possible (``respawn=False``, one process).
@@ -28,7 +34,8 @@ Restart policy (`RestartPolicy`), per component, in *episodes*:
    failed (`restart_done(restart, False, now)`) is judged at once.
 4. Restart k+1 of an episode also waits ``backoff.delay(k)`` after restart k.
 5. At most ``max_retries`` restarts per episode (``None``: no limit); then the watch gives
-   up on it (``Verdict.gave_up``) and gives no more restarts.
+   up on it (``Verdict.gave_up``, its detail saying why) and gives no more restarts.
+   A restart starts the window anew: the new run is judged by itself.
 6. ALIVE without a break for ``stable_after`` seconds ends the episode: the count, the
    back-off and a give-up are forgotten, so the next trouble starts again at step 2.
 """
@@ -81,9 +88,19 @@ def _retries(_inst: Any, _attribute: Any, value: Any) -> None:
         raise InvalidConfig(f"RestartPolicy.max_retries must be an int >= 0 or None (no limit), got {value!r}")
 
 
+def _window(inst: Any, attribute: attrs.Attribute[Any], value: Any) -> None:
+    if value is None:
+        return
+    _seconds(inst, attribute, value)
+    if inst.failure_timeout is not None and value < inst.failure_timeout:
+        raise InvalidConfig(f"RestartPolicy.failure_window must be at least failure_timeout "
+                            f"({inst.failure_timeout:g} s), got {value!r}")
+
+
 @attrs.frozen
 class RestartPolicy:
-    """How the Monitor restarts a component in trouble; see the module doc for the rules."""
+    """How the Monitor restarts a component in trouble; see the module doc for the rules.
+    ``failure_window`` None: twice ``failure_timeout``."""
 
     start_grace: float = attrs.field(default=10.0, validator=_seconds)
     failure_timeout: float | None = attrs.field(default=30.0, validator=_optional_seconds)
@@ -94,6 +111,14 @@ class RestartPolicy:
     backoff: Backoff = attrs.field(factory=lambda: Backoff(initial=1.0, factor=2.0, max_delay=30.0),
                                    validator=attrs.validators.instance_of(Backoff))
     stable_after: float = attrs.field(default=30.0, validator=_seconds)
+    failure_window: float | None = attrs.field(default=None, validator=_window)
+
+    @property
+    def window(self) -> float:
+        """The window failing time is counted over (seconds; inf without a failure_timeout)."""
+        if self.failure_timeout is None:
+            return math.inf
+        return self.failure_window if self.failure_window is not None else 2.0 * self.failure_timeout
 
     def deadline(self, kind: RestartKind) -> float:
         return self.lifecycle_deadline if kind is RestartKind.LIFECYCLE else self.respawn_deadline
@@ -134,16 +159,36 @@ class _Watched:
     last_heard: float | None = None
     level: StatusLevel = StatusLevel.HEALTHY
     msg: str = ""
-    failing_since: float | None = None  # first failure heartbeat of an unbroken run
+    failing_since: float | None = None  # first failure heartbeat of the run going on (None: not failing now)
+    segments: list[tuple[float, float]] = attrs.Factory(list)  # failing runs that ended, within the window
+    failing: bool = False               # judged failing over the window (with hysteresis)
+    fail_level: StatusLevel = StatusLevel.HEALTHY  # the last failure heard, for the detail line
+    fail_msg: str = ""
     ok_since: float | None = None       # first HEALTHY heartbeat of an unbroken run
     stopped: bool = False
     restarts: int = 0
     attempts: int = 0
     gave_up: bool = False
+    gave_up_why: str = ""
     judge_at: float | None = None       # the last restart must have helped by then
     not_before: float = -math.inf       # back-off
     last_kind: RestartKind | None = None
     unhelped: bool = False              # the last restart's deadline passed and it was not ALIVE
+    instance: str = ""                  # the process instance counted ("": none announced or heard yet)
+
+    def forget_failures(self) -> None:
+        """The window starts anew (a restart, a new process): the next run is judged by itself."""
+        self.failing_since, self.failing = None, False
+        self.segments.clear()
+
+    def forget_heartbeats(self, now: float) -> None:
+        """As if just started at `now`: nothing heard, the start grace again, no verdict pending."""
+        self.expected_at, self.stopped, self.judge_at, self.unhelped = now, False, None, False
+        self.last_heard, self.level, self.msg, self.ok_since = None, StatusLevel.HEALTHY, "", None
+        self.forget_failures()
+
+
+_EPSILON = 1e-9  # seconds: float sums of failing time that reach the threshold up to rounding do reach it
 
 
 def _timeout(name: Any, value: Any) -> float:
@@ -186,32 +231,64 @@ class HealthWatch:
         return watched
 
     # --- what the Monitor reports -------------------------------------------------------------
-    def heard(self, name: str, level: StatusLevel | int, msg: str, now: float) -> None:
-        """A ComponentStatus from `name` (a level outside StatusLevel counts as GENERAL_FAILURE)."""
+    def heard(self, name: str, level: StatusLevel | int, msg: str, now: float, instance: str = "") -> bool:
+        """A ComponentStatus from `name` (a level outside StatusLevel counts as GENERAL_FAILURE), published
+        by process `instance`. Only the expected instance counts (the one `started` announced, else the
+        first non-empty one heard); a status of another non-empty instance (a stale process, a spoofer) is
+        ignored: False. An empty `instance` (a publisher that does not say) counts."""
         c = self._get(name)
+        if instance:
+            if not c.instance:
+                c.instance = instance
+            elif instance != c.instance:
+                return False
         level, note = _level(level)
         unbroken = c.last_heard is not None and now < c.last_heard + c.timeout
-        if level is StatusLevel.HEALTHY:
+        if c.failing_since is not None and (level is StatusLevel.HEALTHY or not unbroken):
+            assert c.last_heard is not None
+            c.segments.append((c.failing_since, now if unbroken else c.last_heard + c.timeout))
             c.failing_since = None
+        if level is StatusLevel.HEALTHY:
             if c.ok_since is None or not unbroken:
                 c.ok_since = now
         else:
             c.ok_since = None
-            if c.failing_since is None:
+            c.fail_level, c.fail_msg = level, note + msg
+            if c.failing_since is None and self.policy.failure_timeout is not None:
                 c.failing_since = now
         c.last_heard, c.level, c.msg = now, level, note + msg
+        self._prune(c, now)
+        return True
 
-    def started(self, name: str, now: float) -> None:
-        """`name` was (re)started from outside the watch (bringup, a Launcher respawn): it gets the start
-        grace again and what it said before is forgotten; its episode goes on, but the verdict pending on
-        the last restart is dropped (a new process is judged by its own start grace)."""
+    def expected_instance(self, name: str) -> str:
+        """The process instance of `name` whose heartbeats count ("" when none is known yet)."""
+        return self._get(name).instance
+
+    def started(self, name: str, now: float, instance: str = "") -> None:
+        """`name` was (re)started from outside the watch (bringup, a Launcher respawn), as process
+        `instance` ("" when not said): from now on only that instance's heartbeats count (a new id
+        replaces the old; none said: the first heard is adopted). It gets the start grace again and what
+        it said before is forgotten; its episode goes on, but the verdict pending on the last restart is
+        dropped (a new process is judged by its own start grace)."""
         c = self._get(name)
+        if instance:
+            c.instance = instance
+        elif c.last_heard is not None or c.stopped:
+            c.instance = ""  # a new process of unknown id: adopt the first heard
         if c.last_heard is None and not c.stopped and c.expected_at < now:
             # announced again before it was ever heard since the last start (a crash loop, or a spoofed
             # announcement on the graph): the grace it has is not extended
             return
-        c.expected_at, c.stopped, c.judge_at, c.unhelped = now, False, None, False
-        c.last_heard, c.level, c.msg, c.failing_since, c.ok_since = None, StatusLevel.HEALTHY, "", None, None
+        c.forget_heartbeats(now)
+
+    def resumed(self, now: float) -> None:
+        """The watch was not fed for a while (the Monitor was frozen): what it concluded on that stale view
+        is dropped. Every component not stopped gets the start grace again from `now`, as if just started
+        (pending restart judgements dropped, heartbeats and failing time forgotten); episodes, their
+        counts and back-off, and the expected instances are kept."""
+        for c in self._watched.values():
+            if not c.stopped:
+                c.forget_heartbeats(now)
 
     def stopped(self, name: str) -> None:
         """`name` was stopped on purpose: STOPPED, and never restarted, until `started`."""
@@ -259,8 +336,7 @@ class HealthWatch:
                 continue
             times.append(c.expected_at + self.policy.start_grace if c.last_heard is None
                          else c.last_heard + c.timeout)
-            if c.failing_since is not None and self.policy.failure_timeout is not None:
-                times.append(c.failing_since + self.policy.failure_timeout)
+            times += self._window_changes(c, now)
             if c.judge_at is not None:
                 times.append(c.judge_at)
             times.append(c.not_before)
@@ -270,6 +346,47 @@ class HealthWatch:
         return min(later) if later else None
 
     # --- internals ----------------------------------------------------------------------------
+    def _failing_time(self, c: _Watched, now: float) -> float:
+        """Seconds of failure heartbeats within the window ending at `now` (module doc, step 1)."""
+        low = now - self.policy.window
+        total = sum(max(0.0, min(end, now) - max(start, low)) for start, end in c.segments)
+        if c.failing_since is not None and c.last_heard is not None:
+            total += max(0.0, min(now, c.last_heard + c.timeout) - max(c.failing_since, low))
+        return total
+
+    def _prune(self, c: _Watched, now: float) -> None:
+        low = now - self.policy.window
+        while c.segments and c.segments[0][1] <= low:
+            c.segments.pop(0)
+
+    def _judge_window(self, c: _Watched, now: float) -> float:
+        """Update `c.failing` (hysteresis: on at failure_timeout, off below half of it); the failing time."""
+        threshold = self.policy.failure_timeout
+        if threshold is None:
+            c.failing = False
+            return 0.0
+        self._prune(c, now)
+        failing = self._failing_time(c, now)
+        if not c.failing and failing >= threshold - _EPSILON:
+            c.failing = True
+        elif c.failing and failing < threshold / 2:
+            c.failing = False
+        return failing
+
+    def _window_changes(self, c: _Watched, now: float) -> list[float]:
+        """When the window judgement may change next: failing time grows and falls at most 1 s a second,
+        so the deficit (or the surplus over the release level) from `now` is never late; waking early is
+        harmless (a new look re-arms it)."""
+        threshold = self.policy.failure_timeout
+        if threshold is None:
+            return []
+        failing = self._judge_window(c, now)
+        if not c.failing and c.failing_since is not None:
+            return [now + max(threshold - failing, _EPSILON)]
+        if c.failing and failing >= threshold / 2:
+            return [now + failing - threshold / 2 + _EPSILON]
+        return []
+
     def _health(self, c: _Watched, now: float) -> Health:
         if c.stopped:
             return Health.STOPPED
@@ -277,7 +394,7 @@ class HealthWatch:
             return Health.STARTING if now < c.expected_at + self.policy.start_grace else Health.NEVER_HEARD
         if now >= c.last_heard + c.timeout:
             return Health.SILENT
-        return Health.ALIVE if c.level is StatusLevel.HEALTHY else Health.FAILED
+        return Health.ALIVE if c.level is StatusLevel.HEALTHY and not c.failing else Health.FAILED
 
     def _detail(self, c: _Watched, health: Health, now: float) -> str:
         if health is Health.STOPPED:
@@ -286,30 +403,35 @@ class HealthWatch:
             text = f"not heard in {now - c.expected_at:.1f} s since start (grace {self.policy.start_grace:g} s)"
         elif health is Health.SILENT:
             text = f"no heartbeat for {now - c.last_heard:.1f} s (heartbeat_timeout {c.timeout:g} s)"
+        elif health is Health.FAILED and c.failing:
+            text = (f"failing {self._failing_time(c, now):.1f} s of the last {self.policy.window:g} s "
+                    f"(failure_timeout {self.policy.failure_timeout:g} s), last reported {c.fail_level.name}"
+                    + (f": {c.fail_msg}" if c.fail_msg else "")
+                    + ("" if c.level is not StatusLevel.HEALTHY else "; healthy heartbeats between failures"))
         elif health is Health.FAILED:
             since = c.failing_since if c.failing_since is not None else now
             text = f"reports {c.level.name} for {now - since:.1f} s" + (f": {c.msg}" if c.msg else "")
         else:
             text = "healthy"
         if c.gave_up:
-            text += f"; gave up after {c.attempts} restart(s)"
+            text += f"; gave up after {c.attempts} restart(s), in trouble still: {c.gave_up_why}"
         return text
 
     def _trouble(self, c: _Watched, health: Health, now: float) -> str | None:
         """Why `c` needs a restart now, or None."""
         if health in (Health.NEVER_HEARD, Health.SILENT):
             return self._detail(c, health, now)
-        timeout = self.policy.failure_timeout
-        if (health is Health.FAILED and timeout is not None and c.failing_since is not None
-                and now >= c.failing_since + timeout):
+        if health is Health.FAILED and c.failing:
             return self._detail(c, health, now)
         return None
 
     def _settle(self, c: _Watched, now: float) -> None:
-        """End the episode after a stable period (module doc, step 6)."""
+        """Judge the window; end the episode after a stable period (module doc, steps 1 and 6)."""
+        self._judge_window(c, now)
         if ((c.attempts or c.gave_up) and (c.judge_at is None or now >= c.judge_at) and c.ok_since is not None
                 and now >= c.ok_since + self.policy.stable_after and self._health(c, now) is Health.ALIVE):
             c.attempts, c.gave_up, c.not_before, c.last_kind, c.unhelped = 0, False, -math.inf, None, False
+            c.gave_up_why = ""
             c.judge_at = None
 
     def _due(self, c: _Watched, now: float) -> Restart | None:
@@ -331,7 +453,7 @@ class HealthWatch:
             return None
         limit = self.policy.max_retries
         if limit is not None and c.attempts >= limit:
-            c.gave_up = True
+            c.gave_up, c.gave_up_why = True, reason
             return None
         c.attempts += 1
         c.restarts += 1
@@ -339,4 +461,5 @@ class HealthWatch:
         c.last_kind, c.unhelped = kind, False
         c.judge_at = now + self.policy.deadline(kind)
         c.not_before = now + self.policy.backoff.delay(c.attempts)
+        c.forget_failures()
         return Restart(c.name, kind, c.attempts, reason)

@@ -188,15 +188,114 @@ def test_back_off_longer_than_the_deadline_delays_the_next_restart() -> None:
 
 
 def test_a_lasting_failure_gives_a_restart_after_failure_timeout() -> None:
-    """FAILED without a break for failure_timeout is trouble; a HEALTHY heartbeat restarts that wait."""
+    """FAILED heartbeats covering failure_timeout of the window is trouble: a restart at 3.0 s, not before."""
+    w = watch()
+    beat(w, "nav", 0.0, 2.75, FAIL)
+    assert w.due_restarts(2.75) == [] and health(w, "nav", 2.75) is Health.FAILED
+    beat(w, "nav", 3.0, 3.0, FAIL)
+    (restart,) = w.due_restarts(3.0)
+    assert restart.kind is LIFECYCLE
+    assert restart.reason == ("failing 3.0 s of the last 6 s (failure_timeout 3 s), "
+                              "last reported FAILURE_COMPONENT_LEVEL: broken")
+
+
+def test_one_healthy_heartbeat_does_not_restart_the_failing_count() -> None:
+    """The window's rule (red without it): a HEALTHY heartbeat between failures does not reset the count;
+    2.25 s failing, one HEALTHY, 0.75 s failing again make 3.0 s of the last 6 s: a restart at 3.25."""
     w = watch()
     beat(w, "nav", 0.0, 2.0, FAIL)
     w.heard("nav", H, "", 2.25)
-    beat(w, "nav", 2.5, 5.25, FAIL)
-    assert w.due_restarts(5.25) == []          # failing since 2.5 only
-    beat(w, "nav", 5.5, 5.5, FAIL)
-    (restart,) = w.due_restarts(5.5)
-    assert restart.kind is LIFECYCLE and "reports FAILURE_COMPONENT_LEVEL for 3.0 s: broken" in restart.reason
+    beat(w, "nav", 2.5, 3.0, FAIL)
+    assert w.due_restarts(3.0) == []           # 2.25 + 0.5 s
+    beat(w, "nav", 3.25, 3.25, FAIL)
+    assert kinds(w.due_restarts(3.25)) == [("nav", LIFECYCLE, 1)]
+
+
+def flap(w: HealthWatch, start: float, stop: float, failing: float = 0.8, period: float = 0.2,
+         cycle: float = 1.0) -> list[tuple[float, Restart]]:
+    """Heartbeats of a component failing `failing` of every `cycle` (HEALTHY the rest) from `start` to
+    `stop`, every `period`; the restarts due at each heartbeat, with their times (a restart does not fix it)."""
+    given = []
+    for k in range(round((stop - start) / period) + 1):
+        now = start + k * period
+        phase = (now - start) % cycle
+        fails = phase < failing - 1e-9 and not math.isclose(phase, cycle)
+        w.heard("nav", FAIL if fails else H, "broken" if fails else "", now)
+        given += [(now, r) for r in w.due_restarts(now)]
+    return given
+
+
+def test_a_flapping_component_is_restarted() -> None:
+    """Failing 80% of the time, a HEALTHY heartbeat every second: FAILED over the window, restarted once
+    failure_timeout (3 s) of failing time is reached: at 3.6 s (3 cycles of 0.8 s, then 0.6 s)."""
+    w = watch(attrs.evolve(POLICY, max_retries=None))
+    given = flap(w, 0.0, 3.6)
+    assert [(round(t, 6), r.kind, r.attempt) for t, r in given] == [(3.6, LIFECYCLE, 1)]
+    assert "failing 3.0 s of the last 6 s" in given[0][1].reason
+
+
+def test_a_flapping_component_past_its_budget_is_given_up_and_says_why() -> None:
+    """A flapping component that restarts do not fix: restarts until max_retries, then gave_up, its detail
+    saying it gave up and why; no restart after that, whatever it does between the failures."""
+    w = watch()
+    given = flap(w, 0.0, 30.0)
+    assert [r.attempt for _, r in given] == [1, 2, 3]
+    v = w.verdict("nav", 30.0)
+    assert v.gave_up and v.restarts == 3 and v.health is Health.FAILED
+    assert "gave up after 3 restart(s), in trouble still: failing" in v.detail, v.detail
+
+
+def test_an_occasional_short_failure_is_not_restarted() -> None:
+    """Failing 0.6 s (10% of the 6 s window) every 6 s for a minute: never trouble, ALIVE between them."""
+    w = watch()
+    given = flap(w, 0.0, 60.0, failing=0.6, cycle=6.0)
+    assert given == [] and health(w, "nav", 60.2) in (Health.ALIVE, Health.FAILED)
+    w.heard("nav", H, "", 60.8)
+    assert health(w, "nav", 60.8) is Health.ALIVE
+
+
+def test_failing_over_the_window_has_hysteresis() -> None:
+    """Judged failing at failure_timeout (3 s), it stays FAILED on HEALTHY heartbeats until its failing
+    time in the window is below half of it (1.5 s); below the threshold it never became failing."""
+    w = watch(attrs.evolve(POLICY, max_retries=0))  # no restart resets the window
+    beat(w, "nav", 0.0, 2.75, FAIL)
+    w.heard("nav", H, "", 3.0)                  # 3.0 s failing: judged failing
+    beat(w, "nav", 3.25, 7.25)
+    assert w.verdict("nav", 3.0).health is Health.FAILED
+    assert health(w, "nav", 6.5) is Health.FAILED    # 2.5 s in [0.5, 6.5]: below 3, above 1.5
+    assert "healthy heartbeats between failures" in w.verdict("nav", 6.5).detail
+    assert health(w, "nav", 7.25) is Health.FAILED   # 1.75 s
+    beat(w, "nav", 7.5, 7.75)
+    assert health(w, "nav", 7.75) is Health.ALIVE    # 1.25 s: released
+    other = watch(attrs.evolve(POLICY, max_retries=0))
+    beat(other, "nav", 0.0, 2.5, FAIL)
+    beat(other, "nav", 2.75, 5.0)
+    assert health(other, "nav", 5.0) is Health.ALIVE  # 2.75 s at most: never judged failing
+
+
+def test_a_restart_starts_the_window_anew() -> None:
+    """After a restart the new run is judged by itself: the failing time before it does not count."""
+    w = watch(attrs.evolve(POLICY, lifecycle_deadline=10.0))
+    beat(w, "nav", 0.0, 3.0, FAIL)
+    assert kinds(w.due_restarts(3.0)) == [("nav", LIFECYCLE, 1)]
+    beat(w, "nav", 3.25, 4.0)
+    beat(w, "nav", 4.25, 6.0, FAIL)
+    assert w.verdict("nav", 6.0).health is Health.FAILED and w.verdict("nav", 6.0).attempts == 1
+    assert "reports FAILURE_COMPONENT_LEVEL for 1.8 s" in w.verdict("nav", 6.0).detail  # not judged failing
+
+
+def test_wake_at_finds_the_crossing_as_the_window_slides() -> None:
+    """A Monitor that looks only at wake_at() restarts when failing time crosses failure_timeout, also
+    when old failures slide out of the window meanwhile (failing [0, 2.5), again from 7.0: crosses at 10.0)."""
+    w = HealthWatch({"nav": 20.0}, started_at=0.0, policy=POLICY)
+    w.heard("nav", FAIL, "x", 0.0)
+    w.heard("nav", H, "", 2.5)
+    w.heard("nav", FAIL, "x", 7.0)
+    now, seen = 7.0, []
+    while not seen and (at := w.wake_at(now)) is not None and at < 20.0:
+        now = at
+        seen += [now for _ in w.due_restarts(now)]
+    assert seen == [pytest.approx(10.0)]
 
 
 def test_no_failure_timeout_leaves_failures_to_the_fallbacks() -> None:
@@ -291,6 +390,11 @@ def test_bad_components_are_refused(components: dict[str, float], fragment: str)
     ({"stable_after": math.nan}, "RestartPolicy.stable_after"),
     ({"max_retries": -1}, "RestartPolicy.max_retries must be an int >= 0 or None"),
     ({"max_retries": 1.5}, "RestartPolicy.max_retries"),
+    ({"failure_window": -1.0}, "RestartPolicy.failure_window must be a finite number of seconds > 0, got -1.0"),
+    ({"failure_window": math.nan}, "RestartPolicy.failure_window"),
+    ({"failure_window": math.inf}, "RestartPolicy.failure_window"),
+    ({"failure_window": 0}, "RestartPolicy.failure_window"),
+    ({"failure_window": 10.0}, r"RestartPolicy.failure_window must be at least failure_timeout \(30 s\), got 10.0"),
 ])
 def test_bad_policy_is_refused(kwargs: dict[str, object], fragment: str) -> None:
     """A RestartPolicy field outside its domain is an InvalidConfig naming the field."""
@@ -323,3 +427,65 @@ def test_a_start_announced_again_before_it_was_heard_does_not_extend_the_grace()
     w.heard("nav", H, "", 5.5)
     w.started("nav", 9.0)
     assert health(w, "nav", 10.9) is Health.STARTING
+
+
+# --- process instances -------------------------------------------------------------------------
+
+def test_a_healthy_status_of_another_instance_does_not_keep_a_silent_component_alive() -> None:
+    """The instance the Launcher announced is the only one counted: HEALTHY statuses of another (stale,
+    spoofed) are ignored (heard() says False), and the component is SILENT, then restarted."""
+    w = watch()
+    w.started("nav", 0.0, "nav-1-a")
+    assert w.heard("nav", H, "", 0.5, "nav-1-a")
+    for t in (1.0, 1.25, 1.5, 1.75):
+        assert not w.heard("nav", H, "", t, "nav-0-stale")
+    assert health(w, "nav", 1.5) is Health.SILENT
+    assert kinds(w.due_restarts(1.75)) == [("nav", LIFECYCLE, 1)]
+
+
+def test_the_first_instance_heard_is_adopted_and_a_new_start_replaces_it() -> None:
+    """None announced: the first instance heard is the one counted; a status with no instance id counts;
+    a start announced with a new id replaces the expected instance (the old one is ignored from then)."""
+    w = watch()
+    assert w.heard("nav", H, "", 0.5, "nav-1") and w.expected_instance("nav") == "nav-1"
+    assert not w.heard("nav", FAIL, "spoof", 0.6, "other")
+    assert w.heard("nav", H, "", 0.7, "")
+    assert health(w, "nav", 0.8) is Health.ALIVE
+    w.started("nav", 2.0, "nav-2")
+    assert not w.heard("nav", H, "", 2.1, "nav-1")
+    assert health(w, "nav", 2.1) is Health.STARTING
+    assert w.heard("nav", H, "", 2.2, "nav-2") and health(w, "nav", 2.2) is Health.ALIVE
+
+
+def test_a_start_announced_without_an_id_adopts_the_next_instance_heard() -> None:
+    """A plain "<name>" start after the component was heard: the old instance is no longer expected; the
+    first instance heard after it is adopted."""
+    w = watch()
+    w.heard("nav", H, "", 0.5, "nav-1")
+    w.started("nav", 1.0)
+    assert w.expected_instance("nav") == ""
+    assert w.heard("nav", H, "", 1.2, "nav-2") and w.expected_instance("nav") == "nav-2"
+
+
+# --- a Monitor that was not running ---------------------------------------------------------------
+
+def test_resumed_discards_the_stale_view_and_gives_the_start_grace_again() -> None:
+    """After resumed(now) (the Monitor was frozen 20 s), no component is SILENT on the stale view: every
+    one not stopped is STARTING for start_grace, no restart is due, a pending judgement is dropped; the
+    episode count and the expected instance are kept; heard again, ALIVE; never heard, the usual rules."""
+    w = two()
+    w.heard("nav", H, "", 0.5, "nav-1")
+    w.heard("bat", H, "", 0.5)
+    w.stopped("bat")
+    assert kinds(w.due_restarts(1.5)) == [("nav", LIFECYCLE, 1)]   # a restart under judgement until 2.5
+    w.resumed(21.5)                                                 # frozen from 1.5 to 21.5
+    assert [v.health for v in w.verdicts(21.5)] == [Health.STARTING, Health.STOPPED]
+    assert w.due_restarts(21.5) == [] and w.due_restarts(23.4) == []
+    v = w.verdict("nav", 23.4)
+    assert v.attempts == 1 and v.age is None and w.expected_instance("nav") == "nav-1"
+    assert not w.heard("nav", H, "", 22.0, "stale")
+    assert w.heard("nav", H, "", 22.0, "nav-1") and health(w, "nav", 22.5) is Health.ALIVE
+    assert w.wake_at(22.5) == 23.0
+    fresh = watch()
+    fresh.resumed(5.0)
+    assert health(fresh, "nav", 6.9) is Health.STARTING and kinds(fresh.due_restarts(7.0)) == [("nav", LIFECYCLE, 1)]
