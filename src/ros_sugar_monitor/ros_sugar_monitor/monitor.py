@@ -20,9 +20,22 @@ its callbacks are a few lines each and hand over to the engines.
   threaded mode); a ``RESPAWN`` is asked of the Launcher like the ``respawn`` built-in: a
   ``std_msgs/String`` holding the component's name on ``sugar/respawn`` (reliable, depth 10). It
   counts as done when something subscribes there; the watch then judges it by the heartbeat.
-  The Launcher says on ``sugar/started`` (``std_msgs/String``, a component's name) when it has
-  started a component's process (a crash respawned): the watch gives it the start grace again,
-  so a new process the Monitor has not discovered yet is not "silent".
+  The Launcher says on ``sugar/started`` (``std_msgs/String``: ``"<name>"`` or ``"<name>
+  <instance_id>"``) when it has started a component's process (a crash respawned): the watch
+  gives it the start grace again, so a new process the Monitor has not discovered yet is not
+  "silent", and from then counts only the heartbeats of that instance (none said: the first
+  heard); a status of another instance is ignored, logged once per instance.
+- **Its own heartbeat.** ``ComponentStatus`` on ``<monitor name>/status`` at `HEARTBEAT_RATE`,
+  with its own ``instance_id`` (`new_instance_id`), for the Launcher to watch. That steady timer
+  also tells the Monitor whether it ran: a health callback more than the smallest
+  ``heartbeat_timeout`` watched later than the last one (SIGSTOP, a starved process) means what
+  it saw meanwhile is stale; the watch is told (`HealthWatch.resumed`: every component gets its
+  start grace again, no restart on the stale view) and one line is logged.
+- **Recoveries.** Its health-policy episodes are ``RecoveryEpisode`` records (source
+  ``"monitor"``, `HealthEpisodes`) on ``sugar/recoveries``. It reads that topic too, every
+  source's, and counts episodes per component in ``/diagnostics`` (`RecoveryTally`): a
+  component whose latest record is a closed ``gave_up`` is ERROR, "given up", until a newer
+  episode or it is judged ALIVE again. With ``record``, those messages are recorded too.
 - **Diagnostics.** ``/diagnostics`` (``diagnostic_msgs/DiagnosticArray``) at 1 Hz: one status
   per component (``sugar/<name>``: level from its verdict, heartbeat age, restarts) and one
   for the Monitor itself (``sugar/<monitor name>``: events, messages, firings, actions, failures,
@@ -48,6 +61,8 @@ from ros_sugar.actions import RESPAWN_TOPIC
 from ros_sugar.core import Action, ActionContext, Event, EventDispatcher, Firing
 from ros_sugar.core.action import allowlist
 from ros_sugar.core.action_runner import ActionRunner, Job, RunnerFull, Status
+from ros_sugar.core.recovery_record import RECOVERIES_TOPIC, EpisodeRecord
+from ros_sugar.core.status import new_instance_id
 from ros_sugar.errors import InvalidAction, InvalidConfig, InvalidState
 from ros_sugar.io.msg_json import to_json_value
 from ros_sugar.io.msg_types import is_message_class, type_name
@@ -57,15 +72,18 @@ from ._monitor_params import PARAMETERS, monitor_arguments
 from ._routing import Route, route
 from .event_polling import EventPolling
 from .health import Health, HealthWatch, Restart, RestartKind, RestartPolicy, Verdict
+from .health_episodes import HealthEpisodes
 from .recipe_params import misspelled_parameters
 from .recording import Recorder, record_path
+from .recovery_tally import RecoveryTally
 
-__all__ = ["EVENTS_TOPIC", "RESPAWN_TOPIC", "STARTED_TOPIC", "Monitor"]
+__all__ = ["EVENTS_TOPIC", "HEARTBEAT_RATE", "RECOVERIES_TOPIC", "RESPAWN_TOPIC", "STARTED_TOPIC", "Monitor"]
 
 EVENTS_TOPIC = "/sugar/events"
 STARTED_TOPIC = "sugar/started"  # relative, like the requests to the Launcher: /<namespace>/sugar/started
 DIAGNOSTICS_TOPIC = "/diagnostics"
 DIAGNOSTICS_PERIOD = 1.0  # seconds
+HEARTBEAT_RATE = 5.0  # Hz: the Monitor's own ComponentStatus on <monitor name>/status
 _NS = 1_000_000_000
 _MAX_WAKE = 3600.0  # seconds: the farthest the wake timer is set ahead
 
@@ -193,7 +211,7 @@ class Monitor(Node):
             raise InvalidState(f"monitor '{self.monitor_name}' already has a node")
         from diagnostic_msgs.msg import DiagnosticArray
 
-        from ros_sugar_msgs.msg import ComponentStatus, EventTrace
+        from ros_sugar_msgs.msg import ComponentStatus, EventTrace, RecoveryEpisode
 
         Node.__init__(self, self.monitor_name, context=context, **node_kwargs)
         self._node_started = True
@@ -229,6 +247,17 @@ class Monitor(Node):
         self._diagnostics_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, 10)
         self._health_lock = threading.Lock()
         self._health = HealthWatch(self._components, started_at=time.monotonic(), policy=self._policy)
+        self._episodes = HealthEpisodes()
+        self._tally = RecoveryTally()
+        self._ignored: set[tuple[str, str]] = set()  # (component, instance) logged once
+        self._levels: dict[str, int] = {}  # the last failure level each component reported
+        self.instance_id = new_instance_id()
+        # a health callback later than this after the previous one: the Monitor was not running
+        self._freeze_after = 1.0 / HEARTBEAT_RATE + min(self._components.values(), default=float("inf"))
+        self._last_ran = time.monotonic()
+        self.frozen_for: list[float] = []  # the stale periods noticed, seconds
+        self._status_pub = self.create_publisher(ComponentStatus, f"{self.monitor_name}/status", 10)
+        self._recoveries_pub = self.create_publisher(RecoveryEpisode, RECOVERIES_TOPIC, 100)
         self._event_wake = _WakeTimer(self, self._on_event_wake)
         self._health_wake = _WakeTimer(self, self._check_health)
         for topic in self._topics.values():
@@ -236,14 +265,17 @@ class Monitor(Node):
                                      topic.qos_profile.to_profile())
         if self.record is not None:
             self._recorder = Recorder(self.record, {**{t.name: t.msg_type for t in self._topics.values()},
-                                                    EVENTS_TOPIC: EventTrace})
+                                                    EVENTS_TOPIC: EventTrace,
+                                                    self._recoveries_pub.topic_name: RecoveryEpisode})
             logger.info(f"monitor '{self.monitor_name}' records to {str(self.record)!r}")
         for name in self._components:
             self.create_subscription(ComponentStatus, f"{name}/status", self._on_status_of(name), 10)
         from std_msgs.msg import String
 
+        self.create_subscription(RecoveryEpisode, RECOVERIES_TOPIC, self._on_recovery, 100)
         self.create_subscription(String, STARTED_TOPIC, self._on_started, 10)  # the last: the Launcher waits on it
         self.create_timer(DIAGNOSTICS_PERIOD, self._on_diagnostics_tick)
+        self.create_timer(1.0 / HEARTBEAT_RATE, self._on_heartbeat_tick)
         self._polling.attach(self, on_firing=self._fired, timeout=self.action_timeout,
                              make_wake=lambda tick: _WakeTimer(self, tick), resources=self.action_context.resources)
         self._polling.start()
@@ -355,31 +387,94 @@ class Monitor(Node):
         return (self.get_clock().now() - Duration(nanoseconds=int(ago * _NS))).to_msg()
 
     # --- health ---------------------------------------------------------------------------------------------
+    def _ran(self) -> float:
+        """Now, for a health callback (under the health lock): a callback later than the last by more than
+        the smallest heartbeat_timeout means the Monitor was not running; what the watch saw is stale."""
+        now = time.monotonic()
+        gap, self._last_ran = now - self._last_ran, now
+        if gap > self._freeze_after:
+            self._health.resumed(now)
+            self.frozen_for.append(gap)
+            self.get_logger().warning(f"monitor was not running for {gap:.1f} s (frozen?): verdicts discarded, "
+                                      "every component gets its start grace again")
+        return now
+
     def _on_status_of(self, name: str) -> Callable[[Any], None]:
         def on_status(msg: Any) -> None:
+            instance = str(msg.instance_id)
             with self._health_lock:
-                self._health.heard(name, msg.status, msg.msg, time.monotonic())
+                now = self._ran()
+                counted = self._health.heard(name, msg.status, msg.msg, now, instance)
+                expected = self._health.expected_instance(name)
+                if counted and msg.status:
+                    self._levels[name] = int(msg.status)
+            if not counted and (name, instance) not in self._ignored:
+                self._ignored.add((name, instance))
+                self.get_logger().warning(f"component '{name}': status of instance '{instance}' ignored: "
+                                          f"the instance expected is '{expected}'")
             self._check_health()
 
         return on_status
 
     def _on_started(self, msg: Any) -> None:
-        name = str(msg.data)
+        name, _, instance = str(msg.data).strip().partition(" ")
+        instance = instance.strip()
         if name not in self._components:
             return
         with self._health_lock:
-            self._health.started(name, time.monotonic())
-        self.get_logger().info(f"component '{name}': a new process, started by the Launcher")
+            self._health.started(name, self._ran(), instance)
+        self.get_logger().info(f"component '{name}': a new process, started by the Launcher"
+                               + (f" (instance '{instance}')" if instance else ""))
         self._check_health()
 
     def _check_health(self) -> None:
-        now = time.monotonic()
+        records: list[EpisodeRecord] = []
         with self._health_lock:
+            now = self._ran()
             due = self._health.due_restarts(now)
             wake = self._health.wake_at(now)
+            wall = time.time()
+            for restart in due:
+                records.append(self._episodes.restarted(
+                    restart, level=self._levels.get(restart.component, 0),
+                    instance=self._health.expected_instance(restart.component), now=now, wall=wall))
+            for verdict in self._health.verdicts(now):
+                ended = self._episodes.observe(verdict, now)
+                if ended is not None:
+                    records.append(ended)
+        for record in records:
+            self._publish_record(record)
         for restart in due:
             self._restart(restart)
         self._health_wake.at(wake)
+
+    def _publish_record(self, record: EpisodeRecord) -> None:
+        msg = record.to_msg()
+        with self._publish_lock:
+            if self._alive and self.context.ok():
+                msg.header.stamp = self.get_clock().now().to_msg()
+                self._recoveries_pub.publish(msg)
+
+    def _on_recovery(self, msg: Any) -> None:
+        now = time.monotonic()
+        with self._health_lock:
+            self._tally.heard(msg, now)
+        if self._recorder is not None:
+            self._recorder.message(self._recoveries_pub.topic_name, msg, now)
+
+    def _on_heartbeat_tick(self) -> None:
+        from ros_sugar_msgs.msg import ComponentStatus
+
+        with self._health_lock:
+            self._ran()
+        hung = self._runner.hung + self._restart_runner.hung
+        msg = ComponentStatus(status=ComponentStatus.STATUS_FAILURE_COMPONENT_LEVEL if hung else
+                              ComponentStatus.STATUS_HEALTHY, msg=f"{hung} action(s) hung" if hung else "",
+                              instance_id=self.instance_id)
+        with self._publish_lock:
+            if self._alive and self.context.ok():
+                msg.header.stamp = self.get_clock().now().to_msg()
+                self._status_pub.publish(msg)
 
     def _restart(self, restart: Restart) -> None:
         name = restart.component
@@ -409,12 +504,17 @@ class Monitor(Node):
             return
         ok = job.status is Status.SUCCEEDED and job.value is True
         log = self.get_logger().info if ok else self.get_logger().error
-        log(f"component '{restart.component}': lifecycle restart {_one_line(job.describe())}")
-        self._restart_done(restart, ok)
+        outcome = _one_line(job.describe())
+        log(f"component '{restart.component}': lifecycle restart {outcome}")
+        self._restart_done(restart, ok, "" if ok else outcome)
 
-    def _restart_done(self, restart: Restart, success: bool) -> None:
+    def _restart_done(self, restart: Restart, success: bool, detail: str = "") -> None:
         with self._health_lock:
-            self._health.restart_done(restart, success, time.monotonic())
+            now = time.monotonic()
+            self._health.restart_done(restart, success, now)
+            record = self._episodes.done(restart, success, now, detail)
+        if record is not None:
+            self._publish_record(record)
 
     def verdicts(self) -> list[Verdict]:
         """The health of every watched component now."""
@@ -426,7 +526,15 @@ class Monitor(Node):
         self._check_health()
         from diagnostic_msgs.msg import DiagnosticArray
 
-        array = DiagnosticArray(status=[*map(_component_status, self.verdicts()), self._own_status()])
+        now = time.monotonic()
+        with self._health_lock:
+            verdicts = self._health.verdicts(now)
+            for v in verdicts:
+                if v.health is Health.ALIVE and v.age is not None:
+                    self._tally.healthy(v.component, now - v.age)
+            tallies = {v.component: self._tally.of(v.component) for v in verdicts}
+        array = DiagnosticArray(status=[*(_component_status(v, tallies[v.component]) for v in verdicts),
+                                        self._own_status()])
         with self._publish_lock:
             if self._alive and self.context.ok():
                 array.header.stamp = self.get_clock().now().to_msg()
@@ -454,16 +562,26 @@ _LEVELS = {Health.ALIVE: "OK", Health.STARTING: "OK", Health.STOPPED: "OK", Heal
            Health.SILENT: "STALE", Health.NEVER_HEARD: "STALE"}
 
 
-def _component_status(verdict: Verdict) -> Any:
+def _component_status(verdict: Verdict, tally: Any) -> Any:
+    """A component's DiagnosticStatus: ERROR when the watch gave up, or its latest recovery record is a
+    give-up (any source); else the level of its verdict."""
     from diagnostic_msgs.msg import DiagnosticStatus
 
-    level = DiagnosticStatus.ERROR if verdict.gave_up else getattr(DiagnosticStatus, _LEVELS[verdict.health])
+    given_up = verdict.gave_up or tally.given_up
+    level = DiagnosticStatus.ERROR if given_up else getattr(DiagnosticStatus, _LEVELS[verdict.health])
     age = "" if verdict.age is None else f"{verdict.age:.3f}"
+    message = f"{verdict.health.name}: {verdict.detail}"
+    if tally.given_up:
+        message += f"; {tally.given_up_detail}"
+    elif verdict.gave_up:
+        message += "; given up by the monitor"
     return DiagnosticStatus(level=level, name=f"sugar/{verdict.component}", hardware_id=verdict.component,
-                            message=f"{verdict.health.name}: {verdict.detail}", values=_key_values(
+                            message=message, values=_key_values(
                                 health=verdict.health.name, status_level=verdict.level.name,
                                 heartbeat_age_s=age, restarts=verdict.restarts, attempts=verdict.attempts,
-                                gave_up=verdict.gave_up))
+                                gave_up=verdict.gave_up, recoveries=tally.recoveries,
+                                recoveries_gave_up=tally.gave_up, last_recovery=tally.last,
+                                last_recovery_source=tally.last_source))
 
 
 def _merged_topics(*groups: Mapping[str, Any]) -> dict[str, Any]:

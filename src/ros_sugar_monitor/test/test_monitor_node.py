@@ -301,3 +301,140 @@ def test_a_1khz_burst_fires_every_edge_exactly_once_in_order(ros_context: Contex
         wait_for(lambda: len(calls.snapshot()) >= 500, WAIT, what="500 actions")
     assert monitor._dispatcher.messages == 1000 and monitor._dispatcher.firings == 500
     assert sorted(calls.snapshot()) == [float(i) for i in range(1, 1000, 2)]
+
+
+class Flapping(BaseComponent):
+    """Fails 80% of every 0.5 s and is healthy the rest, whatever is done to it (a restart does not fix it)."""
+
+    def _execution_step(self) -> None:
+        if time.monotonic() % 0.5 < 0.4:
+            self.health_status.set_fail_component(msg="flaps")
+        else:
+            self.health_status.set_healthy()
+
+
+def _diagnostic(arrays: Recorder, name: str) -> Any:
+    for array in reversed(arrays.snapshot()):
+        for status in array.status:
+            if status.name == name:
+                return status
+    return None
+
+
+def test_a_flapping_local_component_is_restarted_by_the_policy_then_given_up(ros_context: Context,
+                                                                              source: Node) -> None:
+    """A real component failing 80% of the time with HEALTHY heartbeats between (threaded, one process),
+    RestartPolicy(failure_timeout=1.0): the Monitor restarts it, max_retries (3) times, then gives up: ERROR in
+    /diagnostics, and one closed "gave_up" record (source monitor, 3 attempts) on sugar/recoveries."""
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+
+    from ros_sugar.core.config import BaseComponentConfig
+    from ros_sugar_monitor.health import RestartPolicy
+    from ros_sugar_msgs.msg import RecoveryEpisode
+
+    from ros_sugar.core import Backoff
+
+    flapper = Flapping("flapper", config=BaseComponentConfig(loop_rate=50.0, status_rate=10.0))
+    flapper.init_node(context=ros_context)
+    policy = RestartPolicy(failure_timeout=1.0, start_grace=5.0, lifecycle_deadline=1.0, respawn=False,
+                           max_retries=3, backoff=Backoff(initial=0.1, factor=1.0, max_delay=0.1))
+    monitor = Monitor(components={"flapper": 1.0}, health_policy=policy, component_instances={"flapper": flapper})
+    records = Recorder(source, RecoveryEpisode, "/sugar/recoveries", depth=100)
+    diagnostics = Recorder(source, DiagnosticArray, "/diagnostics")
+    try:
+        assert flapper.drive_lifecycle("start")
+        with _running(ros_context, monitor, source):
+            wait_for(lambda: monitor.verdicts()[0].gave_up, 30.0, what="the flapper given up")
+            verdict = monitor.verdicts()[0]
+            assert verdict.restarts == 3 and "gave up after 3 restart(s)" in verdict.detail, verdict
+            closed = wait_for(lambda: [r for r in records.snapshot() if r.closed], WAIT, what="the closing record")
+            status = wait_for(lambda: (s := _diagnostic(diagnostics, "sugar/flapper")) is not None
+                              and s.level == DiagnosticStatus.ERROR and s, WAIT, what="ERROR in /diagnostics")
+        (record,) = closed
+        assert (record.source, record.state, record.component, record.episode) == ("monitor", "gave_up", "flapper", 1)
+        assert [a.action for a in record.attempts] == ["lifecycle restart"] * 3
+        assert [a.outcome for a in record.attempts] == ["unverified"] * 3
+        assert "failing" in record.trigger and "give-up" in record.escalations
+        assert "given up" in status.message
+        values = {kv.key: kv.value for kv in status.values}
+        assert values["recoveries"] == "1" and values["recoveries_gave_up"] == "1"
+        assert values["last_recovery"] == "given up"
+    finally:
+        flapper.destroy_node()
+
+
+def test_a_healthy_status_of_a_foreign_instance_does_not_keep_a_silent_component_alive(ros_context: Context,
+                                                                                       source: Node) -> None:
+    """The Launcher announced "ghost real-1"; the real ghost is heard once, then silent; another publisher
+    sends HEALTHY statuses with instance id "stale-0" on /ghost/status all along: the verdict is SILENT."""
+    from std_msgs.msg import String
+
+    from ros_sugar_monitor.health import Health, RestartPolicy
+    from ros_sugar_monitor.monitor import STARTED_TOPIC
+    from ros_sugar_msgs.msg import ComponentStatus
+
+    monitor = Monitor(components={"ghost": 0.5},
+                      health_policy=RestartPolicy(start_grace=30.0, lifecycle_deadline=60.0, respawn=False))
+    spoofer = Node("spoofer", context=ros_context)
+    try:
+        with _running(ros_context, monitor, source):
+            status = source.create_publisher(ComponentStatus, "/ghost/status", 10)
+            started = source.create_publisher(String, STARTED_TOPIC, 10)
+            stale = spoofer.create_publisher(ComponentStatus, "/ghost/status", 10)
+            wait_for(lambda: status.get_subscription_count() and started.get_subscription_count(), WAIT,
+                     what="the monitor's subscriptions")
+            started.publish(String(data="ghost real-1"))
+            wait_for(lambda: monitor._health.expected_instance("ghost") == "real-1", WAIT, what="the announcement")
+            status.publish(ComponentStatus(status=ComponentStatus.STATUS_HEALTHY, instance_id="real-1"))
+            wait_for(lambda: monitor.verdicts()[0].health is Health.ALIVE, WAIT, what="the ghost ALIVE")
+            with Spinning(ros_context, spoofer):
+                spoofer.create_timer(0.05, lambda: stale.publish(ComponentStatus(
+                    status=ComponentStatus.STATUS_HEALTHY, instance_id="stale-0")))
+                verdict = wait_for(lambda: (v := monitor.verdicts()[0]).health is Health.SILENT and v, WAIT,
+                                   what="the ghost SILENT despite the stale instance's heartbeats")
+                assert verdict.age is not None and verdict.age >= 0.5
+                wait_for(lambda: stale.get_subscription_count() > 0, WAIT, what="the stale publisher matched")
+                heard_since = monitor.verdicts()[0].age
+                wait_for(lambda: (monitor.verdicts()[0].age or 0.0) > (heard_since or 0.0) + 0.5, WAIT,
+                         what="0.5 s more of the stale heartbeats")
+                assert monitor.verdicts()[0].health is Health.SILENT
+    finally:
+        spoofer.destroy_node()
+
+
+def test_a_give_up_of_another_source_is_error_in_diagnostics_until_healthy(ros_context: Context,
+                                                                            source: Node) -> None:
+    """A closed "gave_up" record of the Launcher on sugar/recoveries for a watched, failing component: ERROR in
+    /diagnostics, "given up", counted; once the component is heard healthy after it: OK again."""
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+
+    from ros_sugar.core.recovery_record import EpisodeRecord
+    from ros_sugar_msgs.msg import ComponentStatus, RecoveryEpisode
+
+    monitor = Monitor(components={"crasher": 2.0})
+    diagnostics = Recorder(source, DiagnosticArray, "/diagnostics")
+    level = {"value": ComponentStatus.STATUS_FAILURE_SYSTEM_LEVEL}
+    with _running(ros_context, monitor, source):
+        status = source.create_publisher(ComponentStatus, "/crasher/status", 10)
+        recoveries = source.create_publisher(RecoveryEpisode, "/sugar/recoveries", 10)
+        source.create_timer(0.1, lambda: status.publish(ComponentStatus(status=level["value"], msg="no input")))
+        wait_for(lambda: recoveries.get_subscription_count() > 0, WAIT, what="the monitor on /sugar/recoveries")
+        record = EpisodeRecord(component="crasher", source="launcher", episode=1, level=2, trigger="exit 1",
+                               started=0.0, started_wall=time.time())
+        record.begin("respawn", 0.0)
+        record.end("failed", 0.1)
+        record.move("gave_up", "5 respawns in 10 s")
+        recoveries.publish(record.to_msg())
+
+        def level_of(wanted: int) -> Any:
+            s = _diagnostic(diagnostics, "sugar/crasher")
+            return s if s is not None and s.level == wanted else None
+
+        error = wait_for(lambda: level_of(DiagnosticStatus.ERROR), WAIT, what="ERROR in /diagnostics")
+        assert "given up by the launcher: 5 respawns in 10 s" in error.message, error.message
+        values = {kv.key: kv.value for kv in error.values}
+        assert (values["recoveries"], values["recoveries_gave_up"], values["last_recovery_source"]) == \
+            ("1", "1", "launcher")
+        level["value"] = ComponentStatus.STATUS_HEALTHY
+        ok = wait_for(lambda: level_of(DiagnosticStatus.OK), WAIT, what="OK once heard healthy")
+        assert "given up" not in ok.message
