@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 import os
 import signal
+import time
 from pathlib import Path
 from typing import Any
 
@@ -19,7 +20,7 @@ from ros_sugar.core import Action, Event
 from ros_sugar.io import Topic
 from ros_sugar.testing import Recorder, Spinning, call_service, wait_for
 from ros_sugar_monitor.processes import ManagedProcess, ProcessSupervisor
-from ros_sugar_msgs.msg import EventTrace
+from ros_sugar_msgs.msg import ComponentStatus, EventTrace
 from ros_sugar_msgs.srv import ExecuteMethod
 
 _HERE = Path(__file__).resolve().parent
@@ -182,3 +183,53 @@ def test_bad_parameters_end_the_monitor_with_one_clear_line(tmp_path: Path, proc
     output = proc.output()
     assert "monitor: error: actions: 'nope' is not the id of an event in 'events'" in output, output
     assert "Traceback" not in output, output
+
+
+def test_a_frozen_monitor_discards_its_verdicts_and_restarts_nothing_healthy(
+        tmp_path: Path, ros_context: Context, processes: ProcessSupervisor) -> None:
+    """The monitor process publishes its own heartbeat (/monitor/status, 5 Hz, HEALTHY, an instance id);
+    SIGSTOP for 3 s (heartbeat_timeout 1 s), SIGCONT: it logs once that it was not running, and the healthy
+    component gets no restart (without the rule it was judged silent for 3 s and restarted)."""
+    params = _params_file(tmp_path / "monitor.yaml", {}, components={"sleeper": {"heartbeat_timeout": 1.0}},
+                          health_policy={"start_grace": 10.0, "lifecycle_deadline": 2.0})
+    _component(processes, "sleeper", status_rate=10.0)
+    monitor = _monitor(processes, params)
+    node = Node("probe", context=ros_context)
+    diagnostics = Recorder(node, DiagnosticArray, "/diagnostics")
+    beats = Recorder(node, ComponentStatus, "/monitor/status", depth=100)
+
+    def alive_after(count: int) -> DiagnosticStatus | None:
+        arrays = diagnostics.snapshot()[count:]
+        for array in reversed(arrays):
+            for status in array.status:
+                if status.name == "sugar/sleeper" and status.message.startswith("ALIVE"):
+                    return status
+        return None
+
+    try:
+        with Spinning(ros_context, node):
+            wait_for(lambda: alive_after(0) or monitor.poll() is not None, WAIT, what="the sleeper ALIVE")
+            assert monitor.poll() is None, monitor.output()
+            first = wait_for(lambda: len(beats.snapshot()) >= 6 and beats.snapshot(), WAIT, what="6 heartbeats")
+            assert {b.status for b in first} == {ComponentStatus.STATUS_HEALTHY}
+            assert len({b.instance_id for b in first}) == 1 and first[0].instance_id
+            span = (first[5].header.stamp.sec + first[5].header.stamp.nanosec / 1e9
+                    - first[0].header.stamp.sec - first[0].header.stamp.nanosec / 1e9)
+            assert 0.6 < span < 2.0, span  # 5 periods of 0.2 s
+            monitor.send_signal(signal.SIGSTOP)
+            time.sleep(3.0)  # the freeze is the input: longer than heartbeat_timeout
+            monitor.send_signal(signal.SIGCONT)
+            wait_for(lambda: "monitor was not running for" in monitor.output(), WAIT, what="the freeze noticed")
+            seen = len(diagnostics.snapshot())
+            status = wait_for(lambda: alive_after(seen + 1), WAIT, what="the sleeper ALIVE after the freeze")
+            assert {kv.key: kv.value for kv in status.values}["restarts"] == "0", status.message
+    finally:
+        monitor.send_signal(signal.SIGCONT)
+        node.destroy_node()
+    assert monitor.stop(signal.SIGINT, timeout=10.0) == 0, monitor.output()
+    output = monitor.output()
+    assert "restart 1" not in output and "Traceback" not in output, output
+    (line,) = [x for x in output.splitlines() if "monitor was not running" in x]
+    assert "(frozen?): verdicts discarded, every component gets its start grace again" in line, line
+    frozen = float(line.split("monitor was not running for ")[1].split(" s")[0])
+    assert 2.5 < frozen < 10.0, line
