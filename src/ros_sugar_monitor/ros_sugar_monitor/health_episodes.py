@@ -7,7 +7,8 @@ every record it returns on ``sugar/recoveries`` (``record.to_msg()``). Rules, pe
    level = the failure level last reported, instance = the instance expected then.
 2. Each restart is an attempt (``"lifecycle restart"`` or ``"respawn"``); a change of kind is an
    escalation line. Its outcome: ``failed`` when reported failed (`done`), ``verifying`` when
-   reported done; a later restart in the same episode makes an attempt still out ``unverified``.
+   reported done; a later restart in the same episode makes an attempt still out (``running``,
+   ``verifying``) ``unverified``; a ``failed`` one stays failed.
 3. The episode ends (`observe`, with the watch's verdict): ``gave_up`` when the watch gave up
    (its detail is the record's), ``recovered`` when its restart count went back to 0 (ALIVE for
    ``stable_after``; the last attempt ``verified``), ``cancelled`` when the component was
@@ -25,6 +26,13 @@ from .health import Health, Restart, RestartKind, Verdict
 __all__ = ["HealthEpisodes"]
 
 _ACTIONS = {RestartKind.LIFECYCLE: "lifecycle restart", RestartKind.RESPAWN: "respawn"}
+
+
+def _judge_last(record: EpisodeRecord, outcome: str, now: float, detail: str = "") -> None:
+    """The last attempt's final outcome, unless it already has one (a restart reported failed stays failed)."""
+    last = record.last
+    if last is not None and last.outcome in ("running", "verifying"):
+        record.end(outcome, now, detail)
 
 
 @attrs.define
@@ -56,7 +64,7 @@ class HealthEpisodes:
             episode = self._open[name] = _Open(record, restart.kind, restart.attempt)
         else:
             record = episode.record
-            record.end("unverified", now, f"still in trouble: {restart.reason}")
+            _judge_last(record, "unverified", now, f"still in trouble: {restart.reason}")
             if restart.kind is not episode.kind:
                 record.escalate(f"{_ACTIONS[episode.kind]} -> {_ACTIONS[restart.kind]}")
             episode.kind, episode.attempt = restart.kind, restart.attempt
@@ -82,14 +90,14 @@ class HealthEpisodes:
             return None
         record = episode.record
         if verdict.gave_up:
-            record.end("unverified", now, "still in trouble")
+            _judge_last(record, "unverified", now, "still in trouble")
             record.escalate("give-up")
             record.move("gave_up", f"max_retries spent: {verdict.detail}")
         elif verdict.health is Health.STOPPED:
-            record.end("cancelled", now)
+            _judge_last(record, "cancelled", now)
             record.move("cancelled", "stopped on purpose")
         elif verdict.attempts == 0:
-            record.end("verified", now)
+            _judge_last(record, "verified", now)
             record.move("recovered", "ALIVE for stable_after")
         else:
             return None
