@@ -169,3 +169,86 @@ def test_launcher_records_and_sugar_status_and_events_watch_it(tmp_path: Path, p
     assert len(traces) >= 2 and {t.values_json for t in traces} == {'{"/cli_live/battery.data": 4.0}'}
     result = replay(launcher.events_actions, path)
     assert _replayed(result.timeline) == _live(traces)
+
+
+def _episode(component: str, source: str, state: str, attempts: list[tuple[str, str]], *, episode: int = 1,
+             detail: str = "", escalations: tuple[str, ...] = ()) -> Any:
+    from ros_sugar.core.recovery_record import EpisodeRecord
+
+    record = EpisodeRecord(component=component, source=source, episode=episode, level=2, trigger="step raised",
+                           started=0.0, started_wall=1_700_000_000.0)
+    for i, (action, outcome) in enumerate(attempts):
+        record.begin(action, float(i))
+        record.end(outcome, float(i) + 0.5)
+    for line in escalations:
+        record.escalate(line)
+    record.move(state, detail)
+    msg = record.to_msg()
+    msg.header.stamp.sec = 1_700_000_010
+    return msg
+
+
+def test_sugar_status_shows_each_components_episode_and_sugar_events_each_closed_one(ros_context: Context,
+                                                                                     source: Node) -> None:
+    """RecoveryEpisode records on /sugar/recoveries: `sugar status` shows the component's current episode
+    ("recovering 2 attempts (fallbacks)"), then "given up (fallbacks)"; `sugar events` prints one line per
+    closed record (component, source, trigger, attempts with outcomes, final state), none for an open one."""
+    import io
+
+    from ros_sugar_monitor.cli.live import EventsView, StatusView
+    from ros_sugar_msgs.msg import RecoveryEpisode
+
+    status_out, events_out = io.StringIO(), io.StringIO()
+    status = StatusView(ros_context, out=status_out, interval=0.2)
+    events = EventsView(ros_context, out=events_out)
+    pub = source.create_publisher(RecoveryEpisode, "/sugar/recoveries", 10)
+    try:
+        with Spinning(ros_context, source, status, events):
+            wait_for(lambda: pub.get_subscription_count() >= 2, WAIT, what="both views on /sugar/recoveries")
+            pub.publish(_episode("cli_worker", "fallbacks", "recovering",
+                                 [("cli_worker.restart", "unverified"), ("cli_worker.restart", "running")]))
+            wait_for(lambda: "recovering 2 attempts (fallbacks)" in status_out.getvalue(), WAIT,
+                     what="the open episode in sugar status")
+            pub.publish(_episode("cli_worker", "fallbacks", "gave_up",
+                                 [("cli_worker.restart", "unverified")] * 3 + [("cli_worker.shutdown", "failed")],
+                                 detail="every action spent", escalations=("restart x3 spent -> shutdown",
+                                                                           "give-up")))
+            wait_for(lambda: "given up (fallbacks)" in status_out.getvalue(), WAIT, what="the give-up in sugar status")
+            wait_for(lambda: "recovery  cli_worker" in events_out.getvalue(), WAIT, what="the closed record's line")
+    finally:
+        status.destroy_node()
+        events.destroy_node()
+    row = [line for line in status_out.getvalue().splitlines() if line.startswith("cli_worker")][-1]
+    assert "given up (fallbacks)" in row, row
+    (line,) = [x for x in events_out.getvalue().splitlines() if "recovery  " in x]  # only the closed one
+    assert "recovery  cli_worker (fallbacks, episode 1)  trigger: step raised  attempts: " in line, line
+    assert "cli_worker.restart unverified (0.0 s), cli_worker.restart unverified (1.0 s)" in line, line
+    assert "cli_worker.shutdown failed (3.0 s)" in line and "escalations: restart x3 spent -> shutdown; give-up" \
+        in line, line
+    assert line.endswith("-> gave_up: every action spent"), line
+
+
+def test_the_monitor_records_the_recovery_records(ros_context: Context, source: Node, tmp_path: Path) -> None:
+    """Monitor(record=): each RecoveryEpisode on /sugar/recoveries is in the MCAP file, decodable."""
+    from mcap.reader import make_reader
+
+    from ros_sugar_msgs.msg import RecoveryEpisode
+
+    path = tmp_path / "recoveries.mcap"
+    monitor = Monitor("cli_rec_monitor", record=str(path))
+    monitor.init_node(context=ros_context)
+    pub = source.create_publisher(RecoveryEpisode, "/sugar/recoveries", 10)
+    try:
+        with Spinning(ros_context, monitor, source):
+            wait_for(lambda: pub.get_subscription_count() > 0, WAIT, what="the monitor on /sugar/recoveries")
+            pub.publish(_episode("cli_rec", "launcher", "recovering", [("respawn", "failed")]))
+            pub.publish(_episode("cli_rec", "launcher", "gave_up", [("respawn", "failed")] * 2, detail="budget"))
+            wait_for(lambda: monitor._recorder is not None and monitor._recorder.written >= 2, WAIT,
+                     what="both records written")
+    finally:
+        monitor.destroy_node()
+    with open(path, "rb") as f:
+        got = [deserialize_message(m.data, RecoveryEpisode)
+               for _, _, m in make_reader(f).iter_messages(topics=["/sugar/recoveries"])]
+    assert [(r.component, r.state, r.closed, len(r.attempts)) for r in got] == [
+        ("cli_rec", "recovering", False, 1), ("cli_rec", "gave_up", True, 2)]

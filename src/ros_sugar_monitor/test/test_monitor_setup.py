@@ -63,6 +63,11 @@ def test_parameters_load_events_actions_components_and_policy() -> None:
     ({"components": '{"nav": {"heartbeat_timeout": -1}}'}, "heartbeat_timeout must be a finite number"),
     ({"health_policy": '{"max_retry": 1}'}, "health_policy: unknown field(s) 'max_retry'"),
     ({"health_policy": '{"backoff": {"initial": 0}}'}, "health_policy: initial must be"),
+    ({"health_policy": '{"failure_window": -2}'},
+     "health_policy: RestartPolicy.failure_window must be a finite number of seconds > 0, got -2"),
+    ({"health_policy": '{"failure_timeout": 1, "failure_window": 0.5}'},
+     "health_policy: RestartPolicy.failure_window must be at least failure_timeout (1 s), got 0.5"),
+    ({"health_policy": '{"max_retries": -1}'}, "health_policy: RestartPolicy.max_retries must be an int >= 0"),
     ({"allowed_functions": '"os:system"'}, "allowed_functions: allowed_functions must be a list"),
     ({"events": ["not", "a", "string"]}, "parameter 'events' must be a string holding JSON"),
 ])

@@ -5,8 +5,12 @@
   restarts of each component) and the component's ``get_state`` (lifecycle state), asked in the
   background at each refresh. A component is any node publishing a ``ComponentStatus`` on
   ``<name>/status``, or named in the Monitor's diagnostics. The table is redrawn every
-  ``interval`` seconds (in place on a terminal, appended otherwise).
-- `EventsView`: one readable line per ``EventTrace`` on ``/sugar/events``.
+  ``interval`` seconds (in place on a terminal, appended otherwise). Its ``recovery`` column: the
+  component's current or last recovery episode, from the latest ``RecoveryEpisode`` heard on
+  ``sugar/recoveries`` (any source): ``recovering 2 attempts (fallbacks)``, ``given up
+  (launcher)``, ``recovered (monitor)``; else what the Monitor's diagnostics say; else ``-``.
+- `EventsView`: one readable line per ``EventTrace`` on ``/sugar/events``, and one per closed
+  ``RecoveryEpisode`` on ``sugar/recoveries`` (`recovery_line`).
 
 Both are ordinary nodes on a single-threaded executor (`spin_node`): SIGINT or SIGTERM ends them
 cleanly.
@@ -24,11 +28,13 @@ from typing import Any, TextIO
 from rclpy.context import Context
 from rclpy.node import Node
 
+from ros_sugar.core.recovery_record import RECOVERIES_TOPIC
 from ros_sugar.core.status import StatusLevel
 
 from ..monitor import DIAGNOSTICS_TOPIC, EVENTS_TOPIC
+from ..recovery_tally import episode_text
 
-__all__ = ["EventsView", "StatusView", "trace_line"]
+__all__ = ["EventsView", "StatusView", "recovery_line", "trace_line"]
 
 _STATUS_TYPE = "ros_sugar_msgs/msg/ComponentStatus"
 
@@ -51,6 +57,8 @@ class StatusView(Node):
                          start_parameter_services=False)
         from diagnostic_msgs.msg import DiagnosticArray
 
+        from ros_sugar_msgs.msg import RecoveryEpisode
+
         self._view_out = out
         self._tty = out.isatty()
         self._heard: dict[str, tuple[float, Any]] = {}  # name -> (monotonic, ComponentStatus)
@@ -59,7 +67,9 @@ class StatusView(Node):
         self._subscribed: set[str] = set()
         self._state_clients: dict[str, Any] = {}
         self._state_pending: dict[str, Any] = {}
+        self._recovery: dict[str, str] = {}  # name -> its latest episode, one phrase
         self.create_subscription(DiagnosticArray, DIAGNOSTICS_TOPIC, self._on_diagnostics, 10)
+        self.create_subscription(RecoveryEpisode, RECOVERIES_TOPIC, self._on_recovery, 100)
         self.create_timer(interval, self._refresh)
         self._discover()
 
@@ -83,6 +93,10 @@ class StatusView(Node):
             if "health" in values:  # a component's status (the Monitor's own has none)
                 self._diag[status.hardware_id] = {**values, "message": status.message}
 
+    def _on_recovery(self, msg: Any) -> None:
+        text = episode_text(str(msg.state), len(msg.attempts), bool(msg.closed))
+        self._recovery[str(msg.component)] = f"{text} ({msg.source})"
+
     def _ask_state(self, name: str) -> None:
         from lifecycle_msgs.srv import GetState
 
@@ -104,7 +118,7 @@ class StatusView(Node):
             self._state[name] = str(answer.current_state.label)
 
     def names(self) -> list[str]:
-        return sorted(set(self._heard) | set(self._diag))
+        return sorted(set(self._heard) | set(self._diag) | set(self._recovery))
 
     def rows(self) -> list[list[str]]:
         now = time.monotonic()
@@ -116,12 +130,14 @@ class StatusView(Node):
             message = heard[1].msg if heard else ""
             age = f"{now - heard[0]:.1f} s" if heard else (f"{float(diag['heartbeat_age_s']):.1f} s"
                                                            if diag.get("heartbeat_age_s") else "never")
+            recovery = self._recovery.get(name) or diag.get("last_recovery") or "-"
             rows.append([name, self._state.get(name, "?"), level, diag.get("health", "-"), age,
-                         diag.get("restarts", "-"), message])
+                         diag.get("restarts", "-"), recovery, message])
         return rows
 
     def table(self) -> str:
-        header = ["component", "lifecycle", "health", "monitor verdict", "heartbeat", "restarts", "message"]
+        header = ["component", "lifecycle", "health", "monitor verdict", "heartbeat", "restarts", "recovery",
+                  "message"]
         rows = [[_cut(c, 40) for c in r] for r in self.rows()]
         widths = [max(len(r[i]) for r in [header, *rows]) for i in range(len(header))]
         lines = ["  ".join(c.ljust(w) for c, w in zip(r, widths)).rstrip() for r in [header, *rows]]
@@ -156,20 +172,38 @@ def trace_line(trace: Any) -> str:
             + f"  -> {trace.action_name} {verdict}{outcome}  ({trace.latency_s * 1e3:.1f} ms)")
 
 
+def recovery_line(record: Any) -> str:
+    """``12:00:09.500  recovery  worker (fallbacks, episode 1)  trigger: step raised  attempts: worker.restart
+    unverified (0.0 s), worker.shutdown failed (3.1 s)  -> gave_up: restart x3 spent`` (a closed record)."""
+    stamp = record.header.stamp
+    when = datetime.fromtimestamp(stamp.sec + stamp.nanosec / 1e9).strftime("%H:%M:%S.%f")[:-3]
+    attempts = ", ".join(f"{a.action} {a.outcome} ({a.started_s:.1f} s)" for a in record.attempts) or "none"
+    escalations = f"  escalations: {'; '.join(record.escalations)}" if record.escalations else ""
+    return (f"{when}  recovery  {record.component} ({record.source}, episode {record.episode})  "
+            f"trigger: {record.trigger}  attempts: {attempts}{escalations}  -> {record.state}"
+            + (f": {record.detail}" if record.detail else ""))
+
+
 class EventsView(Node):
     def __init__(self, context: Context, *, out: TextIO) -> None:
         super().__init__(f"sugar_events_{time.monotonic_ns() % 10**9}", context=context, enable_rosout=False,
                          start_parameter_services=False)
-        from ros_sugar_msgs.msg import EventTrace
+        from ros_sugar_msgs.msg import EventTrace, RecoveryEpisode
 
         self._view_out = out
         self.create_subscription(EventTrace, EVENTS_TOPIC, self._on_trace, 100)
-        out.write(f"sugar events: tailing {EVENTS_TOPIC} (Ctrl-C to quit)\n")
+        self.create_subscription(RecoveryEpisode, RECOVERIES_TOPIC, self._on_recovery, 100)
+        out.write(f"sugar events: tailing {EVENTS_TOPIC} and {RECOVERIES_TOPIC} (Ctrl-C to quit)\n")
         out.flush()
 
     def _on_trace(self, trace: Any) -> None:
         self._view_out.write(trace_line(trace) + "\n")
         self._view_out.flush()
+
+    def _on_recovery(self, record: Any) -> None:
+        if record.closed:
+            self._view_out.write(recovery_line(record) + "\n")
+            self._view_out.flush()
 
 
 def run_status(interval: float, args: list[str]) -> int:
