@@ -291,7 +291,7 @@ def test_wake_at_finds_the_crossing_as_the_window_slides() -> None:
     w.heard("nav", FAIL, "x", 0.0)
     w.heard("nav", H, "", 2.5)
     w.heard("nav", FAIL, "x", 7.0)
-    now, seen = 7.0, []
+    now, seen = 7.0, list[float]()
     while not seen and (at := w.wake_at(now)) is not None and at < 20.0:
         now = at
         seen += [now for _ in w.due_restarts(now)]

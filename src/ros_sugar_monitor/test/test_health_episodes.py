@@ -3,6 +3,8 @@ everyone's records for /diagnostics."""
 
 from __future__ import annotations
 
+from typing import Any
+
 import attrs
 
 from ros_sugar.core import Backoff, StatusLevel
@@ -22,7 +24,7 @@ class Fed:
     def __init__(self, policy: RestartPolicy = POLICY) -> None:
         self.watch = HealthWatch({"nav": 1.0}, started_at=0.0, policy=policy)
         self.log = HealthEpisodes()
-        self.records: list[dict[str, object]] = []
+        self.records: list[dict[str, Any]] = []
 
     def look(self, now: float, *, restart_ok: bool | None = None) -> None:
         for restart in self.watch.due_restarts(now):
@@ -57,8 +59,8 @@ def test_an_episode_that_gives_up_is_one_record_with_every_restart() -> None:
         fed.look(t)
     last = fed.records[-1]
     assert (last["state"], last["closed"], last["episode"], last["instance_id"]) == ("gave_up", True, 1, "nav-1")
-    assert [a["action"] for a in last["attempts"]] == ["lifecycle restart", "respawn", "respawn"]  # type: ignore[index]
-    assert [a["outcome"] for a in last["attempts"]] == ["unverified"] * 3  # type: ignore[index]
+    assert [a["action"] for a in last["attempts"]] == ["lifecycle restart", "respawn", "respawn"]
+    assert [a["outcome"] for a in last["attempts"]] == ["unverified"] * 3
     assert last["escalations"] == ["lifecycle restart -> respawn", "give-up"]
     assert "no heartbeat for 1.0 s" in str(last["trigger"]) and "gave up after 3 restart(s)" in str(last["detail"])
     assert [r["closed"] for r in fed.records].count(True) == 1
@@ -72,12 +74,12 @@ def test_an_episode_that_recovers_closes_recovered_and_the_next_is_number_two() 
     fed = Fed()
     fed.beat(0.0, 1.0)
     fed.look(2.0, restart_ok=True)
-    assert (fed.records[-1]["state"], fed.records[-1]["attempts"][0]["outcome"]) == (  # type: ignore[index]
+    assert (fed.records[-1]["state"], fed.records[-1]["attempts"][0]["outcome"]) == (
         "verifying", "verifying")
     fed.beat(2.25, 7.5)
     closed = fed.records[-1]
     assert (closed["state"], closed["closed"]) == ("recovered", True)
-    assert closed["attempts"][0]["outcome"] == "verified"  # type: ignore[index]
+    assert closed["attempts"][0]["outcome"] == "verified"
     fed.look(9.0)
     assert (fed.records[-1]["episode"], fed.records[-1]["closed"]) == (2, False)
 

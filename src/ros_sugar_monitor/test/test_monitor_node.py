@@ -328,11 +328,10 @@ def test_a_flapping_local_component_is_restarted_by_the_policy_then_given_up(ros
     /diagnostics, and one closed "gave_up" record (source monitor, 3 attempts) on sugar/recoveries."""
     from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 
+    from ros_sugar.core import Backoff
     from ros_sugar.core.config import BaseComponentConfig
     from ros_sugar_monitor.health import RestartPolicy
     from ros_sugar_msgs.msg import RecoveryEpisode
-
-    from ros_sugar.core import Backoff
 
     flapper = Flapping("flapper", config=BaseComponentConfig(loop_rate=50.0, status_rate=10.0))
     flapper.init_node(context=ros_context)
