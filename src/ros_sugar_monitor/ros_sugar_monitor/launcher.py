@@ -87,7 +87,7 @@ from std_msgs.msg import String
 
 from ros_sugar.actions import RESPAWN_TOPIC, SHUTDOWN_TOPIC
 from ros_sugar.core.action import Action
-from ros_sugar.core.base_component import BaseComponent
+from ros_sugar.core.base_component import RECOVERIES_QOS, BaseComponent
 from ros_sugar.core.config import Backoff
 from ros_sugar.core.event import Event
 from ros_sugar.core.recovery_record import RECOVERIES_TOPIC, EpisodeRecord
@@ -467,7 +467,7 @@ class Launcher:
         self._node.create_subscription(String, RESPAWN_TOPIC, self._on_respawn_request, 10)
         self._node.create_subscription(String, SHUTDOWN_TOPIC, self._on_shutdown_request, 10)
         self._started_pub = self._node.create_publisher(String, STARTED_TOPIC, 10)
-        self._recoveries_pub = self._node.create_publisher(RecoveryEpisode, RECOVERIES_TOPIC, 50)
+        self._recoveries_pub = self._node.create_publisher(RecoveryEpisode, RECOVERIES_TOPIC, RECOVERIES_QOS)
         if self.multiprocessing:  # best effort: matches the Monitor's heartbeat whatever its reliability
             self._node.create_subscription(ComponentStatus, f"{MONITOR_NODE}/status", self._on_monitor_status,
                                            QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT))

@@ -61,6 +61,7 @@ from ros_sugar.actions import RESPAWN_TOPIC
 from ros_sugar.core import Action, ActionContext, Event, EventDispatcher, Firing
 from ros_sugar.core.action import allowlist
 from ros_sugar.core.action_runner import ActionRunner, Job, RunnerFull, Status
+from ros_sugar.core.base_component import RECOVERIES_QOS
 from ros_sugar.core.recovery_record import RECOVERIES_TOPIC, EpisodeRecord
 from ros_sugar.core.status import new_instance_id
 from ros_sugar.errors import InvalidAction, InvalidConfig, InvalidState
@@ -257,7 +258,7 @@ class Monitor(Node):
         self._last_ran = time.monotonic()
         self.frozen_for: list[float] = []  # the stale periods noticed, seconds
         self._status_pub = self.create_publisher(ComponentStatus, f"{self.monitor_name}/status", 10)
-        self._recoveries_pub = self.create_publisher(RecoveryEpisode, RECOVERIES_TOPIC, 100)
+        self._recoveries_pub = self.create_publisher(RecoveryEpisode, RECOVERIES_TOPIC, RECOVERIES_QOS)
         self._event_wake = _WakeTimer(self, self._on_event_wake)
         self._health_wake = _WakeTimer(self, self._check_health)
         for topic in self._topics.values():
