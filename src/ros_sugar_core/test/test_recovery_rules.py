@@ -277,3 +277,74 @@ def test_a_record_keeps_a_bounded_number_of_attempts() -> None:
     data = record.to_dict()
     assert len(data["attempts"]) == 100 and data["dropped_attempts"] == 900
     assert data["attempts"][0]["action"] == "a0" and data["attempts"][-1]["action"] == "a999"
+
+
+def test_a_self_restart_through_the_lifecycle_service_does_not_escape_the_intensity_limit() -> None:
+    """A restart that reaches the component as an outside request cancels (rearms) the episode each
+    time; the episodes are still counted: past max_episodes in the window it gives up (before, 120
+    restarts a minute, each record 'cancelled')."""
+    robot = Robot(SEED, relapse=0.5, policy=RecoveryPolicy(verify_for=3.0, max_episodes=5))
+    now, ran = 0.0, 0
+    while now < 60.0:
+        action = robot.chain.due(robot.level(now), now)
+        if action is not None:
+            ran += 1
+            robot.chain.rearm(now + 0.3)  # its late done() is discarded by the component's attempt id
+            robot.healthy_until = now + 0.5
+        now += TICK
+    assert ran == 5 and robot.chain.gave_up
+    assert robot.records[-1]["state"] == "gave_up" and "intensity limit" in robot.records[-1]["escalations"][0]
+
+
+def test_a_closed_record_does_not_change_and_escalations_are_bounded() -> None:
+    """Levels flapping after the give-up add nothing to the closed record (before: 3000 lines a minute)."""
+    fbs = ComponentFallbacks(on_any_fail=Fallback(restart, max_retries=1),
+                             on_algorithm_fail=Fallback(named("reset"), max_retries=1))
+    chain = FallbackChain(fbs, Backoff(1e-9, 1.0, 1e-9), RecoveryPolicy())
+    now = 0.0
+    for i in range(3000):
+        action = chain.due(ALG if i % 2 else COMP, now)
+        if action is not None:
+            chain.done(False, now)
+        now += TICK
+    assert chain.record is not None and chain.record.closed and len(chain.record.escalations) == 4
+
+
+def test_healthy_for_stable_after_forgets_the_episodes_counted() -> None:
+    """After the intensity give-up is lifted by a stable period, the next failure is an episode like any
+    other, not a give-up at once."""
+    policy = RecoveryPolicy(verify_for=0.2, episode_backoff=Backoff(1e-9, 1.0, 1e-9), stable_after=5.0,
+                            max_episodes=2, episode_window=60.0)
+    robot = Robot(attrs.evolve(SEED, on_giveup=page), relapse=0.3, policy=policy)
+    robot.run(0.0, 3.0)
+    assert robot.names()[-1] == "page" and robot.chain.gave_up
+    robot.healthy_until = 9.0  # 6 s healthy > stable_after, then the fault again
+    robot.run(3.0, 9.1)
+    assert not robot.chain.gave_up
+    robot.run(9.1, 9.5)
+    assert robot.names()[-1] == "restart"
+
+
+def test_an_intensity_give_up_healthy_before_its_give_up_actions_end_is_closed_gave_up() -> None:
+    """Held by the limit, healthy through the window while a give-up action keeps failing: the record
+    closes as gave_up, not recovered, and the hold stays."""
+    fbs = ComponentFallbacks(on_component_fail=Fallback(restart, max_retries=None),
+                             on_giveup=Fallback(page, max_retries=50))
+    policy = RecoveryPolicy(verify_for=0.0, episode_backoff=Backoff(1e-9, 1.0, 1e-9), max_episodes=1)
+    robot = Robot(fbs, relapse=0.1, policy=policy, results={"page": False})
+    robot.run(0.0, 0.5)
+    assert robot.chain.gave_up and robot.names()[-1] == "page"
+    robot.healthy_until = math.inf
+    robot.run(0.5, 10.0)
+    assert robot.records[-1]["state"] == "gave_up" and robot.records[-1]["closed"]
+    assert robot.chain.gave_up  # held until stable_after
+
+
+def test_healthy_but_not_active_fails_a_verification() -> None:
+    """The pure chain's own rule: healthy means HEALTHY and ACTIVE."""
+    chain = FallbackChain(SEED, Backoff(1e-9, 1.0, 1e-9), RecoveryPolicy(verify_for=1.0))
+    assert chain.due(COMP, 0.0) is not None
+    chain.done(True, 0.0)
+    for i in range(1, 100):
+        chain.due(OK, i * TICK, can_act=False)
+    assert chain.record is not None and chain.record.state != "recovered"

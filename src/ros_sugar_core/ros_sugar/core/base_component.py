@@ -312,7 +312,7 @@ class BaseComponent(LifecycleNode):
         with self._chain_lock:
             state = self.lifecycle_state
             active = state == "active"
-            if not active and self._chain.record is None:
+            if not active and (self._chain.record is None or self._chain.record.closed):
                 return  # a stopped component stays stopped: no recovery runs
             health = self.health_status.snapshot
             level, detail = health.level, health.msg
@@ -336,6 +336,9 @@ class BaseComponent(LifecycleNode):
                                                                and done.value is True, done))
 
     def _run_fallback(self, action: Action, attempt: int) -> Any:
+        with self._chain_lock:
+            if attempt != self._attempt:
+                return False  # cancelled between the tick and this thread (an outside stop): not run
         self._in_fallback.attempt = attempt
         try:
             return action.execute(self.action_context)

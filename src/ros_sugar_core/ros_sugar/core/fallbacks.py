@@ -209,13 +209,16 @@ class FallbackChain:
 
     def rearm(self, now: float | None = None) -> None:
         """Forget the episode, as a restart from outside does: the next failure starts from the top,
-        and an intensity give-up is lifted."""
+        and an intensity give-up is lifted. The episodes counted for the intensity limit and the
+        episode back-off are kept: a component restarting itself through its own lifecycle service
+        (which cancels as an outside request does) must not escape them."""
         if self.record is not None and not self.record.closed:
             self.record.end("cancelled", time.monotonic() if now is None else now)
             self._publish("cancelled", "ended by a lifecycle request from outside the recovery")
+        if self.record is not None:
+            self._last_end = time.monotonic() if now is None else now
         self.record = None
-        self._held, self._streak = False, 0
-        self._starts.clear()
+        self._held = False
         self._forget()
 
     @property
@@ -228,6 +231,8 @@ class FallbackChain:
         a pending verification fails, give-up actions still run."""
         if self.pending is not None:
             return None
+        if not can_act and level is StatusLevel.HEALTHY:
+            level = StatusLevel.FAILURE_COMPONENT_LEVEL  # healthy means HEALTHY and ACTIVE
         if level is StatusLevel.HEALTHY:
             self._healthy(now)
             return None
@@ -240,7 +245,8 @@ class FallbackChain:
                 return None
             self._start(slot, level, now, detail)
         elif slot != self._slot:
-            self._escalate(f"level {level.name}: {slot}")
+            if self.phase is Phase.CHAIN:  # past the chain, a level change changes nothing
+                self._escalate(f"level {level.name}: {slot}")
             self._slot = slot  # each level keeps its own place in the episode: a flapping level spends retries
         if now < self._not_before:
             return None
@@ -288,15 +294,17 @@ class FallbackChain:
     def _healthy(self, now: float) -> None:
         if self._healthy_since is None:
             self._healthy_since = now
-        stable = now - self._healthy_since >= self.policy.stable_after
-        if self._held and stable:
+        if now - self._healthy_since >= self.policy.stable_after:  # stable: the streak and the count are over
             self._held, self._streak = False, 0
+            self._starts.clear()
         if self.phase is Phase.VERIFY:
             if now >= self._verify_until:
                 self._end("verified", now, "")
         elif self._slot is not None and now - self._healthy_since >= self._verify_window():
             # healthy by itself: over once it held through the window too (a blip is no recovery)
-            if self.phase is Phase.GAVE_UP:
+            if self.phase is Phase.GAVE_UP or self._held:
+                if self._held and self.phase is not Phase.GAVE_UP:  # healthy before its give-up actions ended
+                    self._publish("gave_up", "intensity limit: held until healthy for stable_after")
                 self._last_end = now
                 self._forget()  # its record is closed: a new failure is a new episode
             else:

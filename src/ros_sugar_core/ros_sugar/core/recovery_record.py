@@ -90,6 +90,8 @@ class EpisodeRecord:
                 attempt.detail = _line(detail)
 
     def escalate(self, line: str) -> None:
+        if self.closed or len(self.escalations) >= MAX_ATTEMPTS:  # bounded, and a closed record stays as sent
+            return
         self.escalations.append(_line(line))
 
     def move(self, state: str, detail: Any = "") -> None:
