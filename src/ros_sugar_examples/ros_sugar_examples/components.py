@@ -1,4 +1,5 @@
-"""The simulated robot of the flagship recipe: a draining battery, odometry, a navigator, a flaky lidar driver.
+"""The simulated robot of the flagship recipe: a draining battery, odometry, a navigator, a flaky lidar driver
+and a camera driver whose link fails for good.
 
 Each is a `BaseComponent` subclass of an importable module, so that the Launcher can run it in a
 process of its own (``component_class: ros_sugar_examples.components:<Class>``). Their knobs are
@@ -7,9 +8,9 @@ config, inputs and outputs only (docs/parameters.md). Topics are the recipe's: e
 which of its ``inputs``/``outputs`` it reads and writes, by position.
 
 The scenario starts when a message arrives on the go topic (the mission's goal; an input of the lidar
-driver too): the demo sends it once everything watching the run has found everything it watches,
-however slow DDS discovery is. The lidar driver's faults are scripted in seconds since that message;
-a driver process started after it (a respawn) never heard it, and runs clean.
+and camera drivers too): the demo sends it once everything watching the run has found everything it
+watches, however slow DDS discovery is. The drivers' faults are scripted in seconds since that
+message; a driver process started after it (a respawn) never heard it, and runs clean.
 """
 
 from __future__ import annotations
@@ -232,3 +233,32 @@ class LidarDriver(BaseComponent):
         self.get_logger().info(f"lidar driver: reset #{self.resets} of the scan filter "
                                + ("cleared the fault" if ok else "did not help"))
         return ok
+
+
+class CameraLinkLost(RuntimeError):
+    """The camera driver's link to its sensor is gone, for good: what every step raises once it failed."""
+
+
+class CameraDriver(BaseComponent):
+    """A camera driver whose sensor link fails for good. Input: the go topic.
+
+    From `LINK_LOST_AT` seconds after the go, every step raises `CameraLinkLost`: a fault that a
+    restart does not fix (the link stays down through every lifecycle transition), so that each
+    restart of the recipe's fallbacks is followed by the same failure inside its verification
+    window. Before it, a step publishes nothing (the frames are not simulated).
+    """
+
+    LINK_LOST_AT = 4.5
+
+    def __init__(self, component_name: str, **kwargs: Any) -> None:
+        super().__init__(component_name, **kwargs)
+        self.link_lost = False  # latched: no transition brings the link back
+
+    def _execution_step(self) -> None:
+        if not self.link_lost:
+            since = _since_go(self)
+            if since is None or since < self.LINK_LOST_AT:
+                return
+            self.link_lost = True
+            self.get_logger().error("camera driver: the sensor link is lost (a restart does not bring it back)")
+        raise CameraLinkLost("camera driver: no frame: the sensor link is down")

@@ -1,15 +1,19 @@
 """`make demo`: the flagship recipe on the real Launcher, one process per component.
 
 A simulated robot (components.py): a battery draining as it drives, on ``/battery_level``; odometry on ``/odom``
-integrating the navigator's ``/cmd_vel``, a navigator, and a flaky lidar driver. What the recipe
-says:
+integrating the navigator's ``/cmd_vel``, a navigator, a flaky lidar driver, and a camera driver whose
+sensor link fails for good. What the recipe says:
 
 - the mission (a goal on ``/demo/go``) sends the navigator there (`navigate_to`, its arguments
   read from the message);
 - entering the zone (3 m <= x <= 5 m) fires once (``on_change``) and logs;
 - a low battery (< 15) slows the navigator down, a critical one (< 10) stops it (its own
   `stop`: zero velocity; the component stays ACTIVE);
-- the lidar driver's scan filter failures are reset by its fallbacks (retried, backing off);
+- the lidar driver's scan filter failures are reset by its fallbacks (retried, backing off; a reset
+  is a recovery once the filter held for ``LIDAR_VERIFY_FOR`` after it);
+- the camera driver's lost link (a fault that a restart does not fix) escalates as its fallbacks say:
+  `CAMERA_RESTARTS` restarts, each judged unverified (the failure is back inside ``CAMERA_VERIFY_FOR``),
+  then its shutdown, then the give-up (``on_giveup``: a log line), in one recovery episode;
 - a hung step (over ``step_timeout``) is reported, and the Monitor's health policy restarts it;
 - a crashed process is respawned and brought to ACTIVE again (``on_process_fail``).
 
@@ -29,9 +33,13 @@ from ros_sugar.io.supported_types import Float32
 from ros_sugar_monitor import Launcher
 from ros_sugar_monitor.health import RestartPolicy
 
-from .components import BatterySimulator, LidarDriver, Navigator, Odometry
+from .components import BatterySimulator, CameraDriver, LidarDriver, Navigator, Odometry
 
 ZONE = (3.0, 5.0)  # metres along x
+LIDAR_VERIFY_FOR = 1.0  # seconds: the scan filter's reset holds this long (well before the hung step)
+CAMERA_RESTARTS = 3  # the camera's fallbacks: restarts before its shutdown
+CAMERA_VERIFY_FOR = 1.0  # seconds: a camera restart is a recovery once the camera stayed healthy this long
+CAMERA_GIVEUP = "camera given up: driving on without it"
 
 
 def recipe(*, multiprocessing: bool = True) -> Launcher:
@@ -50,7 +58,12 @@ def recipe(*, multiprocessing: bool = True) -> Launcher:
         loop_rate=20, status_rate=5, step_timeout=0.5, heartbeat_timeout=2.0,
         fallback_backoff=Backoff(initial=0.2, max_delay=1.0)))
     lidar.fallbacks = ComponentFallbacks(on_algorithm_fail=Fallback(
-        [Action(lidar.reset_algorithm), Action(lidar.restart)], max_retries=2))
+        [Action(lidar.reset_algorithm), Action(lidar.restart)], max_retries=2, verify_for=LIDAR_VERIFY_FOR))
+    camera = CameraDriver("camera", inputs=[go], config=steady)
+    camera.fallbacks = ComponentFallbacks(  # the seed's example, and what to do when it is spent
+        on_component_fail=Fallback([Action(camera.restart), Action(camera.shutdown)], max_retries=CAMERA_RESTARTS,
+                                   verify_for=CAMERA_VERIFY_FOR),
+        on_giveup=Fallback(actions.log(msg=CAMERA_GIVEUP)))
     if not multiprocessing:
         lidar.crash_exits_process = False  # one process for all: the driver's crash cannot end it
 
@@ -63,7 +76,7 @@ def recipe(*, multiprocessing: bool = True) -> Launcher:
     # the Monitor restarts a component that reports a failure for 1 s (its fallbacks did not fix it)
     launcher = Launcher(health_policy=RestartPolicy(failure_timeout=1.0, lifecycle_deadline=1.5, stable_after=1.0,
                                                     backoff=Backoff(initial=0.5, max_delay=2.0)))
-    launcher.add_pkg(components=[battery, odometry, navigator, lidar], multiprocessing=multiprocessing,
+    launcher.add_pkg(components=[battery, odometry, navigator, lidar, camera], multiprocessing=multiprocessing,
                      events_actions={
                          mission: Action(navigator.navigate_to, kwargs={"x": go.msg.x, "y": go.msg.y}),
                          zone_entered: actions.log(msg="entered the inspection zone"),

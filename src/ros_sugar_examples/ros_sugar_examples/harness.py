@@ -23,6 +23,7 @@ import sys
 import time
 from collections.abc import Callable, Sequence
 from types import FrameType
+from typing import Any
 
 import attrs
 from geometry_msgs.msg import Point, Twist
@@ -32,14 +33,18 @@ from std_msgs.msg import Float32
 from ros_sugar_monitor import Launcher
 
 from .components import CRASH_EXIT_CODE, BatterySimulator, Navigator
-from .demo import ZONE
-from .probe import Firing, Probe
+from .demo import CAMERA_GIVEUP, CAMERA_RESTARTS, ZONE
+from .probe import Episode, Firing, Probe
 from .report import InvalidOutput, output_dir, write_json, write_plot
 
 GOAL = (10.0, 0.0)  # the mission: a goal the battery does not let the robot reach
 LOW, CRITICAL = 15.0, 10.0  # the recipe's battery thresholds
 DEADLINE = 40.0  # seconds from the start for everything the recipe says to have happened
 LIDAR = "lidar_driver"
+CAMERA = "camera"
+# the camera's one recovery episode, as the recipe says: (action, outcome) of each attempt, in order
+CAMERA_ESCALATION = ([("restart", "unverified")] * CAMERA_RESTARTS + [("shutdown", "unverified")]
+                     + [("log", "succeeded")])
 
 
 @attrs.frozen
@@ -95,6 +100,27 @@ def _speeds(probe: Probe) -> list[float]:
     return speeds
 
 
+def _own_episodes(probe: Probe, component: str) -> list[Episode]:
+    """`component`'s recovery episodes by its own fallbacks, in the order they started."""
+    return [e for e in probe.episodes if e.component == component and e.source == "fallbacks"]
+
+
+def _attempts(episode: Episode) -> list[tuple[str, str]]:
+    """(action, outcome) of each attempt of `episode`; a component method by its name only."""
+    return [(action.rsplit(".", 1)[-1], outcome) for action, outcome, _, _ in episode.attempts]
+
+
+def _runs(attempts: list[tuple[str, str]]) -> str:
+    """``restart x3 unverified -> shutdown unverified -> log succeeded``: repeats counted."""
+    runs: list[list[Any]] = []
+    for attempt in attempts:
+        if runs and runs[-1][0] == attempt:
+            runs[-1][1] += 1
+        else:
+            runs.append([attempt, 1])
+    return " -> ".join(f"{a}{f' x{n}' if n > 1 else ''} {o}" for (a, o), n in runs) or "no attempt"
+
+
 def checks(probe: Probe, *, multiprocessing: bool) -> list[Check]:
     """Everything the recipe says the robot does, as seen from outside."""
     low, critical = _first_below(LOW), _first_below(CRITICAL)
@@ -138,6 +164,19 @@ def checks(probe: Probe, *, multiprocessing: bool) -> list[Check]:
         ok = lidar_levels()[5:7] == ["COMPONENT FAILURE", "HEALTHY"] and len(restarts()) >= 2
         return ok, f"{' -> '.join(lidar_levels()[5:7]) or 'nothing'}; Monitor lifecycle restarts: {len(restarts())}"
 
+    def camera() -> tuple[bool, str]:
+        episodes = _own_episodes(probe, CAMERA)
+        if not episodes:
+            return False, "no recovery episode"
+        episode = episodes[0]
+        attempts = _attempts(episode)
+        gave_up_logged = bool(_lines(probe, CAMERA, CAMERA_GIVEUP))
+        ok = (len(episodes) == 1 and episode.closed and episode.state == "gave_up" and attempts == CAMERA_ESCALATION
+              and gave_up_logged)
+        state = episode.state.replace("_", " ") if episode.closed else f"still {episode.state.replace('_', ' ')}"
+        return ok, (f"{len(episodes)} episode{'s' if len(episodes) > 1 else ''}: {_runs(attempts)}; {state}; "
+                    f"give-up line logged: {gave_up_logged}")
+
     crash = (Check("lidar crash", "its process exits; respawned and ACTIVE again (launcher.on_process_fail)",
                    respawned) if multiprocessing else
              Check("lidar crash", "one process: no respawn; DeviceLost -> lifecycle restart by the Monitor",
@@ -159,12 +198,18 @@ def checks(probe: Probe, *, multiprocessing: bool) -> list[Check]:
         Check("lidar scan filter", "ALGORITHM FAILURE; reset #1 fails, reset #2 clears it; HEALTHY", algorithm),
         Check("lidar hung step", "reported (step_timeout); lifecycle restart by the Monitor; HEALTHY", hung),
         crash,
+        Check("camera link lost", f"a restart does not fix it: restart x{CAMERA_RESTARTS} (each unverified), "
+                                  "shutdown once, give-up (log), one episode", camera),
     ]
 
 
+_FINAL_STATES = {"navigator": ("active", "active (a robot stop is not a lifecycle stop)"),
+                 CAMERA: ("finalized", "finalized (its own fallbacks shut it down)")}
+
+
 def _state_check(name: str, state: str) -> Check:
-    expected = "active (a robot stop is not a lifecycle stop)" if name == "navigator" else "active"
-    return Check(f"{name} lifecycle", expected, lambda: (state == "active", state))
+    wanted, expected = _FINAL_STATES.get(name, ("active", "active"))
+    return Check(f"{name} lifecycle", expected, lambda: (state == wanted, state))
 
 
 def _final_checks(launcher: Launcher, states: dict[str, str]) -> list[Check]:
@@ -204,7 +249,7 @@ def _watch(launcher: Launcher, probe: Probe, wanted: list[Check]) -> list[str]:
     else:
         print(f"demo: up in {probe.now():.1f} s: every component and the Monitor in this process")
     probe.note("launcher.start() returned: every component ACTIVE")
-    problem = probe.go("/demo/go", Point(x=GOAL[0], y=GOAL[1]), DEADLINE / 2, starters=2)  # lidar, Monitor
+    problem = probe.go("/demo/go", Point(x=GOAL[0], y=GOAL[1]), DEADLINE / 2, starters=3)  # lidar, camera, Monitor
     if problem is not None:
         return [problem]
     pending = probe.until(lambda: all(c.observe()[0] for c in wanted), DEADLINE - probe.now(),
@@ -232,7 +277,8 @@ def _counts(probe: Probe) -> str:
     kinds = [e.kind for e in probe.timeline]
     return (f"{len(probe.firings)} firings, {len(latencies)} actions{median}; "
             f"{sum(1 for e in probe.timeline if e.kind == 'status' and e.fields.get('level') not in (None, 'HEALTHY'))}"
-            f" failures reported; {kinds.count('launcher')} launcher lines")
+            f" failures reported; {len(probe.episodes)} recovery episodes "
+            f"({sum(1 for e in probe.episodes if e.state == 'gave_up')} given up); {kinds.count('launcher')} launcher lines")
 
 
 class _Interrupted(SystemExit):
@@ -273,6 +319,7 @@ def run(launcher: Launcher, argv: Sequence[str] = ()) -> int:
     probe.watch_data("/cmd_vel", Twist, "linear.x")
     probe.watch_log(LIDAR, "reset #", "device", "running fallback 'lidar_driver.re")
     probe.watch_log("monitor", "lifecycle restart", "respawn", "a new process")
+    probe.watch_log(CAMERA, "camera driver:", CAMERA_GIVEUP)
     probe.watch_log("navigator", "navigator:")
     probe.watch_log("launcher", "exited with", "respawn", "' active (pid")
     wanted = checks(probe, multiprocessing=launcher.multiprocessing)
@@ -285,7 +332,7 @@ def run(launcher: Launcher, argv: Sequence[str] = ()) -> int:
     states: dict[str, str] = {}
     try:
         problems = _watch(launcher, probe, wanted)
-        states = {n: probe.lifecycle_state(n) for n in ("navigator", LIDAR)}
+        states = {n: probe.lifecycle_state(n) for n in ("navigator", LIDAR, CAMERA)}
         probe.note("lifecycle states (get_state): " + ", ".join(f"{n} {s}" for n, s in states.items()))
         launcher.stop()
         probe.note("launcher stopped")

@@ -1,8 +1,9 @@
 """The demo's observer: a node on a Context of its own that watches a running recipe from outside.
 
 It reads what any ROS 2 tool could read: ``<component>/status`` (`ComponentStatus`), the Monitor's
-``/sugar/events`` (`EventTrace`), topic data, ``/rosout`` (the components' and the Monitor's log
-lines), and a component's lifecycle state (``<name>/get_state``). Every change it sees goes on a
+``/sugar/events`` (`EventTrace`), the recovery episodes on ``/sugar/recoveries`` (`RecoveryEpisode`:
+what each component's own fallbacks did), topic data, ``/rosout`` (the components' and the
+Monitor's log lines), and a component's lifecycle state (``<name>/get_state``). Every change it sees goes on a
 `timeline` of `Entry`s (seconds since the probe started, a kind, a line of text, fields);
 `until(predicate, timeout, what)` waits on its messages (woken by each one, no polling) and says
 what it was waiting for when the deadline passes.
@@ -28,11 +29,12 @@ from rclpy.qos import QoSDurabilityPolicy, QoSProfile, QoSReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 from rclpy.utilities import try_shutdown
 
+from ros_sugar.core.recovery_record import RECOVERIES_TOPIC
 from ros_sugar_monitor.monitor import EVENTS_TOPIC
-from ros_sugar_msgs.msg import ComponentStatus, EventTrace
+from ros_sugar_msgs.msg import ComponentStatus, EventTrace, RecoveryEpisode
 from ros_sugar_msgs.srv import ExecuteMethod
 
-__all__ = ["LEVELS", "Entry", "Firing", "Probe"]
+__all__ = ["LEVELS", "Entry", "Episode", "Firing", "Probe"]
 
 LEVELS = {0: "HEALTHY", 1: "ALGORITHM FAILURE", 2: "COMPONENT FAILURE", 3: "SYSTEM FAILURE", 4: "FAILURE"}
 _MATCH = 2.0  # seconds a service client gets to match its server before it is made anew
@@ -40,6 +42,12 @@ SILENCE = 1.0  # seconds without a status message that count as a gap in a compo
 # what rcl publishes /rosout with (reliable, transient local, depth 1000): lines logged before we matched arrive too
 _ROSOUT_QOS = QoSProfile(depth=1000, reliability=QoSReliabilityPolicy.RELIABLE,
                          durability=QoSDurabilityPolicy.TRANSIENT_LOCAL)
+# what a component publishes its recovery episodes with is reliable, volatile, depth 10: a reliable volatile
+# reader matches it (and a deeper queue keeps every change of a fast episode)
+_RECOVERIES_QOS = QoSProfile(depth=200, reliability=QoSReliabilityPolicy.RELIABLE,
+                             durability=QoSDurabilityPolicy.VOLATILE)
+_PENDING = ("running", "verifying")  # attempt outcomes that are not final yet
+_SHOWN_STATES = ("giving_up", "gave_up", "recovered", "cancelled")  # the episode states put on the timeline
 
 
 @attrs.frozen
@@ -50,6 +58,40 @@ class Entry:
     kind: str
     text: str
     fields: dict[str, Any] = attrs.field(factory=dict)
+
+
+@attrs.define
+class Episode:
+    """One recovery episode as its last `RecoveryEpisode` record tells it; times in probe seconds.
+
+    `attempts`: (action, outcome, probe time it started, detail), in order."""
+
+    component: str
+    source: str
+    instance_id: str
+    episode: int
+    t0: float
+    trigger: str = ""
+    state: str = "recovering"
+    closed: bool = False
+    detail: str = ""
+    t_closed: float | None = None
+    escalations: list[str] = attrs.Factory(list)
+    attempts: list[tuple[str, str, float, str]] = attrs.Factory(list)
+    records: int = 0  # records of it received
+
+    @property
+    def key(self) -> tuple[str, str, str, int]:
+        return self.component, self.source, self.instance_id, self.episode
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"component": self.component, "source": self.source, "instance_id": self.instance_id,
+                "episode": self.episode, "t": round(self.t0, 4), "trigger": self.trigger, "state": self.state,
+                "closed": self.closed, "detail": self.detail,
+                "t_closed": None if self.t_closed is None else round(self.t_closed, 4),
+                "escalations": list(self.escalations), "records": self.records,
+                "attempts": [{"action": a, "outcome": o, "t": round(t, 4), "detail": d}
+                             for a, o, t, d in self.attempts]}
 
 
 class Firing:
@@ -72,6 +114,7 @@ class Probe:
         self.firings: list[Firing] = []
         self.logs: list[tuple[str, str]] = []  # (logger name, line)
         self.series: dict[str, list[tuple[float, float]]] = {}  # topic (or key) -> (probe time, value)
+        self.episodes: list[Episode] = []  # recovery episodes, in the order they started
         self._topics: set[str] = set()  # the data topics watched
         self._log_marks: dict[str, tuple[str, ...]] = {}  # logger -> the substrings that put a line on the timeline
         self.context = Context()
@@ -79,6 +122,7 @@ class Probe:
         self.node = Node(name, context=self.context)
         self.node.create_subscription(EventTrace, EVENTS_TOPIC, self._on_trace, 100)
         self.node.create_subscription(Log, "/rosout", self._on_log, _ROSOUT_QOS)
+        self.node.create_subscription(RecoveryEpisode, f"/{RECOVERIES_TOPIC}", self._on_recovery, _RECOVERIES_QOS)
         self._executor = SingleThreadedExecutor(context=self.context)
         self._executor.add_node(self.node)
         self._thread = threading.Thread(target=self._spin, name=f"spin-{name}", daemon=True)
@@ -151,6 +195,43 @@ class Probe:
             self.note(f"  action {msg.action_name}: {verdict}, {msg.latency_s * 1e3:.1f} ms after the trigger",
                       "action", event=firing.event, action=str(msg.action_name), success=bool(msg.success),
                       latency_ms=round(msg.latency_s * 1e3, 3))
+
+    def _on_recovery(self, msg: Any) -> None:
+        """A record of a recovery episode: what changed since its last one goes on the timeline."""
+        key = (str(msg.component), str(msg.source), str(msg.instance_id), int(msg.episode))
+        with self._changed:
+            now = self.now()
+            episode = next((e for e in self.episodes if e.key == key), None)
+            name = f"{key[0]} recovery {key[3]}" + ("" if key[1] == "fallbacks" else f" ({key[1]})")
+            fields = {"component": key[0], "source": key[1], "episode": key[3]}
+            if episode is None:
+                started = msg.started.sec + msg.started.nanosec * 1e-9
+                episode = Episode(*key, t0=now - min(max(0.0, time.time() - started), now), trigger=str(msg.trigger))
+                self.episodes.append(episode)
+                self.note(f"{name} starts: {_clip(episode.trigger)}", "recovery", **fields, state="recovering")
+            episode.records += 1
+            for i, attempt in enumerate(msg.attempts):
+                action, outcome, detail = str(attempt.action), str(attempt.outcome), str(attempt.detail)
+                old = episode.attempts[i][1] if i < len(episode.attempts) else None
+                entry = (action, outcome, episode.t0 + float(attempt.started_s), detail)
+                if old is None:
+                    episode.attempts.append(entry)
+                else:
+                    episode.attempts[i] = entry
+                if outcome != old and outcome not in _PENDING:
+                    self.note(f"{name}: attempt {i + 1} {action} {outcome}" + (f" ({_clip(detail)})" if detail else ""),
+                              "recovery", **fields, attempt=i + 1, action=action, outcome=outcome)
+            for line in list(msg.escalations)[len(episode.escalations):]:
+                episode.escalations.append(str(line))
+                self.note(f"{name}: escalation: {line}", "recovery", **fields, escalation=str(line))
+            state = str(msg.state)
+            if state != episode.state and state in _SHOWN_STATES:
+                self.note(f"{name}: {state.replace('_', ' ')}" + (f" ({_clip(msg.detail)})" if msg.detail else ""),
+                          "recovery", **fields, state=state)
+            episode.state, episode.detail = state, str(msg.detail)
+            if msg.closed and not episode.closed:
+                episode.closed, episode.t_closed = True, now
+            self._changed.notify_all()
 
     def _on_log(self, msg: Any) -> None:
         self.log_line(str(msg.name), str(msg.msg))
@@ -231,6 +312,10 @@ class Probe:
         self._thread.join(timeout=5.0)
         self.node.destroy_node()
         try_shutdown(context=self.context)
+
+
+def _clip(text: str, limit: int = 90) -> str:
+    return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
 def _short(value: Any) -> str:

@@ -1,9 +1,11 @@
 """The demo's files: the timeline as JSON and a plot of the run (matplotlib, Agg backend: no display needed).
 
-The plot has two panels over the same time axis (seconds since the demo started): the battery
-level with the recipe's thresholds, and the robot's x with the zone signal (1 while
-``zone[0] <= x <= zone[1]``); both are marked with the events that fired, the failures reported,
-the Monitor's restarts, the recoveries and the respawns.
+The plot has three panels over the same time axis (seconds since the demo started): the battery
+level with the recipe's thresholds, the robot's x with the zone signal (1 while
+``zone[0] <= x <= zone[1]``), both marked with the events that fired, the failures reported, the
+Monitor's restarts, the recoveries, the give-ups and the respawns; and the recovery episodes of the
+components' own fallbacks (``sugar/recoveries``), one lane per component: each attempt with its
+action and how it was judged (verified, unverified, failed, succeeded), and how the episode ended.
 """
 
 from __future__ import annotations
@@ -17,7 +19,7 @@ from typing import Any
 
 from ros_sugar.errors import SugarError
 
-from .probe import Entry, Probe
+from .probe import Entry, Episode, Probe
 
 
 class InvalidOutput(SugarError, ValueError):
@@ -38,18 +40,40 @@ def output_dir(text: str) -> Path:
 
 # kind of mark -> (colour, line style)
 _MARKS = {"firing": ("tab:blue", "-"), "failure": ("tab:red", ":"), "recovery": ("tab:green", "--"),
-          "restart": ("tab:brown", "-."), "respawn": ("tab:purple", "-.")}
+          "restart": ("tab:brown", "-."), "respawn": ("tab:purple", "-."), "giveup": ("black", "-")}
+# attempt outcome -> colour in the recoveries panel; action (method name) -> marker
+_OUTCOMES = {"verified": "tab:green", "succeeded": "tab:blue", "unverified": "tab:orange", "failed": "tab:red",
+             "raised": "tab:red", "timed_out": "tab:red", "cancelled": "tab:gray", "running": "tab:gray",
+             "verifying": "tab:gray"}
+_ACTIONS = {"restart": "o", "shutdown": "s", "reset_algorithm": "^"}
 
 
 def marks(timeline: Sequence[Entry]) -> list[tuple[float, str, str]]:
-    """(time, kind, label) of every firing, failure, recovery, Monitor restart and respawn on `timeline`."""
+    """(time, kind, label) of every firing, failure, recovery, give-up, Monitor restart and respawn on `timeline`.
+
+    While a component's own recovery episode is open, its status changes are not marks (a HEALTHY there is
+    not a recovery yet: the episode's verdict is); the episode's end is: recovered (a recovery) or given up."""
     found: list[tuple[float, str, str]] = []
     failing: set[str] = set()
+    recovering: set[str] = set()  # components with an open episode of their own fallbacks
     for e in timeline:
         if e.kind == "event":
             found.append((e.t, "firing", str(e.fields["event"])))
+        elif e.kind == "recovery" and e.fields.get("source") == "fallbacks" and "state" in e.fields:
+            component, state = str(e.fields["component"]), str(e.fields["state"])
+            if state == "recovering":
+                recovering.add(component)
+            elif state in ("recovered", "gave_up", "cancelled"):
+                recovering.discard(component)
+                if state == "recovered" and component in failing:
+                    failing.discard(component)
+                    found.append((e.t, "recovery", f"{component} recovered (verified)"))
+                elif state == "gave_up":
+                    found.append((e.t, "giveup", f"{component}: own fallbacks gave up"))
         elif e.kind == "status" and "level" in e.fields and "silence_s" not in e.fields:
             component, level = str(e.fields["component"]), str(e.fields["level"])
+            if component in recovering:
+                continue
             if level != "HEALTHY":
                 failing.add(component)
                 found.append((e.t, "failure", f"{component}: {level.lower()}"))
@@ -83,6 +107,7 @@ def write_json(path: Path, probe: Probe, rows: Sequence[tuple[Any, bool, str]], 
         "timeline": [{"t": round(e.t, 4), "kind": e.kind, "text": e.text, **e.fields} for e in probe.timeline],
         "marks": [{"t": round(t, 4), "kind": kind, "label": label} for t, kind, label in marks(probe.timeline)],
         "series": {topic: [[round(t, 4), v] for t, v in values] for topic, values in probe.series.items()},
+        "recoveries": [e.to_dict() for e in probe.episodes],
         "checks": [{"what": c.what, "expected": c.expected, "seen": seen, "ok": held} for c, held, seen in rows],
     }
     path.write_text(json.dumps(document, indent=1) + "\n", encoding="utf-8")
@@ -91,7 +116,8 @@ def write_json(path: Path, probe: Probe, rows: Sequence[tuple[Any, bool, str]], 
 
 def write_plot(path: Path, probe: Probe, *, title: str, zone: tuple[float, float],
                thresholds: Sequence[float]) -> Path:
-    """The battery level and the zone signal over time, with firings, failures, recoveries and respawns marked."""
+    """The battery level and the zone signal over time, with firings, failures, recoveries, give-ups and respawns
+    marked, and the recovery episodes of the components' own fallbacks."""
     import matplotlib
 
     logging.getLogger("matplotlib").setLevel(logging.WARNING)  # not its font-cache notice, in the launcher's format
@@ -101,7 +127,7 @@ def write_plot(path: Path, probe: Probe, *, title: str, zone: tuple[float, float
     path.parent.mkdir(parents=True, exist_ok=True)
     battery = probe.series.get("/battery_level", [])
     odom = probe.series.get("/odom", [])
-    fig, (top, bottom) = plt.subplots(2, 1, sharex=True, figsize=(11, 6.5), height_ratios=[3, 2])
+    fig, (top, bottom, lanes) = plt.subplots(3, 1, sharex=True, figsize=(11, 8.5), height_ratios=[3, 2, 1.6])
     top.plot([t for t, _ in battery], [v for _, v in battery], color="tab:orange", label="battery level")
     for level in thresholds:
         top.axhline(level, color="grey", linewidth=0.8, linestyle="--")
@@ -116,15 +142,15 @@ def write_plot(path: Path, probe: Probe, *, title: str, zone: tuple[float, float
     signal.set_ylim(-0.1, 1.6)
     signal.set_yticks([0, 1])
     signal.set_ylabel("in zone")
-    bottom.set_xlabel("seconds since the demo started")
+    lanes.set_xlabel("seconds since the demo started")
     seen: set[str] = set()
     last, height = -1.0, 1.0
     for t, kind, label in marks(probe.timeline):
         height = 1.0 if t - last > 0.35 or height < 0.5 else height - 0.3  # labels of close marks one below the other
         last = t
         colour, style = _MARKS[kind]
-        for ax in (top, bottom):
-            ax.axvline(t, color=colour, linestyle=style, linewidth=1.0,
+        for ax in (top, bottom, lanes):
+            ax.axvline(t, color=colour, linestyle=style, linewidth=1.0, alpha=0.35 if ax is lanes else 1.0,
                        label=kind if ax is top and kind not in seen else None)
         seen.add(kind)
         top.annotate(label, (t, height), xycoords=("data", "axes fraction"), rotation=90, fontsize=7,
@@ -133,8 +159,38 @@ def write_plot(path: Path, probe: Probe, *, title: str, zone: tuple[float, float
     lines, labels = bottom.get_legend_handles_labels()
     more, more_labels = signal.get_legend_handles_labels()
     bottom.legend(lines + more, labels + more_labels, loc="upper left", fontsize=8)
+    _plot_episodes(lanes, [e for e in probe.episodes if e.source == "fallbacks"])
     top.set_title(title)
     fig.tight_layout()
     fig.savefig(path, dpi=100)
     plt.close(fig)
     return path
+
+
+def _plot_episodes(ax: Any, episodes: Sequence[Episode]) -> None:
+    """One lane per component: each episode a line from its start to its end, each attempt a marker
+    (shape: the action, colour: its outcome) labelled with its action, and how the episode ended."""
+    components = list(dict.fromkeys(e.component for e in episodes))
+    ax.set_ylim(-0.6, max(len(components), 1) - 0.4 + 0.9)
+    ax.set_yticks(range(len(components)), components, fontsize=8)
+    ax.set_ylabel("own fallbacks", fontsize=9)
+    shown: set[str] = set()
+    for episode in episodes:
+        y = components.index(episode.component)
+        end = episode.t_closed if episode.t_closed is not None else max([a[2] for a in episode.attempts],
+                                                                        default=episode.t0)
+        ax.plot([episode.t0, end], [y, y], color="lightgray", linewidth=3, solid_capstyle="butt", zorder=1)
+        for action, outcome, t, _ in episode.attempts:
+            name = action.rsplit(".", 1)[-1]
+            colour = _OUTCOMES.get(outcome, "tab:gray")
+            ax.scatter([t], [y], marker=_ACTIONS.get(name, "D"), color=colour, s=36, zorder=3,
+                       label=outcome if outcome not in shown else None)
+            shown.add(outcome)
+            ax.annotate(name, (t, y), xytext=(0, 7), textcoords="offset points", rotation=90, fontsize=6.5,
+                        ha="center", va="bottom", color=colour)
+        if episode.closed:
+            verdict = episode.state.replace("_", " ")
+            ax.annotate(verdict, (end, y), xytext=(4, -3), textcoords="offset points", fontsize=7.5, va="top",
+                        color="black" if episode.state == "gave_up" else "tab:green")
+    if shown:
+        ax.legend(loc="upper left", fontsize=7, ncol=len(shown))
