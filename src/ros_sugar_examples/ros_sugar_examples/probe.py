@@ -218,7 +218,11 @@ class Probe:
                     episode.attempts.append(entry)
                 else:
                     episode.attempts[i] = entry
-                if outcome != old and outcome not in _PENDING:
+                if outcome != old and outcome == "verifying":  # it returned True: judged by what follows
+                    self.note(f"{name}: attempt {i + 1} {action} verifying" + (f" ({_clip(msg.detail)})"
+                                                                               if msg.detail else ""),
+                              "recovery", **fields, attempt=i + 1, action=action, outcome=outcome)
+                elif outcome != old and outcome not in _PENDING:
                     self.note(f"{name}: attempt {i + 1} {action} {outcome}" + (f" ({_clip(detail)})" if detail else ""),
                               "recovery", **fields, attempt=i + 1, action=action, outcome=outcome)
             for line in list(msg.escalations)[len(episode.escalations):]:

@@ -46,33 +46,41 @@ _OUTCOMES = {"verified": "tab:green", "succeeded": "tab:blue", "unverified": "ta
              "raised": "tab:red", "timed_out": "tab:red", "cancelled": "tab:gray", "running": "tab:gray",
              "verifying": "tab:gray"}
 _ACTIONS = {"restart": "o", "shutdown": "s", "reset_algorithm": "^"}
+_SAME_SUCCESS = 0.3  # seconds: a HEALTHY this close before an attempt's "verifying" is that attempt's own
 
 
 def marks(timeline: Sequence[Entry]) -> list[tuple[float, str, str]]:
     """(time, kind, label) of every firing, failure, recovery, give-up, Monitor restart and respawn on `timeline`.
 
-    While a component's own recovery episode is open, its status changes are not marks (a HEALTHY there is
-    not a recovery yet: the episode's verdict is); the episode's end is: recovered (a recovery) or given up."""
+    A recovery of a component's own fallbacks is judged by what follows it: from an attempt's "verifying"
+    to its verdict, the component's status changes are no marks (nor is the HEALTHY its attempt's success
+    set just before); its episode's end is: recovered (a recovery) or given up (a give-up)."""
     found: list[tuple[float, str, str]] = []
     failing: set[str] = set()
-    recovering: set[str] = set()  # components with an open episode of their own fallbacks
+    verifying: set[str] = set()  # components with an own fallback attempt in its verification window
     for e in timeline:
         if e.kind == "event":
             found.append((e.t, "firing", str(e.fields["event"])))
-        elif e.kind == "recovery" and e.fields.get("source") == "fallbacks" and "state" in e.fields:
-            component, state = str(e.fields["component"]), str(e.fields["state"])
-            if state == "recovering":
-                recovering.add(component)
-            elif state in ("recovered", "gave_up", "cancelled"):
-                recovering.discard(component)
-                if state == "recovered" and component in failing:
+        elif e.kind == "recovery" and e.fields.get("source") == "fallbacks":
+            component = str(e.fields["component"])
+            outcome, state = e.fields.get("outcome"), e.fields.get("state")
+            if outcome == "verifying":
+                verifying.add(component)
+                if _drop_own_flap(found, component, e.t):
+                    failing.add(component)
+            elif outcome is not None:
+                verifying.discard(component)
+            elif state == "recovered":
+                verifying.discard(component)
+                if component in failing:
                     failing.discard(component)
                     found.append((e.t, "recovery", f"{component} recovered (verified)"))
-                elif state == "gave_up":
-                    found.append((e.t, "giveup", f"{component}: own fallbacks gave up"))
+            elif state == "gave_up":
+                verifying.discard(component)
+                found.append((e.t, "giveup", f"{component}: own fallbacks gave up"))
         elif e.kind == "status" and "level" in e.fields and "silence_s" not in e.fields:
             component, level = str(e.fields["component"]), str(e.fields["level"])
-            if component in recovering:
+            if component in verifying:
                 continue
             if level != "HEALTHY":
                 failing.add(component)
@@ -94,6 +102,17 @@ def marks(timeline: Sequence[Entry]) -> list[tuple[float, str, str]]:
         elif e.fields.get("logger") == "monitor" and "lifecycle restart" in e.text and "succeeded" not in e.text:
             found.append((e.t, "restart", "Monitor: lifecycle restart"))
     return found
+
+
+def _drop_own_flap(found: list[tuple[float, str, str]], component: str, t: float) -> bool:
+    """Drop the HEALTHY mark of `component` that its attempt's own success set just before `t` (its
+    "verifying" arrives after the status: another topic), and its failure marks since; True if there was one."""
+    healthy = next((i for i in range(len(found) - 1, -1, -1) if found[i][1] == "recovery"
+                    and found[i][2] == f"{component} healthy" and t - found[i][0] <= _SAME_SUCCESS), None)
+    if healthy is None:
+        return False
+    found[healthy:] = [m for m in found[healthy + 1:] if not (m[1] == "failure" and m[2].startswith(f"{component}: "))]
+    return True
 
 
 def write_json(path: Path, probe: Probe, rows: Sequence[tuple[Any, bool, str]], *, mode: str, started: float,

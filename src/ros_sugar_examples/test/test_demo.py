@@ -18,7 +18,7 @@ from ros_sugar.testing import wait_for
 from ros_sugar_monitor.processes import ManagedProcess, ProcessSupervisor
 from ros_sugar_monitor.testing import group_alive
 
-CHILDREN = ("monitor", "battery", "odometry", "navigator", "lidar_driver")
+CHILDREN = ("monitor", "battery", "odometry", "navigator", "lidar_driver", "camera")
 ROBOT = [  # in this order (each at least a second after the one before)
     "event 'mission' fired: /demo/go.x = 10.00",
     "event 'zone_entered' fired: /odom.pose.pose.position.x = 3.",
@@ -34,6 +34,17 @@ LIDAR = [  # in this order (each at least 0.2 s after the one before, or from th
     "lidar_driver status: COMPONENT FAILURE (step hung",
     "monitor: component 'lidar_driver': lifecycle restart 1 (",
     "monitor: component 'lidar_driver': lifecycle restart 'restart lidar_driver' succeeded",
+]
+CAMERA = [  # a fault a restart does not fix, in this order: every restart judged by what follows it
+    "camera driver: the sensor link is lost",
+    "camera recovery 1 starts: execution step raised CameraLinkLost",
+    *[f"camera recovery 1: attempt {i} camera.restart unverified (FAILURE_COMPONENT_LEVEL" for i in (1, 2, 3)],
+    "camera recovery 1: escalation: camera.restart x3 spent -> camera.shutdown",
+    "camera recovery 1: attempt 4 camera.shutdown unverified",
+    "camera recovery 1: escalation: finalized, not active: no fallback action can run -> give-up",
+    "camera recovery 1: giving up",
+    "camera recovery 1: attempt 5 log succeeded",
+    "camera recovery 1: gave up",
 ]
 CRASH_MULTIPROCESS = [
     "launcher: component 'lidar_driver' exited with 3: respawn 1 of 3",
@@ -77,27 +88,48 @@ def _files(output: Path, name: str) -> dict[str, Any]:
     assert any(x >= 3.0 for _, x in document["series"]["/odom"])
     actions = [e for e in document["timeline"] if e["kind"] == "action"]
     assert len(actions) == 5 and all(a["success"] and a["latency_ms"] > 0 for a in actions), actions
+    _camera_escalation(document)
     return document
+
+
+def _camera_escalation(document: dict[str, Any]) -> None:
+    """The camera's one episode in the JSON: restart x3 then shutdown, each unverified, then the give-up action;
+    a give-up mark on the plot; and no restart after the give-up (no chain that restarts for ever)."""
+    [episode] = [e for e in document["recoveries"] if e["component"] == "camera"]
+    assert episode["source"] == "fallbacks" and episode["closed"] and episode["state"] == "gave_up", episode
+    attempts = [(a["action"], a["outcome"]) for a in episode["attempts"]]
+    assert attempts == [("camera.restart", "unverified")] * 3 + [("camera.shutdown", "unverified"),
+                                                                 ("log", "succeeded")], attempts
+    times = [a["t"] for a in episode["attempts"]]
+    assert times == sorted(times) and episode["t"] <= times[0] and times[-1] <= episode["t_closed"], episode
+    assert [m["label"] for m in document["marks"] if m["kind"] == "giveup"] == ["camera: own fallbacks gave up"]
+    restarts = [e for e in document["timeline"] if e.get("component") == "camera" and e.get("action") == "camera.restart"]
+    assert len(restarts) == 3, restarts
+    lidar = [e for e in document["recoveries"] if e["component"] == "lidar_driver"][0]
+    assert [(a["action"], a["outcome"]) for a in lidar["attempts"]] == [
+        ("lidar_driver.reset_algorithm", "failed"), ("lidar_driver.reset_algorithm", "verified")], lidar
+    assert lidar["state"] == "recovered", lidar
 
 
 def test_flagship_behaves_as_the_recipe_says(processes: ProcessSupervisor, tmp_path: Path) -> None:
     """`demo` (make demo): exit 0 by itself; every event once, in order, with its latency; the lidar's failure
-    reset by its fallbacks, its hung step restarted by the Monitor, its crash respawned and re-activated;
-    the summary all ok; the JSON timeline and the PNG written where it says; no process left."""
+    reset by its fallbacks, its hung step restarted by the Monitor, its crash respawned and re-activated; the
+    camera's lost link escalated (restart x3, shutdown, give-up) in one episode; the summary all ok; the JSON timeline and the PNG written where it says; no process left."""
     code, out = _run(processes, "demo", tmp_path)
     assert code == 0, out
     timeline = out[out.index("demo: timeline"):out.index("demo: summary")]
     _in_order(timeline, ROBOT)
     _in_order(timeline, LIDAR)
     _in_order(timeline, CRASH_MULTIPROCESS)
+    _in_order(timeline, CAMERA)
     for event in ("mission", "zone_entered", "low_battery", "battery_critical"):
         assert timeline.count(f"event '{event}' fired") == 1, out
     summary = out[out.index("demo: summary"):]
-    assert "FAIL " not in summary and summary.count("\n  ok ") == 11, out
+    assert "FAIL " not in summary and summary.count("\n  ok ") == 13, out
     assert f"demo: timeline written to {tmp_path / 'flagship.json'}, plot to {tmp_path / 'flagship.png'}" in out
     assert "demo: the robot behaved as the recipe says" in out, out
     document = _files(tmp_path, "flagship")
-    assert {m["kind"] for m in document["marks"]} == {"firing", "failure", "recovery", "restart", "respawn"}
+    assert {m["kind"] for m in document["marks"]} == {"firing", "failure", "recovery", "restart", "respawn", "giveup"}
     pids = _pids(out)
     respawned = {int(p) for p in re.findall(r"respawned 'lidar_driver' \(pid (\d+)\)", out)}
     assert sorted(pids) == sorted(CHILDREN) and len(respawned) == 1, out
@@ -107,7 +139,8 @@ def test_flagship_behaves_as_the_recipe_says(processes: ProcessSupervisor, tmp_p
 def test_threaded_mode_runs_the_same_recipe_and_says_what_differs(processes: ProcessSupervisor,
                                                                    tmp_path: Path) -> None:
     """`demo_threaded`: the same recipe in one process; it says the crash cannot be a respawn there; the
-    crash is a DeviceLost the Monitor's lifecycle restart recovers; exit 0; its JSON and PNG."""
+    crash is a DeviceLost the Monitor's lifecycle restart recovers; the camera escalates as in `demo`; exit 0;
+    its JSON and PNG."""
     code, out = _run(processes, "demo_threaded", tmp_path)
     assert code == 0, out
     assert "threaded mode: a crashed thread cannot be respawned" in out, out
@@ -116,10 +149,13 @@ def test_threaded_mode_runs_the_same_recipe_and_says_what_differs(processes: Pro
     _in_order(timeline, ROBOT)
     _in_order(timeline, LIDAR)
     _in_order(timeline, CRASH_THREADED)
+    _in_order(timeline, CAMERA)
     assert "respawn" not in timeline, out
+    summary = out[out.index("demo: summary"):]
+    assert "FAIL " not in summary and summary.count("\n  ok ") == 12, out
     document = _files(tmp_path, "threaded")
     assert document["mode"] == "threaded"
-    assert {m["kind"] for m in document["marks"]} == {"firing", "failure", "recovery", "restart"}
+    assert {m["kind"] for m in document["marks"]} == {"firing", "failure", "recovery", "restart", "giveup"}
 
 
 def test_tool_listing_lists_every_action_and_calls_one(processes: ProcessSupervisor, tmp_path: Path) -> None:
