@@ -103,7 +103,8 @@ def _camera_escalation(document: dict[str, Any]) -> None:
     times = [a["t"] for a in episode["attempts"]]
     assert times == sorted(times) and episode["t"] <= times[0] and times[-1] <= episode["t_closed"], episode
     assert [m["label"] for m in document["marks"] if m["kind"] == "giveup"] == ["camera: own fallbacks gave up"]
-    restarts = [e for e in document["timeline"] if e.get("component") == "camera" and e.get("action") == "camera.restart"]
+    restarts = [e for e in document["timeline"] if e.get("component") == "camera" and e.get("action") == "camera.restart"
+                and e.get("outcome") != "verifying"]  # each restart: its verdict once
     assert len(restarts) == 3, restarts
     lidar = [e for e in document["recoveries"] if e["component"] == "lidar_driver"][0]
     assert [(a["action"], a["outcome"]) for a in lidar["attempts"]] == [
@@ -164,7 +165,7 @@ def test_tool_listing_lists_every_action_and_calls_one(processes: ProcessSupervi
     code, out = _run(processes, "tool_listing", tmp_path)
     assert code == 0, out
     document = json.loads((tmp_path / "tools.json").read_text())
-    assert list(document) == ["battery", "odometry", "navigator", "lidar_driver"]
+    assert list(document) == ["battery", "odometry", "navigator", "lidar_driver", "camera"]
     navigator = {t["function"]["name"]: t["function"] for t in document["navigator"]}
     assert {"navigate_to", "slow_down", "stop", "start", "restart"} <= set(navigator)
     assert navigator["navigate_to"]["parameters"]["required"] == ["x", "y"]
