@@ -278,7 +278,8 @@ def _counts(probe: Probe) -> str:
     return (f"{len(probe.firings)} firings, {len(latencies)} actions{median}; "
             f"{sum(1 for e in probe.timeline if e.kind == 'status' and e.fields.get('level') not in (None, 'HEALTHY'))}"
             f" failures reported; {len(probe.episodes)} recovery episodes "
-            f"({sum(1 for e in probe.episodes if e.state == 'gave_up')} given up); {kinds.count('launcher')} launcher lines")
+            f"({sum(1 for e in probe.episodes if e.state == 'gave_up')} given up); "
+            f"{kinds.count('launcher')} launcher lines")
 
 
 class _Interrupted(SystemExit):

@@ -103,10 +103,10 @@ def _camera_escalation(document: dict[str, Any]) -> None:
     times = [a["t"] for a in episode["attempts"]]
     assert times == sorted(times) and episode["t"] <= times[0] and times[-1] <= episode["t_closed"], episode
     assert [m["label"] for m in document["marks"] if m["kind"] == "giveup"] == ["camera: own fallbacks gave up"]
-    restarts = [e for e in document["timeline"] if e.get("component") == "camera" and e.get("action") == "camera.restart"
-                and e.get("outcome") != "verifying"]  # each restart: its verdict once
+    restarts = [e for e in document["timeline"] if e.get("component") == "camera"
+                and e.get("action") == "camera.restart" and e.get("outcome") != "verifying"]  # its verdict once
     assert len(restarts) == 3, restarts
-    lidar = [e for e in document["recoveries"] if e["component"] == "lidar_driver"][0]
+    lidar = next(e for e in document["recoveries"] if e["component"] == "lidar_driver")
     assert [(a["action"], a["outcome"]) for a in lidar["attempts"]] == [
         ("lidar_driver.reset_algorithm", "failed"), ("lidar_driver.reset_algorithm", "verified")], lidar
     assert lidar["state"] == "recovered", lidar
@@ -115,7 +115,8 @@ def _camera_escalation(document: dict[str, Any]) -> None:
 def test_flagship_behaves_as_the_recipe_says(processes: ProcessSupervisor, tmp_path: Path) -> None:
     """`demo` (make demo): exit 0 by itself; every event once, in order, with its latency; the lidar's failure
     reset by its fallbacks, its hung step restarted by the Monitor, its crash respawned and re-activated; the
-    camera's lost link escalated (restart x3, shutdown, give-up) in one episode; the summary all ok; the JSON timeline and the PNG written where it says; no process left."""
+    camera's lost link escalated (restart x3, shutdown, give-up) in one episode; the summary all ok; the JSON
+    timeline and the PNG written where it says; no process left."""
     code, out = _run(processes, "demo", tmp_path)
     assert code == 0, out
     timeline = out[out.index("demo: timeline"):out.index("demo: summary")]
