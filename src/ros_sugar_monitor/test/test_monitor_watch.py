@@ -18,7 +18,7 @@ from ros_sugar.core.base_component import BaseComponent
 from ros_sugar.core.config import Backoff
 from ros_sugar.testing import wait_for
 from ros_sugar_monitor import Launcher
-from ros_sugar_monitor.processes import ManagedProcess
+from ros_sugar_monitor.processes import ManagedProcess, resolve_executable
 from ros_sugar_monitor.testing import group_alive
 
 _HERE = Path(__file__).resolve().parent
@@ -32,7 +32,7 @@ def stand_in(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> Iterator[None]:
     script = tmp_path / "monitor"
     script.write_text(f"#!/bin/sh\nexec {sys.executable} {_HERE / 'stand_in_monitor.py'} \"$@\"\n")
     script.chmod(script.stat().st_mode | stat.S_IXUSR)
-    real = launcher_module.resolve_executable
+    real = resolve_executable
 
     def resolve(package: str, executable: str) -> Path:
         return script if executable == "monitor" else real(package, executable)
@@ -42,8 +42,9 @@ def stand_in(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> Iterator[None]:
 
 
 def _new_monitor(launcher: Launcher, old: ManagedProcess) -> ManagedProcess:
-    return wait_for(lambda: (p := launcher.process("monitor")) is not None and p is not old and p, 20.0,
-                    what="a new monitor process")
+    new: ManagedProcess = wait_for(lambda: (p := launcher.process("monitor")) is not None and p is not old and p,
+                                   20.0, what="a new monitor process")
+    return new
 
 
 def test_a_frozen_monitor_is_killed_and_replaced(stand_in: None, caplog: pytest.LogCaptureFixture) -> None:

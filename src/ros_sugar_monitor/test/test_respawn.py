@@ -176,7 +176,7 @@ def test_invalid_monitor_supervision_is_refused(kwargs: dict[str, object], field
     """A heartbeat timeout that is no finite number of seconds > 0, or an unknown on_monitor_fail: InvalidRecipe
     naming the field, at construction (before anything starts)."""
     with pytest.raises(InvalidRecipe, match=rf"^Launcher: {field} must be"):
-        Launcher(**kwargs)  # type: ignore[arg-type]
+        Launcher(**kwargs)
 
 
 def test_an_on_giveup_that_is_neither_an_action_nor_callable_is_refused() -> None:
@@ -184,5 +184,5 @@ def test_an_on_giveup_that_is_neither_an_action_nor_callable_is_refused() -> Non
     the policy in place is kept."""
     launcher = Launcher()
     with pytest.raises(InvalidRecipe, match=r"^Launcher.on_process_fail: on_giveup must be an Action or a callable"):
-        launcher.on_process_fail(max_retries=1, on_giveup="shutdown")  # type: ignore[arg-type]
+        launcher.on_process_fail(max_retries=1, on_giveup="shutdown")
     assert launcher._policy.max_retries == 3 and launcher._giveup is None
