@@ -53,7 +53,7 @@ CRASH_MULTIPROCESS = [
 ]
 CRASH_THREADED = [
     "lidar_driver status: COMPONENT FAILURE (execution step raised DeviceLost",
-    "monitor: component 'lidar_driver': lifecycle restart 1 (reports FAILURE_COMPONENT_LEVEL",  # a new episode
+    "monitor: component 'lidar_driver': lifecycle restart 1 (failing ",  # a new episode: failing time in the window
     "monitor: component 'lidar_driver': lifecycle restart 'restart lidar_driver' succeeded",
 ]
 
