@@ -53,7 +53,7 @@ class Robot:
     backoff: Backoff = attrs.Factory(lambda: Backoff(initial=0.1, factor=2.0, max_delay=5.0))
     results: dict[str, bool] = attrs.Factory(dict)
     ran: list[tuple[float, str]] = attrs.Factory(list)
-    records: list[dict[str, object]] = attrs.Factory(list)
+    records: list[dict[str, Any]] = attrs.Factory(list)
     healthy_until: float = -math.inf
     active: bool = True
     chain: FallbackChain = attrs.field(init=False)
