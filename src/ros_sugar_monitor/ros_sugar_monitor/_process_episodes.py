@@ -93,8 +93,6 @@ class ProcessEpisodes:
         record = self._open.pop(name, None)
         if record is None:
             return None
-        if record.last is not None and record.last.outcome == "running":
-            record.end("verifying", now)
         record.end("verified", now, detail)
         record.move("recovered", detail)
         return record

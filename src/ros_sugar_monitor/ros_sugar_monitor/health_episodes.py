@@ -28,13 +28,6 @@ __all__ = ["HealthEpisodes"]
 _ACTIONS = {RestartKind.LIFECYCLE: "lifecycle restart", RestartKind.RESPAWN: "respawn"}
 
 
-def _judge_last(record: EpisodeRecord, outcome: str, now: float, detail: str = "") -> None:
-    """The last attempt's final outcome, unless it already has one (a restart reported failed stays failed)."""
-    last = record.last
-    if last is not None and last.outcome in ("running", "verifying"):
-        record.end(outcome, now, detail)
-
-
 @attrs.define
 class _Open:
     record: EpisodeRecord
@@ -64,7 +57,7 @@ class HealthEpisodes:
             episode = self._open[name] = _Open(record, restart.kind, restart.attempt)
         else:
             record = episode.record
-            _judge_last(record, "unverified", now, f"still in trouble: {restart.reason}")
+            record.end("unverified", now, f"still in trouble: {restart.reason}")
             if restart.kind is not episode.kind:
                 record.escalate(f"{_ACTIONS[episode.kind]} -> {_ACTIONS[restart.kind]}")
             episode.kind, episode.attempt = restart.kind, restart.attempt
@@ -90,14 +83,14 @@ class HealthEpisodes:
             return None
         record = episode.record
         if verdict.gave_up:
-            _judge_last(record, "unverified", now, "still in trouble")
+            record.end("unverified", now, "still in trouble")
             record.escalate("give-up")
             record.move("gave_up", f"max_retries spent: {verdict.detail}")
         elif verdict.health is Health.STOPPED:
-            _judge_last(record, "cancelled", now)
+            record.end("cancelled", now)
             record.move("cancelled", "stopped on purpose")
         elif verdict.attempts == 0:
-            _judge_last(record, "verified", now)
+            record.end("verified", now)
             record.move("recovered", "ALIVE for stable_after")
         else:
             return None

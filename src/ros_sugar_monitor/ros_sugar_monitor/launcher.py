@@ -722,10 +722,7 @@ class Launcher:
             self._publish(self._episodes.crashed(name, "respawn requested" + (" (process stopped)" if frozen else ""),
                                                  now, entry.instance_id))
             entry.replacing = True
-            if frozen:  # a stopped process handles no SIGTERM: kill it now, gone and reaped before the new one
-                proc.stop(signal.SIGKILL, timeout=SIGINT_TIMEOUT)
-            else:
-                proc.stop(signal.SIGTERM, timeout=2.0, kill_timeout=2.0)
+            proc.stop(signal.SIGTERM, timeout=2.0, kill_timeout=2.0)  # a frozen one: SIGKILL, reaped before the new one
             entry.replacing = False
             self._respawn(entry)
 

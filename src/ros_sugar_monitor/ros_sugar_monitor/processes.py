@@ -11,7 +11,7 @@
   its own children, which the supervisor's process adopts as a child subreaper (Linux), so that
   they do not linger as zombies under an init that does not reap them.
 - `ManagedProcess.frozen()`: the child is stopped (SIGSTOP, a debugger): it cannot handle SIGINT or
-  SIGTERM, so a caller that replaces it sends SIGKILL at once (``stop(signal.SIGKILL)``).
+  SIGTERM, so `stop` sends it SIGKILL at once, whatever signal it was asked for.
 - `RespawnPolicy` / `Respawn`: when to start a crashed process again (exponential back-off, a
   budget of consecutive crashes, reset by a run that lasted). Every exit the caller did not ask
   for is a crash, exit code 0 included (an outside SIGTERM ends a ROS node with 0). Pure: time is
@@ -254,7 +254,8 @@ class ManagedProcess:
         """Stop the child and everything in its process group; return the child's exit code.
 
         `sig` goes to the whole group (also when the child had already exited, for what it left
-        behind); whatever is still alive after `timeout` seconds gets SIGKILL. Then the child and
+        behind), SIGKILL at once to a stopped child (`frozen`: it would handle nothing else); whatever
+        is still alive after `timeout` seconds gets SIGKILL. Then the child and
         the group's adopted members are reaped. Calling it again returns the same code.
         """
         with self._lock:
@@ -262,6 +263,8 @@ class ManagedProcess:
                 return self._reaped
             try:
                 deadline = time.monotonic() + timeout
+                if self.frozen():
+                    sig = signal.SIGKILL
                 if self._alive():
                     if sig not in self._sent:  # a second SIGINT would interrupt the child's own clean-up
                         self.send_signal(sig)

@@ -10,18 +10,16 @@ import os
 import signal
 import sys
 import time
-from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
 from lifecycle_msgs.srv import GetState
-from rclpy.context import Context
 from rclpy.node import Node
 from std_msgs.msg import String
 
 from ros_sugar.core.base_component import BaseComponent
 from ros_sugar.core.config import Backoff, BaseComponentConfig
-from ros_sugar.testing import Recorder, Spinning, call_service, wait_for
+from ros_sugar.testing import Recorder, call_service, wait_for
 from ros_sugar_monitor import Launcher
 from ros_sugar_monitor.health import RestartPolicy
 from ros_sugar_monitor.processes import ProcessSupervisor, proc_table
@@ -58,14 +56,6 @@ def _processes_of(node_name: str) -> list[int]:
 def _instance_id(pid: int) -> str:
     environ = Path(f"/proc/{pid}/environ").read_bytes().split(b"\0")
     return next(v.split(b"=", 1)[1].decode() for v in environ if v.startswith(b"SUGAR_INSTANCE_ID="))
-
-
-@pytest.fixture
-def probe(ros_context: Context) -> Iterator[Node]:
-    node = Node("crash_probe", context=ros_context)
-    with Spinning(ros_context, node):
-        yield node
-    node.destroy_node()
 
 
 @pytest.fixture

@@ -42,14 +42,6 @@ def _state(node: Node, name: str, timeout: float = 10.0) -> str:
 
 
 @pytest.fixture
-def probe(ros_context: Context) -> Iterator[Node]:
-    node = Node("launcher_probe", context=ros_context)
-    with Spinning(ros_context, node):
-        yield node
-    node.destroy_node()
-
-
-@pytest.fixture
 def launcher() -> Iterator[Launcher]:
     launcher = Launcher(activation_timeout=20.0)
     yield launcher

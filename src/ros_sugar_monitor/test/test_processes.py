@@ -69,6 +69,17 @@ def test_child_ignoring_sigterm_is_killed_at_the_deadline(processes: ProcessSupe
     assert _gone(proc.pgid)
 
 
+def test_a_stopped_child_gets_sigkill_at_once_whatever_was_asked(processes: ProcessSupervisor) -> None:
+    """SIGSTOP: the child would handle no SIGTERM; stop(SIGTERM, timeout=60) kills it at once, not after 60 s."""
+    proc = processes.start(["sleep", "600"])
+    os.kill(proc.pid, signal.SIGSTOP)
+    wait_for(proc.frozen, 10.0, what="the child stopped")
+    began = time.monotonic()
+    code = proc.stop(signal.SIGTERM, timeout=60.0)
+    assert code == -signal.SIGKILL and time.monotonic() - began < 10.0
+    assert _gone(proc.pgid) and not proc.frozen()
+
+
 def test_stubborn_grandchild_is_killed_and_reaped(processes: ProcessSupervisor) -> None:
     """The child dies on SIGINT, its grandchild ignores it: after stop no process of the group
     survives, not even as a zombie (the supervisor adopted and reaped it)."""

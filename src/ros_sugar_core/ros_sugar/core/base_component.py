@@ -359,10 +359,12 @@ class BaseComponent(LifecycleNode):
                 self._attempt += 1  # over: what its thread does if it ever returns (a restart...) is refused
             if recovered:
                 self.health_status.set_healthy()
-            if job is None:
+            if recovered:
+                outcome, detail = "", ""
+            elif job is None:
                 outcome, detail = "failed", "the fallback runner was busy"
-            elif recovered or job.status is Status.SUCCEEDED:
-                outcome, detail = "failed", "" if recovered else f"returned {shown(job.value)}"
+            elif job.status is Status.SUCCEEDED:
+                outcome, detail = "failed", f"returned {shown(job.value)}"
             else:
                 outcome, detail = _JOB_OUTCOMES.get(job.status, "failed"), job.describe()
             self._chain.done(recovered, time.monotonic(), outcome=outcome, detail=detail)

@@ -204,7 +204,7 @@ class FallbackChain:
         self._giveup = [0, 0]
         self.failures = 0
         self._not_before = float("-inf")
-        self._verify_until = float("inf")
+        self._returned_at = self._verify_until = float("inf")  # the last True, and the end of its window
         self.pending: Action | None = None
 
     def rearm(self, now: float | None = None) -> None:
@@ -285,7 +285,7 @@ class FallbackChain:
         if verify <= 0:
             self._end("succeeded", now, detail)
             return
-        self.phase, self._verify_until = Phase.VERIFY, now + verify
+        self.phase, self._returned_at, self._verify_until = Phase.VERIFY, now, now + verify
         self._healthy_since = None
         self._attempt_outcome("verifying", now, detail)
         self._publish("verifying", f"{action.label} returned True: verifying for {verify:g} s")
@@ -344,8 +344,7 @@ class FallbackChain:
     def _failed(self, now: float, outcome: str, detail: str) -> None:
         """The attempt out (or in its verification window) failed: it uses a retry, then backs off."""
         self._attempt_outcome(outcome, now, detail)
-        self.failures += 1
-        self._not_before = now + self.backoff.delay(self.failures)
+        self._back_off(now)
         self.phase = Phase.CHAIN
         fallback = getattr(self.fallbacks, self._slot) if self._slot is not None else None
         position = self._positions.setdefault(self._slot or "", [0, 0])
@@ -368,8 +367,7 @@ class FallbackChain:
         if success or self._giveup[1] >= retries:
             self._giveup = [self._giveup[0] + 1, 0]
         if not success:
-            self.failures += 1
-            self._not_before = now + self.backoff.delay(self.failures)
+            self._back_off(now)
         self._publish("giving_up")
 
     def _end(self, outcome: str, now: float, detail: str) -> None:
@@ -382,7 +380,12 @@ class FallbackChain:
         self._forget()
 
     def _ago(self, now: float) -> str:
-        return f"{max(0.0, now - (self._verify_until - self._verify_window())):.2f} s after it"
+        return f"{max(0.0, now - self._returned_at):.2f} s after it"
+
+    def _back_off(self, now: float) -> None:
+        """One more failed attempt in this episode: the next one waits backoff.delay(failures)."""
+        self.failures += 1
+        self._not_before = now + self.backoff.delay(self.failures)
 
     def _verify_window(self) -> float:
         fallback = getattr(self.fallbacks, self._slot) if self._slot is not None else None

@@ -76,13 +76,14 @@ class EpisodeRecord:
         return attempt
 
     def end(self, outcome: str, now: float, detail: Any = "") -> None:
-        """The last attempt ended with `outcome` (one of OUTCOMES)."""
+        """The last attempt ended with `outcome` (one of OUTCOMES), unless it has a final one already:
+        only a ``running`` or ``verifying`` attempt changes (a failed attempt stays failed)."""
         if outcome not in OUTCOMES:
             raise ValueError(f"attempt outcome must be one of {', '.join(OUTCOMES)}, got {shown(outcome)}")
         attempt = self.last
         if attempt is None:
             return
-        if attempt.outcome in ("running", "verifying") or outcome in ("verified", "unverified"):
+        if attempt.outcome in ("running", "verifying"):
             if attempt.outcome == "running":
                 attempt.duration = max(0.0, now - attempt.started)
             attempt.outcome = outcome
