@@ -49,8 +49,13 @@ def _component_name(component: Any) -> str:
 
 
 def _local(component: Any, context: ActionContext) -> Any:
-    """The component instance if it runs in this process, in the context's ROS context."""
-    if isinstance(component, str) or not getattr(component, "_node_started", False):
+    """The component instance if it runs in this process, in the context's ROS context. A name is the
+    running node itself when it is that component's own (a component acting on itself goes through its own
+    lifecycle, not its own services: a recovery then knows the restart was its own)."""
+    if isinstance(component, str):
+        node = context.node
+        return node if node is not None and getattr(node, "component_name", None) == component else None
+    if not getattr(component, "_node_started", False):
         return None
     if context.node is not None and component.context is not context.node.context:
         return None

@@ -7,6 +7,7 @@ import json
 import threading
 from typing import Any
 
+import attrs
 import pytest
 from _components import FAST, Caller, heartbeats_pass, levels, running
 from lifecycle_msgs.srv import ChangeState, GetState
@@ -17,6 +18,7 @@ from rclpy.node import Node
 from ros_sugar import actions
 from ros_sugar.core import Action, Backoff, BaseComponentConfig, ComponentFallbacks, Fallback, StatusLevel
 from ros_sugar.core.base_component import BaseComponent
+from ros_sugar.core.config import RecoveryPolicy
 from ros_sugar.io import Topic
 from ros_sugar.testing import Recorder, Spinning, call_service, wait_for
 from ros_sugar.utils import component_action
@@ -257,6 +259,36 @@ def test_a_fallback_restart_of_itself_is_not_cancelled_by_its_own_deactivate(ros
         assert verbs == ["start", "restart"] and comp.lifecycle_state == "active"
         assert comp.health_status.is_healthy
         assert ComponentStatus.STATUS_FAILURE_COMPONENT_LEVEL in levels(status)
+
+
+def test_a_fallback_restart_of_itself_by_name_is_its_own_lifecycle(ros_context: Context) -> None:
+    """actions.restart(component="<its own name>") as a fallback: the component drives its own lifecycle (not
+    its own change_state service, which the chain would take for an operator's and cancel the episode): one
+    restart, the episode verified, not cancelled."""
+    from ros_sugar import actions
+
+    class Flaky(Worker):
+        def _execution_step(self) -> None:
+            if not self.calls:
+                self.calls.append("failed")
+                self.health_status.set_fail_component(msg="driver hiccup")
+
+    comp = Flaky("selfbyname", config=attrs.evolve(FAST, recovery=RecoveryPolicy(verify_for=0.3)))
+    comp.fallbacks = ComponentFallbacks(on_component_fail=Fallback(actions.restart(component="selfbyname")))
+    states: list[tuple[str, bool]] = []
+    publish = comp._publish_record
+
+    def record(episode: Any) -> None:
+        states.append((episode.state, episode.closed))
+        publish(episode)
+
+    comp._publish_record = record  # type: ignore[method-assign]
+    with running(ros_context, comp):
+        verbs = _recorded_verbs(comp)
+        assert comp.start()
+        wait_for(lambda: any(closed for _, closed in states), 10.0, what="the episode closed")
+        assert [s for s, closed in states if closed] == ["recovered"], states
+        assert verbs == ["start", "restart"] and comp.lifecycle_state == "active"
 
 
 def test_a_cleanup_by_a_lifecycle_tool_cancels_a_fallback_that_stopped_the_component(ros_context: Context) -> None:

@@ -8,11 +8,16 @@ again, so a silence is seen when it starts, without polling.
 Verdict of one component (`Health`), at time ``now``:
 
 - ``STOPPED``: stopped on purpose (`stopped`); nothing is expected of it until `started`.
-- ``STARTING``: not heard since it was started, within ``policy.start_grace``.
+- ``STARTING``: not heard since it was started, or heard but not yet active, within
+  ``policy.start_grace``.
 - ``NEVER_HEARD``: not heard since it was started, past ``policy.start_grace``.
 - ``SILENT``: its last heartbeat is ``heartbeat_timeout`` old or older: hung or dead.
+- ``INACTIVE``: heard in time, but its lifecycle state (``ComponentStatus.lifecycle_state``) is
+  not ``active`` (a process left unconfigured, a component finalized), past the start grace:
+  a HEALTHY heartbeat alone is not health. Not a trouble by itself (a component deactivated by
+  an outside lifecycle tool stays so); within an episode it is (the restarts aim at active).
 - ``FAILED``: heard in time, reporting a failure level (any `StatusLevel` but HEALTHY).
-- ``ALIVE``: heard in time, HEALTHY.
+- ``ALIVE``: heard in time, HEALTHY, and active (or its lifecycle state not said).
 
 Restart policy (`RestartPolicy`), per component, in *episodes*:
 
@@ -66,6 +71,7 @@ class Health(enum.Enum):
     NEVER_HEARD = "never_heard"
     STARTING = "starting"
     STOPPED = "stopped"
+    INACTIVE = "inactive"
 
 
 class RestartKind(enum.Enum):
@@ -137,7 +143,7 @@ class Restart:
 @attrs.frozen
 class Verdict:
     """One component at one time. `age`: seconds since its last heartbeat (None: never heard);
-    `level`/`msg`: what it last reported; `restarts`: given over its whole life; `attempts`: in
+    `level`/`msg`: what it last reported; `lifecycle`: the lifecycle state it last said ("" not said); `restarts`: given over its whole life; `attempts`: in
     the current episode; `detail`: one line for diagnostics."""
 
     component: str
@@ -145,6 +151,7 @@ class Verdict:
     age: float | None
     level: StatusLevel
     msg: str
+    lifecycle: str
     restarts: int
     attempts: int
     gave_up: bool
@@ -159,6 +166,7 @@ class _Watched:
     last_heard: float | None = None
     level: StatusLevel = StatusLevel.HEALTHY
     msg: str = ""
+    lifecycle: str = ""                 # the lifecycle state it last said ("": not said)
     failing_since: float | None = None  # first failure heartbeat of the run going on (None: not failing now)
     segments: list[tuple[float, float]] = attrs.Factory(list)  # failing runs that ended, within the window
     failing: bool = False               # judged failing over the window (with hysteresis)
@@ -185,6 +193,7 @@ class _Watched:
         """As if just started at `now`: nothing heard, the start grace again, no verdict pending."""
         self.expected_at, self.stopped, self.judge_at, self.unhelped = now, False, None, False
         self.last_heard, self.level, self.msg, self.ok_since = None, StatusLevel.HEALTHY, "", None
+        self.lifecycle = ""
         self.forget_failures()
 
 
@@ -231,9 +240,10 @@ class HealthWatch:
         return watched
 
     # --- what the Monitor reports -------------------------------------------------------------
-    def heard(self, name: str, level: StatusLevel | int, msg: str, now: float, instance: str = "") -> bool:
+    def heard(self, name: str, level: StatusLevel | int, msg: str, now: float, instance: str = "",
+              lifecycle: str = "") -> bool:
         """A ComponentStatus from `name` (a level outside StatusLevel counts as GENERAL_FAILURE), published
-        by process `instance`. Only the expected instance counts (the one `started` announced, else the
+        by process `instance` in lifecycle state `lifecycle` ("": not said). Only the expected instance counts (the one `started` announced, else the
         first non-empty one heard); a status of another non-empty instance (a stale process, a spoofer) is
         ignored: False. An empty `instance` (a publisher that does not say) counts."""
         c = self._get(name)
@@ -248,9 +258,12 @@ class HealthWatch:
             assert c.last_heard is not None
             c.segments.append((c.failing_since, now if unbroken else c.last_heard + c.timeout))
             c.failing_since = None
-        if level is StatusLevel.HEALTHY:
+        c.lifecycle = lifecycle
+        if level is StatusLevel.HEALTHY and lifecycle in ("", "active"):
             if c.ok_since is None or not unbroken:
                 c.ok_since = now
+        elif level is StatusLevel.HEALTHY:
+            c.ok_since = None
         else:
             c.ok_since = None
             c.fail_level, c.fail_msg = level, note + msg
@@ -309,7 +322,7 @@ class HealthWatch:
         self._settle(c, now)
         health = self._health(c, now)
         age = None if c.last_heard is None else now - c.last_heard
-        return Verdict(c.name, health, age, c.level, c.msg, c.restarts, c.attempts, c.gave_up,
+        return Verdict(c.name, health, age, c.level, c.msg, c.lifecycle, c.restarts, c.attempts, c.gave_up,
                        self._detail(c, health, now))
 
     def verdicts(self, now: float) -> list[Verdict]:
@@ -394,7 +407,11 @@ class HealthWatch:
             return Health.STARTING if now < c.expected_at + self.policy.start_grace else Health.NEVER_HEARD
         if now >= c.last_heard + c.timeout:
             return Health.SILENT
-        return Health.ALIVE if c.level is StatusLevel.HEALTHY and not c.failing else Health.FAILED
+        if c.level is not StatusLevel.HEALTHY or c.failing:
+            return Health.FAILED
+        if c.lifecycle not in ("", "active"):
+            return Health.STARTING if now < c.expected_at + self.policy.start_grace else Health.INACTIVE
+        return Health.ALIVE
 
     def _detail(self, c: _Watched, health: Health, now: float) -> str:
         if health is Health.STOPPED:
@@ -408,6 +425,8 @@ class HealthWatch:
                     f"(failure_timeout {self.policy.failure_timeout:g} s), last reported {c.fail_level.name}"
                     + (f": {c.fail_msg}" if c.fail_msg else "")
                     + ("" if c.level is not StatusLevel.HEALTHY else "; healthy heartbeats between failures"))
+        elif health is Health.INACTIVE or (health is Health.STARTING and c.lifecycle):
+            text = f"heartbeat HEALTHY but lifecycle {c.lifecycle}, not active"
         elif health is Health.FAILED:
             since = c.failing_since if c.failing_since is not None else now
             text = f"reports {c.level.name} for {now - since:.1f} s" + (f": {c.msg}" if c.msg else "")
@@ -422,6 +441,8 @@ class HealthWatch:
         if health in (Health.NEVER_HEARD, Health.SILENT):
             return self._detail(c, health, now)
         if health is Health.FAILED and c.failing:
+            return self._detail(c, health, now)
+        if health is Health.INACTIVE and c.attempts:  # in an episode, the restarts aim at active
             return self._detail(c, health, now)
         return None
 

@@ -405,7 +405,7 @@ class Monitor(Node):
             instance = str(msg.instance_id)
             with self._health_lock:
                 now = self._ran()
-                counted = self._health.heard(name, msg.status, msg.msg, now, instance)
+                counted = self._health.heard(name, msg.status, msg.msg, now, instance, str(msg.lifecycle_state))
                 expected = self._health.expected_instance(name)
                 if counted and msg.status:
                     self._levels[name] = int(msg.status)
@@ -560,7 +560,7 @@ class Monitor(Node):
 
 
 _LEVELS = {Health.ALIVE: "OK", Health.STARTING: "OK", Health.STOPPED: "OK", Health.FAILED: "WARN",
-           Health.SILENT: "STALE", Health.NEVER_HEARD: "STALE"}
+           Health.INACTIVE: "WARN", Health.SILENT: "STALE", Health.NEVER_HEARD: "STALE"}
 
 
 def _component_status(verdict: Verdict, tally: Any) -> Any:
@@ -578,7 +578,7 @@ def _component_status(verdict: Verdict, tally: Any) -> Any:
         message += "; given up by the monitor"
     return DiagnosticStatus(level=level, name=f"sugar/{verdict.component}", hardware_id=verdict.component,
                             message=message, values=_key_values(
-                                health=verdict.health.name, status_level=verdict.level.name,
+                                health=verdict.health.name, status_level=verdict.level.name, lifecycle=verdict.lifecycle,
                                 heartbeat_age_s=age, restarts=verdict.restarts, attempts=verdict.attempts,
                                 gave_up=verdict.gave_up, recoveries=tally.recoveries,
                                 recoveries_gave_up=tally.gave_up, last_recovery=tally.last,

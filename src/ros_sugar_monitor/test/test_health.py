@@ -88,6 +88,47 @@ def test_an_unknown_level_is_a_general_failure() -> None:
     assert v.msg == "unknown status level 7; odd"
 
 
+def test_healthy_but_not_active_is_inactive_past_the_grace() -> None:
+    """The health is the heartbeat and the lifecycle state together: HEALTHY but unconfigured is STARTING
+    within start_grace, INACTIVE (not ALIVE) after it, and no restart by itself (an outside stop is kept)."""
+    w = watch()
+    for t in (0.5, 1.0, 1.5, 1.75):
+        w.heard("nav", H, "", t, lifecycle="unconfigured")
+    v = w.verdict("nav", 1.9)
+    assert (v.health, v.lifecycle) == (Health.STARTING, "unconfigured")
+    assert "heartbeat HEALTHY but lifecycle unconfigured, not active" in v.detail
+    w.heard("nav", H, "", 2.0, lifecycle="unconfigured")
+    v = w.verdict("nav", 2.1)
+    assert v.health is Health.INACTIVE and "lifecycle unconfigured, not active" in v.detail
+    for k in range(112):  # inactive, heartbeating, for 28 s more
+        w.heard("nav", H, "", 2.25 + k * 0.25, lifecycle="inactive")
+        assert w.due_restarts(2.25 + k * 0.25) == []
+    assert w.verdict("nav", 29.9).lifecycle == "inactive"
+    w.heard("nav", H, "", 30.0, lifecycle="active")
+    assert health(w, "nav", 30.1) is Health.ALIVE
+    w.heard("nav", H, "", 30.2)  # a publisher that does not say its state: the heartbeat alone
+    assert health(w, "nav", 30.3) is Health.ALIVE
+
+
+def test_a_restart_that_leaves_it_inactive_did_not_help() -> None:
+    """Within an episode the restarts aim at active: INACTIVE at the deadline gets the next restart, and
+    inactive heartbeats never count toward the stable period that ends an episode."""
+    w = watch()
+    beat(w, "nav", 0.0, 1.0)
+    assert kinds(w.due_restarts(2.0)) == [("nav", LIFECYCLE, 1)]
+    for k in range(40):  # the restarted process heartbeats HEALTHY, but stays unconfigured
+        w.heard("nav", H, "", 2.25 + k * 0.25, lifecycle="unconfigured")
+    assert health(w, "nav", 3.0) is Health.INACTIVE
+    (second,) = w.due_restarts(3.0)
+    assert (second.kind, second.attempt) == (RESPAWN, 2) and "lifecycle unconfigured" in second.reason
+    w.started("nav", 3.1, "nav-2")  # the new process: its start grace runs past the respawn's deadline (5.0)
+    for k in range(12):
+        w.heard("nav", H, "", 3.25 + k * 0.25, "nav-2", lifecycle="unconfigured")
+    assert w.due_restarts(5.0) == [] and health(w, "nav", 5.0) is Health.STARTING
+    (third,) = w.due_restarts(5.1)  # past the grace, still unconfigured: INACTIVE within the episode
+    assert (third.kind, third.attempt) == (RESPAWN, 3) and "lifecycle unconfigured" in third.reason
+
+
 # --- the restart policy ---------------------------------------------------------------------
 
 def test_silence_gives_a_lifecycle_restart_then_a_respawn() -> None:

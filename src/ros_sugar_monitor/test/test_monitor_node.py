@@ -437,3 +437,38 @@ def test_a_give_up_of_another_source_is_error_in_diagnostics_until_healthy(ros_c
         level["value"] = ComponentStatus.STATUS_HEALTHY
         ok = wait_for(lambda: level_of(DiagnosticStatus.OK), WAIT, what="OK once heard healthy")
         assert "given up" not in ok.message
+
+
+def test_a_healthy_heartbeat_of_an_unconfigured_component_is_not_healthy_in_diagnostics(
+        ros_context: Context, source: Node) -> None:
+    """A real component that heartbeats HEALTHY but was never configured: past start_grace it is INACTIVE
+    and WARN in /diagnostics, its lifecycle state said; once started, ALIVE and OK. No restart is given
+    for it: an inactive component is not in trouble by itself."""
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+
+    from ros_sugar_monitor.health import Health, RestartPolicy
+
+    calls = Calls()
+    local = Local("idle_one", calls)
+    local.init_node(context=ros_context)
+    monitor = Monitor(components={"idle_one": 1.0}, health_policy=RestartPolicy(start_grace=0.5, respawn=False),
+                      component_instances={"idle_one": local})
+    diagnostics = Recorder(source, DiagnosticArray, "/diagnostics")
+
+    def status_of(level: int) -> Any:
+        s = _diagnostic(diagnostics, "sugar/idle_one")
+        return s if s is not None and s.level == level else None
+
+    try:
+        with _running(ros_context, monitor, source), Spinning(ros_context, local):
+            warn = wait_for(lambda: status_of(DiagnosticStatus.WARN), WAIT, what="WARN for the unconfigured one")
+            values = {kv.key: kv.value for kv in warn.values}
+            assert (values["health"], values["lifecycle"]) == ("INACTIVE", "unconfigured"), values
+            assert "heartbeat HEALTHY but lifecycle unconfigured, not active" in warn.message
+            assert local.lifecycle_state == "unconfigured" and monitor.verdicts()[0].restarts == 0
+            assert local.drive_lifecycle("start")
+            ok = wait_for(lambda: status_of(DiagnosticStatus.OK), WAIT, what="OK once active")
+            assert {kv.key: kv.value for kv in ok.values}["lifecycle"] == "active"
+            assert monitor.verdicts()[0].health is Health.ALIVE and monitor.verdicts()[0].restarts == 0
+    finally:
+        local.destroy_node()

@@ -20,3 +20,5 @@ string[] src_components  # components at the source of a component- or system-le
 string[] src_algorithms  # algorithms at the source of an algorithm-level failure
 string instance_id       # the process instance publishing it (set by the Launcher, or "<pid>-<start ns>");
                          # a watcher counts only the instance it expects
+string lifecycle_state  # the publisher's lifecycle state (unconfigured, inactive, active, finalized; "": not said);
+                        # the health shown is this and the status together: HEALTHY but not active is not healthy

@@ -288,7 +288,7 @@ class BaseComponent(LifecycleNode):
     def _status_msg(self, state: StatusSnapshot) -> ComponentStatus:
         msg = ComponentStatus(status=int(state.level), msg=state.msg, src_topics=list(state.topics),
                               src_components=list(state.components), src_algorithms=list(state.algorithms),
-                              instance_id=self.instance_id)
+                              instance_id=self.instance_id, lifecycle_state=self.lifecycle_state)
         msg.header.stamp = self.get_clock().now().to_msg()
         return msg
 
