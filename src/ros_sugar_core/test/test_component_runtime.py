@@ -378,6 +378,54 @@ def test_a_timed_out_fallback_coming_back_late_cannot_restart_the_component(ros_
         wait_for(lambda: comp.hung_actions == 0, 10.0, what="the hung thread to end")
 
 
+class LateDeactivate(Worker):
+    """Its first fallback action waits for a driver (past action_timeout), then deactivates the component
+    through rclpy's own trigger_deactivate (not Sugar's stop); its second recovers it."""
+
+    def _execution_step(self) -> None:
+        if not self.calls:
+            self.calls.append("failed")
+            self.health_status.set_fail_component(msg="driver lost")
+
+    @component_action
+    def park(self) -> bool:
+        self.calls.append("park")
+        self.gate.wait(30.0)
+        self.trigger_deactivate()
+        self.calls.append("late deactivate")
+        return True
+
+
+def test_a_timed_out_fallback_cannot_deactivate_under_the_attempt_that_replaced_it(ros_context: Context) -> None:
+    """[park, reload]: park hangs past action_timeout, reload recovers the component and its episode is being
+    verified; then park's thread comes back and calls trigger_deactivate(): the transition fails (naming why),
+    the component stays ACTIVE and the episode is not cancelled: it closes 'recovered'."""
+    config = BaseComponentConfig(status_rate=20, heartbeat_timeout=0.5, action_timeout=0.3,
+                                 fallback_backoff=Backoff(initial=0.01, max_delay=0.05),
+                                 recovery=RecoveryPolicy(verify_for=1.5))
+    comp = LateDeactivate("latedeactivate", config=config)
+    comp.fallbacks = ComponentFallbacks(on_component_fail=Fallback([Action(comp.park), Action(comp.reload)],
+                                                                   max_retries=1))
+    states: list[tuple[str, bool]] = []
+    publish = comp._publish_record
+
+    def record(episode: Any) -> None:
+        states.append((episode.state, episode.closed))
+        publish(episode)
+
+    comp._publish_record = record  # type: ignore[method-assign]
+    with running(ros_context, comp):
+        assert comp.start()
+        wait_for(lambda: ("verifying", False) in states, 10.0, what="reload's success under verification")
+        comp.gate.set()
+        wait_for(lambda: "late deactivate" in comp.calls, 10.0, what="the late deactivate")
+        assert "deactivate asked by a fallback attempt that is over" in comp.last_transition_error
+        assert comp.lifecycle_state == "active"
+        wait_for(lambda: any(closed for _, closed in states), 10.0, what="the episode closed")
+        assert [s for s, closed in states if closed] == ["recovered"], states
+        assert comp.calls == ["failed", "park", "reload", "late deactivate"]
+
+
 # --- 4: a hung step -----------------------------------------------------------------------------------
 class Stuck(Worker):
     """Its first step hangs until `gate` is set."""

@@ -31,7 +31,9 @@ Fallbacks run only while ACTIVE: a component that was deactivated (by an operato
 or a lifecycle tool) stays so, and a deactivate, cleanup or shutdown that does not come from
 a fallback action of its own cancels the recovery in progress. A fallback action past its
 deadline is over too: if its thread ever returns, its answer is discarded and a lifecycle
-request it makes (``self.restart()``...) is refused, as one of a cancelled recovery is.
+transition it asks for, by any way (``self.restart()``, rclpy's ``trigger_deactivate()``), fails,
+as one of a cancelled recovery does; so the next attempt, which runs on a fresh worker beside the
+stuck thread (a Python thread cannot be killed), is the only one that can act on the lifecycle.
 """
 
 from __future__ import annotations
@@ -434,7 +436,10 @@ class BaseComponent(LifecycleNode):
         return TransitionCallbackReturn.SUCCESS
 
     def _wrap_transition_callbacks(self) -> None:
-        """rclpy turns an exception in a transition callback into ERROR silently: log it and keep the reason."""
+        """rclpy turns an exception in a transition callback into ERROR silently: log it and keep the reason.
+        A transition asked, by any way (``trigger_*`` too), from the thread of a fallback attempt that is over
+        fails at once: the late thread of a timed-out attempt cannot stop or restart the component under the
+        attempt that replaced it, nor cancel that one's episode."""
         for transition in _TRANSITION_CALLBACKS:
             state_id = next(k for k, cb in self._callbacks.items() if cb.__name__ == f"on_{transition}")
             self._callbacks[state_id] = self._reported(transition, self._callbacks[state_id])
@@ -442,6 +447,13 @@ class BaseComponent(LifecycleNode):
     def _reported(self, transition: str, callback: Callable[[LifecycleState], TransitionCallbackReturn]
                   ) -> Callable[[LifecycleState], TransitionCallbackReturn]:
         def run(state: LifecycleState) -> TransitionCallbackReturn:
+            attempt = self._fallback_attempt()
+            if attempt is not None and attempt != self._attempt:  # a late thread of an attempt that is over
+                self.last_transition_error = (f"{transition} asked by a fallback attempt that is over (it timed "
+                                              "out, or the component was stopped since)")
+                self.get_logger().warning(f"component '{self.component_name}': {self.last_transition_error}: "
+                                          "refused")
+                return TransitionCallbackReturn.FAILURE
             self._transition_started = (transition, time.monotonic())
             try:
                 result = callback(state)
