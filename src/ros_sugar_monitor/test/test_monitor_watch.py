@@ -47,9 +47,14 @@ def _new_monitor(launcher: Launcher, old: ManagedProcess) -> ManagedProcess:
     return new
 
 
-def test_a_frozen_monitor_is_killed_and_replaced(stand_in: None, caplog: pytest.LogCaptureFixture) -> None:
-    """SIGSTOP the Monitor: once silent for monitor_heartbeat_timeout it is killed (SIGKILL) and reaped, a new one
-    starts; SIGCONT to the old pid finds nothing; the component is untouched."""
+@pytest.mark.parametrize("monitor", ["stand_in", "the real monitor"])
+def test_a_frozen_monitor_is_killed_and_replaced(monitor: str, request: pytest.FixtureRequest,
+                                                 caplog: pytest.LogCaptureFixture) -> None:
+    """SIGSTOP the Monitor (the stand-in, then the real `monitor` executable): once silent for
+    monitor_heartbeat_timeout it is killed (SIGKILL) and reaped, a new one starts; SIGCONT to the old pid finds
+    nothing; the component is untouched."""
+    if monitor == "stand_in":
+        request.getfixturevalue("stand_in")
     caplog.set_level(logging.INFO, logger=LOGGER)
     launcher = Launcher(activation_timeout=20.0, monitor_heartbeat_timeout=1.0)
     launcher.add_pkg(components=[BaseComponent("kept")], multiprocessing=True)
