@@ -59,6 +59,18 @@ def _call(node: Node, component: str, method: str) -> Any:
     return json.loads(response.response_json)
 
 
+def _activate(node: Node, component: str) -> None:
+    """Configure and activate `component` over its lifecycle services, as the Launcher does."""
+    from ros_sugar_monitor._lifecycle_client import LifecycleClient
+
+    client = LifecycleClient(node, f"/{component}")
+    try:
+        deadline = time.monotonic() + WAIT
+        assert client.wait_ready(deadline, lambda: True) and client.bring_to("active", deadline)
+    finally:
+        client.destroy()
+
+
 def _status(arrays: Recorder, name: str) -> DiagnosticStatus | None:
     for array in reversed(arrays.snapshot()):
         for status in array.status:
@@ -118,7 +130,9 @@ def test_events_run_component_methods_in_their_process_and_are_traced(
                  and _status(diagnostics, "sugar/monitor") is not None, WAIT, what="/diagnostics")
         target, own = _status(diagnostics, "sugar/target"), _status(diagnostics, "sugar/monitor")
         assert target is not None and own is not None
-        assert target.level == DiagnosticStatus.OK and target.message.startswith("ALIVE"), target.message
+        # never configured (execute_method needs no lifecycle): its HEALTHY heartbeat alone is not health
+        assert target.message.startswith(("STARTING", "INACTIVE")), target.message
+        assert "lifecycle unconfigured, not active" in target.message
         assert {kv.key for kv in own.values} >= {"events", "firings", "action_failures"}
 
         def counted() -> dict[str, str]:  # a later /diagnostics than the messages (1 Hz)
@@ -150,6 +164,8 @@ def test_a_killed_component_is_reported_silent_restarted_then_respawned(
     diagnostics = Recorder(node, DiagnosticArray, "/diagnostics")
     respawns = Recorder(node, String, "/sugar/respawn")
     with Spinning(ros_context, node):
+        _activate(node, "victim")
+
         def alive() -> bool:
             status = _status(diagnostics, "sugar/victim")
             return status is not None and status.message.startswith("ALIVE")
@@ -208,6 +224,7 @@ def test_a_frozen_monitor_discards_its_verdicts_and_restarts_nothing_healthy(
 
     try:
         with Spinning(ros_context, node):
+            _activate(node, "sleeper")
             wait_for(lambda: alive_after(0) or monitor.poll() is not None, WAIT, what="the sleeper ALIVE")
             assert monitor.poll() is None, monitor.output()
             first = wait_for(lambda: len(beats.snapshot()) >= 6 and beats.snapshot(), WAIT, what="6 heartbeats")
