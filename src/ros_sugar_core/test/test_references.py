@@ -24,15 +24,33 @@ text = Topic(name="/text", msg_type="std_msgs/msg/String")
 
 
 @pytest.mark.parametrize(("type_name", "low", "high"), INT_TYPES, ids=[t[0] for t in INT_TYPES])
-def test_integer_references_must_lie_in_the_fields_idl_range(type_name: str, low: int, high: int) -> None:
-    """Each integer type takes exactly its own range: both ends accepted, one beyond either end refused."""
+def test_an_integer_comparison_that_can_never_be_true_is_refused(type_name: str, low: int, high: int) -> None:
+    """Each integer type: both ends of its range accepted; a comparison no value of the range makes true
+    (`< low`, `> high`, `== high + 1`, `<= low - 1`) refused, naming the range."""
     topic = Topic(name="/n", msg_type=f"std_msgs/msg/{type_name}")
     assert (topic.msg.data == low).ref == low and (topic.msg.data >= high).ref == high
-    for beyond in (low - 1, high + 1):
-        with pytest.raises(InvalidReference, match=rf"'/n.data': field is {type_name.lower()}; reference {beyond} "
-                                                   rf"\(int\) is not within the range of {type_name.lower()} "
-                                                   rf"\[{low}, {high}\]"):
-            topic.msg.data < beyond  # noqa: B015
+    for never in (lambda: topic.msg.data < low, lambda: topic.msg.data > high, lambda: topic.msg.data == high + 1,
+                  lambda: topic.msg.data <= low - 1):
+        with pytest.raises(InvalidReference, match=rf"'/n.data': '.*' can never be true: the field is "
+                                                   rf"{type_name.lower()}, within \[{low}, {high}\]"):
+            never()
+
+
+@pytest.mark.parametrize(("type_name", "low", "high"), INT_TYPES, ids=[t[0] for t in INT_TYPES])
+def test_an_integer_comparison_true_of_the_whole_range_is_legal(type_name: str, low: int, high: int) -> None:
+    """`> low - 1`, `<= high + 1`, `!= high + 1` (Sugarcoat's `status > -1` on a uint8): legal, the reference
+    kept as written, true on every value of the range, in both evaluators and through JSON."""
+    import std_msgs.msg
+
+    msg_class = getattr(std_msgs.msg, type_name)
+    topic = Topic(name="/n", msg_type=msg_class)
+    for cond in (topic.msg.data > low - 1, topic.msg.data <= high + 1, topic.msg.data != high + 1,
+                 topic.msg.data >= low - 1.5):
+        assert cond.ref in (low - 1, high + 1, low - 1.5)
+        again = Condition.from_json(cond.to_json())
+        for value in (low, high):
+            cache = {"/n": msg_class(data=value)}
+            assert cond.evaluate(cache) and cond.interpret(cache, None, 0.0) and again.evaluate(cache)
 
 
 @pytest.mark.parametrize(("build", "fragment"), [

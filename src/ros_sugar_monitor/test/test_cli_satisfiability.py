@@ -29,8 +29,7 @@ x, y, f, s = A.msg.data, B.msg.data, F.msg.data, S.msg.data
     (x < 5) & (x > 10),
     (x == 3) & (x != 3),
     (x > 3) & (x < 4),  # no int strictly between
-    U8.msg.data < 0,  # uint8 is never negative
-    U8.msg.data > 255,
+    (U8.msg.data < 3) & (U8.msg.data > 2),  # (a leaf never true alone, `uint8 < 0`, is refused when built)
     x.is_in([1, 2]) & x.is_in([3, 4]),
     x.is_in([1, 2]) & x.not_in([1, 2]),
     FLAG.msg.data.is_true() & FLAG.msg.data.is_false(),
@@ -64,6 +63,8 @@ def test_satisfiable(condition: Condition) -> None:
     ((x < 5) | (x >= 5), Verdict.ALWAYS),
     ((x != 3) | (x == 3), Verdict.ALWAYS),
     (U8.msg.data >= 0, Verdict.ALWAYS),
+    (U8.msg.data > -1, Verdict.ALWAYS),  # Sugarcoat's `status > -1`: legal, and reported as true on every message
+    (U8.msg.data != 300, Verdict.ALWAYS),
     (FLAG.msg.data.is_true() | FLAG.msg.data.is_false(), Verdict.ALWAYS),
     (ARR.msg.data.contains(1) | ARR.msg.data.not_contains(1), Verdict.ALWAYS),
     ((x < 5) | (x > 5), Verdict.SOMETIMES),

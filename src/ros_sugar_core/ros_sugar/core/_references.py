@@ -1,12 +1,15 @@
 """Check and normalise a condition's reference value against the field it is compared with.
 
-A reference that can never match its field is refused, naming the field: the rule of
+A reference that can never match its field is refused, naming the field (a number outside an integer
+field's range is legal where the comparison is true of every value, as in ``uint8 > -1``): the rule of
 `ros_sugar.io.values` (types, integer ranges, finite floats, float32's range, string bounds),
 sizes of fixed and bounded sequences, and non-empty choice lists.
 """
 
 from __future__ import annotations
 
+import math
+import numbers
 from typing import Any
 
 from .._shown import shown
@@ -44,6 +47,25 @@ def normalize_value(field: FieldType, value: Any, where: str) -> Any:
     return to_float32(normal) if field.float32 else normal
 
 
+def _beyond_range(op: Operator, field: FieldType, ref: Any, where: str) -> int | float | None:
+    """A comparison of an integer field with a number: refused when it can never be true (``uint8 < 0``,
+    ``== 300``); a number outside the field's range is legal when the comparison is true of every value the
+    field can hold (``uint8 > -1``: `sugar check` reports it as true on every message). None: the usual rules
+    apply (`ref` within the range, or not a number)."""
+    if field.kind is not Kind.INT or field.int_range is None or isinstance(ref, bool) \
+            or not isinstance(ref, numbers.Real) or not math.isfinite(ref):
+        return None
+    low, high = field.int_range
+    if low <= ref <= high and not float(ref).is_integer():
+        return None  # within the range but no integer: refused as such
+    # the ordering and (in)equality operators change their answer only around `ref`: these values decide
+    near = (math.floor(ref) - 1, math.floor(ref), math.ceil(ref), math.ceil(ref) + 1)
+    if not any(op.func(v, ref) for v in {low, high, *(min(max(v, low), high) for v in near)}):
+        raise InvalidReference(f"{where}: '{op.symbol} {shown(ref)}' can never be true: the field is "
+                               f"{field.ros_name}, within [{low}, {high}]")
+    return None if low <= ref <= high else ref
+
+
 def _collection(field: FieldType, value: Any, where: str, item: Any) -> tuple[Any, ...]:
     if not isinstance(value, _COLLECTIONS):
         raise _wrong(where, field, value, "a list of values")
@@ -69,7 +91,8 @@ def normalize_ref(op: Operator, field: FieldType, ref: Any, where: str) -> Any:
             raise InvalidCondition(f"{where}: operator '{op.name}' takes no reference value, got {shown(ref)}")
         return None
     if shape is RefShape.VALUE:
-        return normalize_value(field, ref, where)
+        beyond = _beyond_range(op, field, ref, where)
+        return normalize_value(field, ref, where) if beyond is None else beyond
     if shape is RefShape.CHOICES:
         return _collection(field, ref, where, lambda v: normalize_value(field, v, where))
 
