@@ -403,3 +403,19 @@ def test_a_process_level_action_without_a_launcher_fails_saying_so() -> None:
     """No node in the context: InvalidAction; the request is never silently dropped."""
     with pytest.raises(InvalidAction, match="needs a node"):
         actions.shutdown_all().execute()
+
+
+def test_topics_goes_only_to_a_callable_that_names_it() -> None:
+    """`topics=` is given to a parameter of that name, not to a callable that merely takes **kwargs
+    (json.dumps(obj, **kw) raised TypeError on 'topics')."""
+    context = ActionContext(topics={"/a": 1})
+
+    def named(topics: Any = None) -> Any:
+        return dict(topics)
+
+    def loose(**kwargs: Any) -> Any:
+        return kwargs
+
+    assert Action(json.dumps, args=([1],)).execute(context) == "[1]"
+    assert Action(named).execute(context) == {"/a": 1}
+    assert Action(loose).execute(context) == {}

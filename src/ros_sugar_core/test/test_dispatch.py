@@ -376,3 +376,31 @@ def test_tick_with_nothing_due() -> None:
     feed(d, [(0.0, "/battery", 5)])
     assert d.on_tick(0.5) == [] and d.wake_at() == 1.0
     assert math.isclose(d.wake_at() or 0.0, 1.0)
+
+
+# --- topics actions read, and the whole cache in a firing ------------------------------------------
+def test_a_firing_carries_the_whole_cache_and_the_topics_actions_read() -> None:
+    """`also_read` topics are subscribed to (in `topics`), cached, evaluated by no event; a firing's data is every
+    topic held (another event's too); a topic the condition does not read is left out once older than its
+    data_timeout, while the condition's own topic is in whatever its age."""
+    odom = Topic(name="/odom", msg_type=Float32, data_timeout=0.5)
+    d = EventDispatcher([Event(BATTERY.msg.data < 10.0, name="low"), Event(TEMP.msg.data > 90.0, name="hot")],
+                        also_read=[odom])
+    assert set(d.topics) == {"/battery", "/temp", "/odom"}
+    assert d.on_message("/odom", msg(3.0), 0.0) == [] and d.cache["/odom"].data == 3.0
+    assert d.on_message("/temp", msg(20.0), 0.1) == []
+    (fired,) = d.on_message("/battery", msg(5.0), 0.2)
+    assert {k: v.data for k, v in fired.data.items()} == {"/odom": 3.0, "/temp": 20.0, "/battery": 5.0}
+    assert dict(fired.values) == {"/battery.data": 5.0}
+    (late,) = d.on_message("/temp", msg(95.0), 0.9)  # /odom is 0.9 s old: stale, left out
+    assert set(late.data) == {"/battery", "/temp"}
+    assert d.evaluations == 3  # one per /temp or /battery message: the /odom message evaluated nothing
+
+
+def test_a_topic_read_as_two_types_by_an_event_and_an_action_is_refused() -> None:
+    from ros_sugar.errors import InvalidConfig
+
+    with pytest.raises(InvalidConfig, match="topic '/battery' is read as std_msgs/msg/Float32 and as "
+                                            "std_msgs/msg/Int32 by an action's argument"):
+        EventDispatcher([Event(BATTERY.msg.data < 10.0, name="low")],
+                        also_read=[Topic(name="/battery", msg_type=Int32)])

@@ -159,8 +159,10 @@ class Monitor(Node):
         instances = dict(component_instances or {})
         self.allowed_functions = tuple(sorted(allowlist(list(allowed_functions))))
         recipe = {event: _actions_of(event, value) for event, value in events_actions.items()}
-        self._dispatcher = EventDispatcher(e for e in recipe if not e.is_generic)  # refuses an event twice, a
-        self._polling = EventPolling(e for e in recipe if e.is_generic)  # topic of two types; generic: polled
+        self._dispatcher = EventDispatcher(  # refuses an event twice, a topic of two types
+            (e for e in recipe if not e.is_generic),
+            also_read=[t for e, acts in recipe.items() if not e.is_generic for a in acts for t in a.topics.values()])
+        self._polling = EventPolling(e for e in recipe if e.is_generic)  # generic: polled
         self._topics = _merged_topics(self._dispatcher.topics, self._polling.poller.topics)
         self._routes: dict[str, tuple[Route, ...]] = {
             event.id: tuple(route(event, action, instances) for action in acts) for event, acts in recipe.items()}

@@ -231,3 +231,25 @@ def test_a_polled_event_is_described_and_left_to_its_function() -> None:
     launcher = _launcher({polled: Action(note), Event(LEVEL.msg.data < 5.0, name="low"): Action(note)})
     assert [f for f in findings(launcher) if f.event == "polled"] == []
     assert describe(launcher)["events"][0]["condition"] == "polled: test_cli_check:note() at 2 Hz"
+
+
+def test_topics_an_action_reads_are_listed_under_its_event() -> None:
+    """An argument from a topic the condition does not read: listed as read by the actions (the Monitor
+    subscribes to it too), in the text and the JSON; the condition's own topic is not listed twice."""
+    import io
+
+    from ros_sugar_monitor.cli.check import _text
+    from ros_sugar_monitor.cli.findings import describe
+
+    odom = Topic(name="/odom", msg_type="nav_msgs/msg/Odometry", data_timeout=0.5)
+    event = Event(LEVEL.msg.data < 5.0, name="low")
+    launcher = _launcher({event: [Action(note, args=(odom.msg.pose.pose.position.x,)),
+                                  Action(note, args=(LEVEL.msg.data,))]})
+    data = {"recipe": "r.py", "loaded": True, "launcher": "recipe()", **describe(launcher), "findings": [],
+            "errors": 0, "warnings": 0}
+    (described,) = data["events"]
+    assert described["action_topics"] == [{"name": "/odom", "type": "nav_msgs/msg/Odometry", "data_timeout": 0.5}]
+    out = io.StringIO()
+    _text(data, out)
+    assert "    read by its actions (subscribed too): /odom (nav_msgs/msg/Odometry, data_timeout 0.5 s)" \
+        in out.getvalue(), out.getvalue()

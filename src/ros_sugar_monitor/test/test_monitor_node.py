@@ -472,3 +472,36 @@ def test_a_healthy_heartbeat_of_an_unconfigured_component_is_not_healthy_in_diag
             assert monitor.verdicts()[0].health is Health.ALIVE and monitor.verdicts()[0].restarts == 0
     finally:
         local.destroy_node()
+
+
+def test_an_argument_from_a_topic_the_condition_does_not_read_is_its_latest_message(ros_context: Context,
+                                                                                 source: Node) -> None:
+    """Event(/cmd == "go"): Action(go_to, args=(/odom x,)): the Monitor subscribes to /odom too, and the
+    argument is the latest /odom message when /cmd fires; `topics=` is the whole cache (both topics)."""
+    from nav_msgs.msg import Odometry
+    from std_msgs.msg import String
+
+    calls = Calls()
+    cmd = Topic(name="/cmd_go", msg_type="std_msgs/msg/String")
+    odom = Topic(name="/odom_go", msg_type="nav_msgs/msg/Odometry")
+
+    def go_to(x: float, topics: Any = None) -> bool:
+        return calls.add((x, sorted(topics)))
+
+    monitor = Monitor(events_actions={Event(cmd.msg.data == "go", name="go"):
+                                      Action(go_to, args=(odom.msg.pose.pose.position.x,))})
+    assert set(monitor._dispatcher.topics) == {"/cmd_go", "/odom_go"}
+    with _running(ros_context, monitor, source) as traces:
+        odom_pub = source.create_publisher(Odometry, "/odom_go", 10)
+        cmd_pub = source.create_publisher(String, "/cmd_go", 10)
+        wait_for(lambda: odom_pub.get_subscription_count() and cmd_pub.get_subscription_count(), WAIT,
+                 what="the monitor on both topics")
+        for x in (1.5, 2.5):
+            position = Odometry()
+            position.pose.pose.position.x = x
+            odom_pub.publish(position)
+        wait_for(lambda: "/odom_go" in monitor._dispatcher.cache
+                 and monitor._dispatcher.cache["/odom_go"].pose.pose.position.x == 2.5, WAIT, what="the latest /odom")
+        cmd_pub.publish(String(data="go"))
+        wait_for(lambda: traces.snapshot(), WAIT, what="the firing")
+    assert calls.snapshot() == [(2.5, ["/cmd_go", "/odom_go"])] and traces.snapshot()[0].success

@@ -196,6 +196,13 @@ class Action:
             raise InvalidAction(f"component '{self.component}' has no @component_action '{self.name}'")
         return Action(getattr(component, self.name), self.args, self.kwargs)
 
+    @property
+    def topics(self) -> dict[str, Topic]:
+        """The topics its arguments read (``args=(odom.msg.pose.pose.position.x,)``), by name: the Monitor
+        subscribes to them too, and an argument is the latest message there when the event fires."""
+        return {v.topic.name: v.topic for v in (*self.args, *self.kwargs.values())
+                if isinstance(v, MsgConditionBuilder)}
+
     # --- execution ---------------------------------------------------------------------------
     def prepare(self, context: ActionContext) -> None:
         """Create what the action needs before it first runs (publishers, clients)."""
@@ -305,7 +312,7 @@ def _accepts(fn: Callable[..., Any], name: str) -> bool:
         params = inspect.signature(fn).parameters
     except (TypeError, ValueError):
         return False
-    return name in params or any(p.kind is p.VAR_KEYWORD for p in params.values())
+    return name in params  # by name only: a callable taking **kwargs did not ask for it
 
 
 _HINT_KINDS = {float: Kind.FLOAT, int: Kind.INT, str: Kind.STRING, bool: Kind.BOOL}

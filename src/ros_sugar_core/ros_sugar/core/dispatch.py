@@ -50,6 +50,8 @@ from typing import Any
 
 import attrs
 
+from ..errors import InvalidConfig
+from ..io.topic import Topic
 from .event import Event
 from .event_index import EventIndex
 from .event_trigger import EventTrigger
@@ -62,9 +64,12 @@ __all__ = ["EventDispatcher", "Firing"]
 class Firing:
     """One firing of `event` at time `now` (an occurrence: compared by identity).
 
-    - ``data``: topic name -> the message of each topic the event reads, as cached when it
-      fired (a read-only snapshot: a later message does not change it). A topic with no
-      message yet is absent. Actions get their arguments and ``topics=`` from here.
+    - ``data``: topic name -> the latest message of every topic held (those the events read, and
+      those actions read: the whole cache, as the seed's ``topics=`` is), as cached when it fired
+      (a read-only snapshot: a later message does not change it). A topic with no message yet is
+      absent, and so is one the condition does not read whose message is older than its
+      ``data_timeout`` (an argument read there then fails with the reason). Actions get their
+      arguments and ``topics=`` from here.
     - ``values``: ``{"/topic.path": value}`` read from ``data`` (for the trace).
     - ``topic``: the topic whose message made this evaluation, or None for a wake (`on_tick`).
     """
@@ -112,12 +117,22 @@ class _Slot:
 class EventDispatcher:
     """Evaluates each message against the events of its topic only; see the module doc.
 
-    ``EventDispatcher(events, clock=time.monotonic)``: `clock` is the cache's clock, used only
-    by callers that evaluate a condition on `cache` without passing a time.
+    ``EventDispatcher(events, also_read=(), clock=time.monotonic)``: `also_read`, topics that only
+    actions read (cached, evaluated by no event); `clock` is the cache's clock, used only by
+    callers that evaluate a condition on `cache` without passing a time.
     """
 
-    def __init__(self, events: Iterable[Event], *, clock: Callable[[], float] = time.monotonic) -> None:
+    def __init__(self, events: Iterable[Event], *, also_read: Iterable[Topic] = (),
+                 clock: Callable[[], float] = time.monotonic) -> None:
         self._index = EventIndex(events)  # refuses an event twice, and one topic read as two types
+        self._topics: dict[str, Topic] = dict(self._index.topics)
+        for topic in also_read:
+            known = self._topics.setdefault(topic.name, topic)
+            if known.msg_type is not topic.msg_type:
+                raise InvalidConfig(f"topic '{topic.name}' is read as {known.type_name} and as {topic.type_name} "
+                                    "by an action's argument")
+        self._also_read = frozenset(self._topics) - frozenset(self._index.topics)
+        self._timeouts = tuple((t.name, t.data_timeout) for t in self._topics.values() if t.data_timeout is not None)
         self._cache = TopicCache(clock)
         self._slots: list[_Slot] = []
         for i, event in enumerate(self._index.events):
@@ -143,8 +158,8 @@ class EventDispatcher:
 
     @property
     def topics(self) -> dict[str, Any]:
-        """Every topic some event reads, by name (what the Monitor subscribes to)."""
-        return self._index.topics
+        """Every topic some event or action reads, by name (what the Monitor subscribes to)."""
+        return self._topics
 
     @property
     def cache(self) -> Mapping[str, Any]:
@@ -156,6 +171,8 @@ class EventDispatcher:
         """Store `msg` (received at `now`) and evaluate the events reading `topic_name`."""
         slots = self._by_topic.get(topic_name)
         if slots is None:
+            if topic_name in self._also_read:
+                self._cache.put(topic_name, msg, now)
             return []
         heap = self._heap
         fired = self._run_wakes(now, strictly_before=True) if heap and heap[0][0] < now else []
@@ -203,13 +220,21 @@ class EventDispatcher:
         truth = slot.truth(self._cache, now)
         fires = slot.trigger.update(now, truth)
         if fires:
-            messages = self._cache.messages
-            data = {name: messages[name] for name in slot.topics if name in messages}
+            data = self._snapshot(slot, now)
             fired.append(Firing(slot.event, now, types.MappingProxyType(data),
                                 types.MappingProxyType(slot.event.condition.values_read(data)), topic_name))
             self.firings += 1
         if slot.timed:
             self._schedule(slot, now, truth, fires)
+
+    def _snapshot(self, slot: _Slot, now: float) -> dict[str, Any]:
+        """The whole cache at `now`, less what the condition does not read and is stale."""
+        data = dict(self._cache.messages)
+        received = self._cache.received
+        for name, timeout in self._timeouts:
+            if name in data and name not in slot.topics and now - received[name] > timeout:
+                del data[name]
+        return data
 
     def _schedule(self, slot: _Slot, now: float, truth: bool | None, fired: bool) -> None:
         event = slot.event

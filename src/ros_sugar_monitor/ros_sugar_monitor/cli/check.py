@@ -33,10 +33,9 @@ def _text(data: dict[str, Any], out: TextIO) -> None:
             print(f"  component {c['name']} ({c['class']}); outputs: {outputs}", file=out)
         for e in data["events"]:
             print(f"  event '{e['name']}': {e['condition']}", file=out)
-            topics = ", ".join(f"{t['name']} ({t['type']}, data_timeout "
-                               f"{'none' if t['data_timeout'] is None else format(t['data_timeout'], 'g') + ' s'})"
-                               for t in e["topics"])
-            print(f"    topics: {topics}", file=out)
+            print(f"    topics: {_topics(e['topics'])}", file=out)
+            if e["action_topics"]:
+                print(f"    read by its actions (subscribed too): {_topics(e['action_topics'])}", file=out)
             if e["options"]:
                 print("    options: " + ", ".join(k if v is True else f"{k}={v:g}" for k, v in e["options"].items()),
                       file=out)
@@ -56,3 +55,9 @@ def run(target: str, *, as_json: bool, out: TextIO) -> int:
     else:
         _text(data, out)
     return 1 if data["errors"] else 0
+
+
+def _topics(topics: list[dict[str, Any]]) -> str:
+    return ", ".join(f"{t['name']} ({t['type']}, data_timeout "
+                     f"{'none' if t['data_timeout'] is None else format(t['data_timeout'], 'g') + ' s'})"
+                     for t in topics)

@@ -98,12 +98,17 @@ def describe(launcher: Launcher) -> dict[str, Any]:
                         "inputs": [t.name for t in c.inputs], "outputs": [t.name for t in c.outputs]}
                        for c in launcher.components],
         "events": [{"name": e.name, "condition": _condition_text(e),
-                    "topics": [{"name": t.name, "type": t.type_name, "data_timeout": t.data_timeout}
-                               for t in e.topics.values()],
+                    "topics": [_topic(t) for t in e.topics.values()],
+                    "action_topics": [_topic(t) for t in {n: t for a in acts for n, t in a.topics.items()
+                                                          if n not in e.topics}.values()],
                     "options": {k: v for k, v in e.options().items() if v},
                     "actions": [action_text(a) for a in acts]}
                    for e, acts in launcher.events_actions],
     }
+
+
+def _topic(topic: Any) -> dict[str, Any]:
+    return {"name": topic.name, "type": topic.type_name, "data_timeout": topic.data_timeout}
 
 
 def _condition_text(event: Event) -> str:
