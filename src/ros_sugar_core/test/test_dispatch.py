@@ -281,10 +281,10 @@ def test_or_across_two_topics() -> None:
 
 
 def test_on_any_over_two_topics() -> None:
-    """Event([a, b]) fires on a message once both have fresh data."""
+    """Event([a, b]) fires on a message once both have fresh data it has not fired on (a firing consumes)."""
     d = EventDispatcher([Event([BATTERY, TEMP], name="both_alive")])
     assert feed(d, [(0.0, "/battery", 1)]) == []
-    assert times(feed(d, [(0.5, "/temp", 1), (0.6, "/battery", 1)])) == [0.5, 0.6]
+    assert times(feed(d, [(0.5, "/temp", 1), (0.6, "/battery", 1), (0.7, "/temp", 1)])) == [0.5, 0.7]
     assert feed(d, [(2.0, "/battery", 1)]) == []  # temp stale
 
 
@@ -404,3 +404,37 @@ def test_a_topic_read_as_two_types_by_an_event_and_an_action_is_refused() -> Non
                                             "std_msgs/msg/Int32 by an action's argument"):
         EventDispatcher([Event(BATTERY.msg.data < 10.0, name="low")],
                         also_read=[Topic(name="/battery", msg_type=Int32)])
+
+
+def test_a_message_fires_a_multi_topic_event_once() -> None:
+    """(a > 0) & (b > 0): one /b message and three /a messages fire once (the first /a); a new /b fires again
+    with the latest /a; that firing consumed both, so a wake cannot fire it again on them either."""
+    d = EventDispatcher([Event((BATTERY.msg.data > 0) & (TEMP.msg.data > 0), name="both")])
+    fired = feed(d, [(0.0, "/temp", 1), (0.1, "/battery", 1), (0.2, "/battery", 2), (0.3, "/battery", 3)])
+    assert times(fired) == [0.1] and fired[0].data["/battery"].data == 1
+    again = feed(d, [(0.4, "/temp", 2)])
+    assert times(again) == [0.4] and again[0].data["/battery"].data == 3
+    assert feed(d, [(0.45, "/battery", -1), (0.5, "/battery", 4)]) == []  # /temp's message is consumed
+    assert times(feed(d, [(0.6, "/temp", 3)])) == [0.6]
+    d.reset()  # a new bringup forgets what was consumed
+    assert times(feed(d, [(0.7, "/battery", 5)])) == [0.7]
+
+
+def test_consuming_leaves_single_topic_and_edge_events_alone() -> None:
+    """A single-topic event fires on every TRUE message; an on_change AND keeps its edge (no consumption: the
+    UNKNOWN it would read would make each new pair a new edge)."""
+    single = EventDispatcher([Event(BATTERY.msg.data > 0, name="one")])
+    assert times(feed(single, [(0.0, "/battery", 1), (0.1, "/battery", 2)])) == [0.0, 0.1]
+    edge = EventDispatcher([Event((BATTERY.msg.data > 0) & (TEMP.msg.data > 0), on_change=True, name="edge")])
+    steps = [(0.0, "/temp", 1), (0.1, "/battery", 1), (0.2, "/temp", 2), (0.3, "/battery", 2)]
+    assert times(feed(edge, steps)) == [0.1]
+
+
+def test_keep_event_delay_does_not_refire_on_consumed_messages() -> None:
+    """A multi-topic event with keep_event_delay: the wake at the end of the delay finds its data consumed and
+    stays silent; one new message is not enough, a new message on both is."""
+    d = EventDispatcher([Event((BATTERY.msg.data > 0) & (TEMP.msg.data > 0), keep_event_delay=0.5, name="k")])
+    assert times(feed(d, [(0.0, "/temp", 1), (0.1, "/battery", 1)])) == [0.1]
+    assert tick_all(d, 1.0) == []
+    assert feed(d, [(1.0, "/battery", 2)]) == []  # /temp's message is still the one consumed
+    assert times(feed(d, [(1.1, "/temp", 2)])) == [1.1]

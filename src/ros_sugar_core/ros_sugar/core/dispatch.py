@@ -27,6 +27,14 @@ Semantics (ARCHITECTURE.md "Semantics"; `EventTrigger` for the options):
      ``on_change`` edge inside the delay is dropped, not deferred (`EventTrigger`).
 
   An event whose ``handle_once`` firing is spent asks for nothing until `reset`.
+- **A message fires an event once** (the seed's per-message ids, "avoid re-triggering events on
+  stale data"). A firing of an event that reads two or more topics *consumes*, for that event,
+  the message of each of its topics it fired on: until a newer message arrives on a consumed
+  topic, the event reads that topic as UNKNOWN. So ``(a > 0) & (b > 0)`` with one ``/b``
+  message and three ``/a`` messages fires once, on the first ``/a``, and again only once a new
+  ``/b`` comes. A single-topic event is unchanged (each message is new), and so are events with
+  ``on_change`` or ``hold_for``, whose triggers fire on an edge or a completed hold, not on every
+  TRUE evaluation.
 - Times are logical: a wake is evaluated *at its wake time*, with the data cached at that
   time, however late `on_tick` is called; and `on_message` first processes the wakes due
   before the message (their firings come first in its result). So the firings do not depend
@@ -109,6 +117,8 @@ class _Slot:
     topics: tuple[str, ...]
     timeouts: tuple[tuple[str, float], ...]  # (topic, data_timeout) for topics that can go stale
     timed: bool  # has an option that may need a wake
+    consumes: bool  # a firing consumes the messages it fired on (module doc)
+    consumed: dict[str, Any] = attrs.Factory(dict)  # topic -> the message consumed there
     true_since: float | None = None
     last_fire: float | None = None
     wake: float | None = None
@@ -142,6 +152,7 @@ class EventDispatcher:
                 topics=tuple(t.name for t in topics),
                 timeouts=tuple((t.name, t.data_timeout) for t in topics if t.data_timeout is not None),
                 timed=event.on_change or event.hold_for > 0 or event.keep_event_delay > 0,
+                consumes=len(topics) > 1 and not event.on_change and event.hold_for == 0,
             ))
         by_id = {slot.event.id: slot for slot in self._slots}
         self._by_topic: dict[str, tuple[_Slot, ...]] = {
@@ -200,6 +211,7 @@ class EventDispatcher:
         for slot in self._slots:
             slot.trigger.reset()
             slot.true_since = slot.last_fire = slot.wake = None
+            slot.consumed.clear()
         self._heap.clear()
 
     # --- internals --------------------------------------------------------------------------
@@ -217,8 +229,11 @@ class EventDispatcher:
         return fired
 
     def _evaluate(self, slot: _Slot, now: float, topic_name: str | None, fired: list[Firing]) -> None:
-        truth = slot.truth(self._cache, now)
+        truth = slot.truth(self._unconsumed(slot) if slot.consumed else self._cache, now)
         fires = slot.trigger.update(now, truth)
+        if fires and slot.consumes:
+            messages = self._cache.messages
+            slot.consumed = {name: messages[name] for name in slot.topics if name in messages}
         if fires:
             data = self._snapshot(slot, now)
             fired.append(Firing(slot.event, now, types.MappingProxyType(data),
@@ -226,6 +241,17 @@ class EventDispatcher:
             self.firings += 1
         if slot.timed:
             self._schedule(slot, now, truth, fires)
+
+    def _unconsumed(self, slot: _Slot) -> TopicCache:
+        """The cache as `slot` reads it: the topics whose message it consumed left out (newer ones forgotten)."""
+        cache = self._cache
+        messages = cache.messages
+        for name in [n for n, m in slot.consumed.items() if messages.get(n) is not m]:
+            del slot.consumed[name]  # a newer message arrived there
+        view = TopicCache(cache.clock)
+        view.messages = {n: m for n, m in messages.items() if n not in slot.consumed}
+        view.received = cache.received
+        return view
 
     def _snapshot(self, slot: _Slot, now: float) -> dict[str, Any]:
         """The whole cache at `now`, less what the condition does not read and is stale."""

@@ -36,7 +36,8 @@ _CHECK_KEYS = ("action", "check_rate")
 
 
 def on_any(topics: Topic | Sequence[Topic]) -> Condition:
-    """OnAny: TRUE once every topic has fresh data (one topic, or an AND over several)."""
+    """OnAny: TRUE once every topic has fresh data (one topic, or an AND over several; a firing of the AND
+    consumes its messages, so it fires again once every topic has a newer one: `EventDispatcher`)."""
     if isinstance(topics, Topic):
         return Condition.leaf(topics, (), "any")
     if not topics or not all(isinstance(t, Topic) for t in topics):
