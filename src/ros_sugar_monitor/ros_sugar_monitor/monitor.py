@@ -55,6 +55,7 @@ from typing import Any
 
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from ros_sugar import actions as builtins
 from ros_sugar.actions import RESPAWN_TOPIC
@@ -78,9 +79,14 @@ from .recipe_params import misspelled_parameters
 from .recording import Recorder, record_path
 from .recovery_tally import RecoveryTally
 
-__all__ = ["EVENTS_TOPIC", "HEARTBEAT_RATE", "RECOVERIES_TOPIC", "RESPAWN_TOPIC", "STARTED_TOPIC", "Monitor"]
+__all__ = ["EVENTS_QOS", "EVENTS_TOPIC", "HEARTBEAT_RATE", "RECOVERIES_TOPIC", "RESPAWN_TOPIC", "STARTED_TOPIC", "Monitor"]
 
 EVENTS_TOPIC = "/sugar/events"
+EVENTS_DEPTH = 100
+# /sugar/events is durable, as rcl's /rosout is: a tool that joins late (sugar events, ros2 topic echo, a web page)
+# still gets the last EVENTS_DEPTH firings
+EVENTS_QOS = QoSProfile(depth=EVENTS_DEPTH, durability=DurabilityPolicy.TRANSIENT_LOCAL,
+                        reliability=ReliabilityPolicy.RELIABLE)
 STARTED_TOPIC = "sugar/started"  # relative, like the requests to the Launcher: /<namespace>/sugar/started
 DIAGNOSTICS_TOPIC = "/diagnostics"
 DIAGNOSTICS_PERIOD = 1.0  # seconds
@@ -244,7 +250,7 @@ class Monitor(Node):
                     from ros_sugar_msgs.srv import ExecuteMethod
 
                     builtins.service_client(self.action_context, ExecuteMethod, r.service)
-        self._trace_pub = self.create_publisher(EventTrace, EVENTS_TOPIC, 100)
+        self._trace_pub = self.create_publisher(EventTrace, EVENTS_TOPIC, EVENTS_QOS)
         if self._components and self._policy.respawn:
             builtins.request_publisher(self.action_context, RESPAWN_TOPIC)
         self._diagnostics_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, 10)

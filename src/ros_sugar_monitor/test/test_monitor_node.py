@@ -505,3 +505,19 @@ def test_an_argument_from_a_topic_the_condition_does_not_read_is_its_latest_mess
         cmd_pub.publish(String(data="go"))
         wait_for(lambda: traces.snapshot(), WAIT, what="the firing")
     assert calls.snapshot() == [(2.5, ["/cmd_go", "/odom_go"])] and traces.snapshot()[0].success
+
+
+def test_a_tool_that_joins_late_still_gets_the_recent_firings(ros_context: Context, source: Node) -> None:
+    """/sugar/events is durable (transient local, EVENTS_DEPTH): a subscriber made after two firings, with the
+    same QoS, receives both, in order."""
+    from ros_sugar_monitor.monitor import EVENTS_QOS
+
+    level = Topic(name="/level_late", msg_type="std_msgs/msg/Float32")
+    monitor = Monitor(events_actions={Event(level.msg.data > 0.0, name="late"): Action(lambda: True)})
+    late: list[Any] = []
+    with _running(ros_context, monitor, source) as traces:
+        _publish(source, "/level_late", [1.0, 2.0], monitor)
+        wait_for(lambda: len(traces.snapshot()) == 2, WAIT, what="two firings")
+        source.create_subscription(EventTrace, "/sugar/events", late.append, EVENTS_QOS)
+        wait_for(lambda: len(late) == 2, WAIT, what="the late subscriber to get both")
+    assert [json.loads(t.values_json) for t in late] == [{"/level_late.data": 1.0}, {"/level_late.data": 2.0}]

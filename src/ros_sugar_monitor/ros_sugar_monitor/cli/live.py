@@ -31,7 +31,7 @@ from rclpy.node import Node
 from ros_sugar.core.recovery_record import RECOVERIES_TOPIC
 from ros_sugar.core.status import StatusLevel
 
-from ..monitor import DIAGNOSTICS_TOPIC, EVENTS_TOPIC
+from ..monitor import DIAGNOSTICS_TOPIC, EVENTS_QOS, EVENTS_TOPIC
 from ..recovery_tally import episode_text
 
 __all__ = ["EventsView", "StatusView", "recovery_line", "trace_line"]
@@ -191,7 +191,7 @@ class EventsView(Node):
         from ros_sugar_msgs.msg import EventTrace, RecoveryEpisode
 
         self._view_out = out
-        self.create_subscription(EventTrace, EVENTS_TOPIC, self._on_trace, 100)
+        self.create_subscription(EventTrace, EVENTS_TOPIC, self._on_trace, EVENTS_QOS)  # the recent ones too
         self.create_subscription(RecoveryEpisode, RECOVERIES_TOPIC, self._on_recovery, 100)
         out.write(f"sugar events: tailing {EVENTS_TOPIC} and {RECOVERIES_TOPIC} (Ctrl-C to quit)\n")
         out.flush()
