@@ -341,7 +341,7 @@ class Launcher:
             monitor = attrs.evolve(recipe.monitor, params={**recipe.monitor.params, "record": json.dumps(
                 str(self.record))})
             return attrs.evolve(recipe, monitor=monitor)
-        check_actions(self.events_actions, {c.component_name for c in self.components})
+        check_actions(self.events_actions, {c.component_name: c for c in self.components})
         self._local_monitor()  # the Monitor's own refusals (no node is made)
         return None
 

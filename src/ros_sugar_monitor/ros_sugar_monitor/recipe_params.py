@@ -285,15 +285,23 @@ def check_components(components: Sequence[Any]) -> None:
         seen.add(name)
 
 
-def check_actions(pairs: Sequence[tuple[Event, list[Action]]], names: set[str]) -> None:
-    """Every component-method action, and every ``respawn``, names a component of the recipe (a lifecycle
-    built-in may name any lifecycle node of the graph)."""
+def check_actions(pairs: Sequence[tuple[Event, list[Action]]], names: Mapping[str, BaseComponent]) -> None:
+    """Every component-method action names a component of the recipe and a @component_action of it (what the
+    threaded mode's binding refuses, refused in both modes), and every ``respawn`` a component of the recipe
+    (a lifecycle built-in may name any lifecycle node of the graph). `names`: the components by name."""
+    from ros_sugar.utils.component_action import find_component_action
+
     known = ", ".join(sorted(names)) or "none"
     for event, actions in pairs:
         for action in actions:
             if action.kind == "component" and action.component not in names:
                 raise InvalidRecipe(f"event '{event.name}': action '{action.label}' is a method of component "
                                     f"'{action.component}', which is not added to the launcher; components: {known}")
+            if action.kind == "component" and find_component_action(type(names[action.component]),
+                                                                      action.name) is None:
+                raise InvalidRecipe(f"event '{event.name}': action '{action.label}': component '{action.component}' "
+                                    f"has no @component_action '{action.name}' (decorate the method with "
+                                    "@component_action to make it an action)")
             target = action.kwargs.get("component")
             if action.kind == "builtin" and action.name == "respawn" and target not in names:
                 raise InvalidRecipe(f"event '{event.name}': action 'respawn' names component {target!r}, which is "
@@ -307,7 +315,7 @@ def recipe_params(components: Sequence[BaseComponent], events_actions: Sequence[
     check_components(components)
     names = {c.component_name for c in components}
     pairs = merge_events_actions(events_actions)
-    check_actions(pairs, names)
+    check_actions(pairs, {c.component_name: c for c in components})
     python_path: list[str] = []
     loaded: list[tuple[Event, list[Action]]] = []
     for event, acts in pairs:

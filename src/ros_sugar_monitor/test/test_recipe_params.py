@@ -125,6 +125,26 @@ def test_a_method_of_a_component_not_added_is_refused() -> None:
         recipe_params([BaseComponent("navigator")], normalize_events_actions({low: Action(ghost.stop)}))
 
 
+class Undecorated(BaseComponent):
+    def go(self) -> bool:  # not a @component_action
+        return True
+
+
+@pytest.mark.parametrize("multiprocessing", [False, True], ids=["threaded", "multiprocess"])
+def test_an_undecorated_method_is_refused_the_same_in_both_modes(multiprocessing: bool) -> None:
+    """Action(nav.go) where go is no @component_action: check() refuses it in both modes, with one message
+    (multi-process check() accepted it, then every firing failed at execute_method)."""
+    from ros_sugar_monitor import Launcher
+
+    nav = Undecorated("nav")
+    launcher = Launcher()
+    launcher.add_pkg(components=[nav], events_actions={Event(BATTERY.msg.data < 10.0, name="low"): Action(nav.go)},
+                     multiprocessing=multiprocessing)
+    with pytest.raises(InvalidRecipe, match=r"^event 'low': action 'nav.go': component 'nav' has no "
+                                            r"@component_action 'go' \(decorate the method"):
+        launcher.check()
+
+
 def test_a_class_defined_in_a_function_is_refused() -> None:
     """A class another process cannot import: refused, naming the component."""
     class Local(BaseComponent):
