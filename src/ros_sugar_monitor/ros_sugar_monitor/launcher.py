@@ -153,12 +153,30 @@ def _all_up(jobs: Sequence[tuple[str, Callable[[], list[str]]]]) -> None:
 
 
 def _child_env(params: ProcessParams) -> dict[str, str]:
-    """Our environment, with what the process needs to import the recipe by path (if it does)."""
+    """Our environment, with what the process needs to import the recipe by path (if it does), and our own
+    import path: what this process imports (a module beside the recipe script), its processes import too,
+    as Python's multiprocessing gives its children the parent's sys.path."""
     env = dict(os.environ)
+    inherited = [p for p in env.get("PYTHONPATH", "").split(os.pathsep) if p]
+    known = {os.path.realpath(p) for p in (*inherited, *params.python_path)}
+    ours = [p for p in _import_path() if p not in known]
     if params.python_path:
-        env["PYTHONPATH"] = os.pathsep.join([*params.python_path, env.get("PYTHONPATH", "")])
         env[CHILD_ENV] = "1"
+    if params.python_path or ours:
+        env["PYTHONPATH"] = os.pathsep.join([*params.python_path, *ours, *inherited])
     return env
+
+
+def _import_path() -> list[str]:
+    """The directories on this process's sys.path that are not the interpreter's own (its standard library and
+    site-packages): the recipe script's directory, and what the recipe added to sys.path."""
+    own = tuple(os.path.realpath(p) + os.sep for p in {sys.prefix, sys.base_prefix, sys.exec_prefix})
+    found: list[str] = []
+    for entry in sys.path:
+        path = os.path.realpath(entry or os.getcwd())
+        if os.path.isdir(path) and not (path + os.sep).startswith(own) and path not in found:
+            found.append(path)
+    return found
 
 
 class _Package:

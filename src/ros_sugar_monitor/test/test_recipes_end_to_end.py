@@ -371,3 +371,51 @@ def test_kill_9_of_the_launcher_leaves_no_process(recipe_env: Path, probe: Probe
     assert len(kids) == 3, proc.output()
     proc.send_signal(signal.SIGKILL)
     wait_for(lambda: not any(group_alive(pid) for pid in kids), WAIT, what="every child gone")
+
+
+_BESIDE_RECIPE = '''
+from ros_sugar.core import Action, Event
+from ros_sugar.core.base_component import BaseComponent
+from ros_sugar_monitor import Launcher
+
+from beside_actions import record  # a module next to this script, not installed anywhere
+
+
+def recipe():
+    worker = BaseComponent("beside_worker")
+    launcher = Launcher()
+    launcher.add_pkg(components=[worker], multiprocessing=True,
+                     events_actions={Event(worker.status_topic, handle_once=True, name="up"): Action(record)})
+    return launcher
+
+
+if __name__ == "__main__":
+    recipe().bringup()
+'''
+_BESIDE_ACTIONS = '''
+import os
+
+
+def record() -> bool:
+    with open(os.environ["BESIDE_MARKER"], "a") as out:
+        out.write(f"{os.getpid()}\\n")
+    return True
+'''
+
+
+def test_a_module_beside_the_recipe_script_is_imported_by_its_processes(tmp_path: Path, processes: ProcessSupervisor,
+                                                                        monkeypatch: pytest.MonkeyPatch) -> None:
+    """`python recipe.py` (multi-process) whose action is a function of `beside_actions.py` next to it, with no
+    PYTHONPATH for it: the Monitor process imports it as the launcher did (its sys.path passed on, as Python's
+    multiprocessing does) and runs it; before, every firing failed with "No module named 'beside_actions'"."""
+    (tmp_path / "recipe.py").write_text(_BESIDE_RECIPE)
+    (tmp_path / "beside_actions.py").write_text(_BESIDE_ACTIONS)
+    marker = tmp_path / "marker"
+    monkeypatch.setenv("BESIDE_MARKER", str(marker))
+    proc = processes.start([sys.executable, str(tmp_path / "recipe.py")], name="beside")
+    wait_for(lambda: marker.exists() or proc.poll() is not None, WAIT, what="the action to run")
+    assert proc.poll() is None, proc.output()
+    (pid,) = marker.read_text().split()
+    assert int(pid) not in (proc.pid, os.getpid())  # it ran in the Monitor's process
+    assert "No module named" not in proc.output(), proc.output()
+    interrupt_and_expect_a_clean_exit(proc, children=2)
