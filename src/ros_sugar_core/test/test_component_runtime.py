@@ -282,7 +282,7 @@ def test_a_fallback_restart_of_itself_by_name_is_its_own_lifecycle(ros_context: 
         states.append((episode.state, episode.closed))
         publish(episode)
 
-    comp._publish_record = record  # type: ignore[method-assign]
+    comp._publish_record = record  # type: ignore[method-assign,assignment]
     with running(ros_context, comp):
         verbs = _recorded_verbs(comp)
         assert comp.start()
@@ -413,7 +413,7 @@ def test_a_timed_out_fallback_cannot_deactivate_under_the_attempt_that_replaced_
         states.append((episode.state, episode.closed))
         publish(episode)
 
-    comp._publish_record = record  # type: ignore[method-assign]
+    comp._publish_record = record  # type: ignore[method-assign,assignment]
     with running(ros_context, comp):
         assert comp.start()
         wait_for(lambda: ("verifying", False) in states, 10.0, what="reload's success under verification")

@@ -424,9 +424,9 @@ def test_consuming_leaves_single_topic_and_edge_events_alone() -> None:
     """A single-topic event fires on every TRUE message; an on_change AND keeps its edge (no consumption: the
     UNKNOWN it would read would make each new pair a new edge)."""
     single = EventDispatcher([Event(BATTERY.msg.data > 0, name="one")])
-    assert times(feed(single, [(0.0, "/battery", 1), (0.1, "/battery", 2)])) == [0.0, 0.1]
+    assert times(feed(single, [(0.0, "/battery", 1.0), (0.1, "/battery", 2.0)])) == [0.0, 0.1]
     edge = EventDispatcher([Event((BATTERY.msg.data > 0) & (TEMP.msg.data > 0), on_change=True, name="edge")])
-    steps = [(0.0, "/temp", 1), (0.1, "/battery", 1), (0.2, "/temp", 2), (0.3, "/battery", 2)]
+    steps = [(0.0, "/temp", 1.0), (0.1, "/battery", 1.0), (0.2, "/temp", 2.0), (0.3, "/battery", 2.0)]
     assert times(feed(edge, steps)) == [0.1]
 
 

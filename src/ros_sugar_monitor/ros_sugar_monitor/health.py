@@ -143,7 +143,8 @@ class Restart:
 @attrs.frozen
 class Verdict:
     """One component at one time. `age`: seconds since its last heartbeat (None: never heard);
-    `level`/`msg`: what it last reported; `lifecycle`: the lifecycle state it last said ("" not said); `restarts`: given over its whole life; `attempts`: in
+    `level`/`msg`: what it last reported; `lifecycle`: the lifecycle state it last said ("" not said);
+    `restarts`: given over its whole life; `attempts`: in
     the current episode; `detail`: one line for diagnostics."""
 
     component: str
@@ -243,7 +244,8 @@ class HealthWatch:
     def heard(self, name: str, level: StatusLevel | int, msg: str, now: float, instance: str = "",
               lifecycle: str = "") -> bool:
         """A ComponentStatus from `name` (a level outside StatusLevel counts as GENERAL_FAILURE), published
-        by process `instance` in lifecycle state `lifecycle` ("": not said). Only the expected instance counts (the one `started` announced, else the
+        by process `instance` in lifecycle state `lifecycle` ("": not said). Only the expected instance counts
+        (the one `started` announced, else the
         first non-empty one heard); a status of another non-empty instance (a stale process, a spoofer) is
         ignored: False. An empty `instance` (a publisher that does not say) counts."""
         c = self._get(name)

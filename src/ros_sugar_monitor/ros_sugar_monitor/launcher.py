@@ -251,6 +251,7 @@ class Launcher:
         self._pairs: list[tuple[Event, list[Action]]] = []
         self._policy = RespawnPolicy()
         self._giveup: GiveupHook | None = None
+        self._on_fail: tuple[str, int | None] | None = None  # Sugarcoat's Launcher.on_fail, for components added later
         self._episodes = ProcessEpisodes()
         self._monitor_watch = MonitorWatch(beat)
         self._recoveries_pub: Any = None
@@ -309,10 +310,37 @@ class Launcher:
                                        package=package_name or _DEFAULT_PACKAGE,
                                        executable=executable_entry_point or _COMPONENT_EXE,
                                        activate=activate, log_level=ros_log_level))
+        if self._on_fail is not None:
+            for component in components:
+                self._set_on_fail(component, *self._on_fail)
 
     def on(self, event: Event, action: Action | Sequence[Action]) -> None:
         """Run `action` (or each of a list) when `event` fires, after the actions already given for it."""
         self._pairs.extend(normalize_events_actions({event: action}, "Launcher.on"))
+
+    def on_fail(self, action_name: str, max_retries: int | None = None) -> None:
+        """Sugarcoat's ``Launcher.on_fail(action_name="restart", max_retries=3)``: the fallback of any failure of
+        every component (those added so far and later) is its component action `action_name`. Accepted, with
+        a warning naming Sugar's spelling, which is per component: ``component.on_fail(Action(component.restart),
+        max_retries=3)``."""
+        if not isinstance(action_name, str) or not action_name:
+            raise InvalidRecipe(f"Launcher.on_fail: action_name must be the name of a component action, got "
+                                f"{action_name!r}")
+        _log.warning("Launcher.on_fail(action_name=%r) is Sugarcoat's spelling; Sugar's is per component: "
+                     "component.on_fail(Action(component.%s), max_retries=%r) (accepted: set on every component)",
+                     action_name, action_name, max_retries)
+        for component in self.components:
+            self._set_on_fail(component, action_name, max_retries)
+        self._on_fail = (action_name, max_retries)
+
+    @staticmethod
+    def _set_on_fail(component: BaseComponent, action_name: str, max_retries: int | None) -> None:
+        from ros_sugar.utils.component_action import find_component_action
+
+        if find_component_action(type(component), action_name) is None:
+            raise InvalidRecipe(f"Launcher.on_fail: component '{component.component_name}' has no @component_action "
+                                f"{action_name!r}")
+        component.on_fail(Action(getattr(component, action_name)), max_retries=max_retries)
 
     def on_process_fail(self, max_retries: int | None = 3, *, backoff: Backoff | None = None,
                         stable_after: float = 10.0, on_giveup: Action | Callable[[str], Any] | None = None) -> None:

@@ -79,7 +79,8 @@ from .recipe_params import misspelled_parameters
 from .recording import Recorder, record_path
 from .recovery_tally import RecoveryTally
 
-__all__ = ["EVENTS_QOS", "EVENTS_TOPIC", "HEARTBEAT_RATE", "RECOVERIES_TOPIC", "RESPAWN_TOPIC", "STARTED_TOPIC", "Monitor"]
+__all__ = ["EVENTS_QOS", "EVENTS_TOPIC", "HEARTBEAT_RATE", "RECOVERIES_TOPIC", "RESPAWN_TOPIC", "STARTED_TOPIC",
+           "Monitor"]
 
 EVENTS_TOPIC = "/sugar/events"
 EVENTS_DEPTH = 100
@@ -586,7 +587,8 @@ def _component_status(verdict: Verdict, tally: Any) -> Any:
         message += "; given up by the monitor"
     return DiagnosticStatus(level=level, name=f"sugar/{verdict.component}", hardware_id=verdict.component,
                             message=message, values=_key_values(
-                                health=verdict.health.name, status_level=verdict.level.name, lifecycle=verdict.lifecycle,
+                                health=verdict.health.name, status_level=verdict.level.name,
+                                lifecycle=verdict.lifecycle,
                                 heartbeat_age_s=age, restarts=verdict.restarts, attempts=verdict.attempts,
                                 gave_up=verdict.gave_up, recoveries=tally.recoveries,
                                 recoveries_gave_up=tally.gave_up, last_recovery=tally.last,

@@ -297,8 +297,8 @@ def check_actions(pairs: Sequence[tuple[Event, list[Action]]], names: Mapping[st
             if action.kind == "component" and action.component not in names:
                 raise InvalidRecipe(f"event '{event.name}': action '{action.label}' is a method of component "
                                     f"'{action.component}', which is not added to the launcher; components: {known}")
-            if action.kind == "component" and find_component_action(type(names[action.component]),
-                                                                      action.name) is None:
+            if action.kind == "component" and action.component is not None \
+                    and find_component_action(type(names[action.component]), action.name) is None:
                 raise InvalidRecipe(f"event '{event.name}': action '{action.label}': component '{action.component}' "
                                     f"has no @component_action '{action.name}' (decorate the method with "
                                     "@component_action to make it an action)")
@@ -313,7 +313,6 @@ def recipe_params(components: Sequence[BaseComponent], events_actions: Sequence[
                   *, health_policy: RestartPolicy | None = None) -> RecipeParams:
     """The parameters of every process of a recipe, or `InvalidRecipe` before anything starts."""
     check_components(components)
-    names = {c.component_name for c in components}
     pairs = merge_events_actions(events_actions)
     check_actions(pairs, {c.component_name: c for c in components})
     python_path: list[str] = []

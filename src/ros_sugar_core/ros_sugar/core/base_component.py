@@ -39,6 +39,7 @@ stuck thread (a Python thread cannot be killed), is the only one that can act on
 from __future__ import annotations
 
 import json
+import logging
 import math
 import threading
 import time
@@ -76,6 +77,9 @@ from .topic_cache import TopicCache
 
 RECOVERIES_QOS = QoSProfile(depth=RECOVERIES_DEPTH, durability=DurabilityPolicy.TRANSIENT_LOCAL,
                             reliability=ReliabilityPolicy.RELIABLE)  # sugar/recoveries: late readers get the last
+_log = logging.getLogger(__name__)
+_SETTERS = {"on_any_fail": "on_fail", "on_system_fail": "on_system_fail", "on_component_fail": "on_component_fail",
+            "on_algorithm_fail": "on_algorithm_fail", "on_giveup": "on_giveup"}  # fallbacks slot -> its setter
 DESTROY_WAIT = 1.0  # seconds destroy_node waits for a transition in progress (a hung one is left behind)
 MAX_KWARGS_JSON = 65536  # bytes of an execute_method request's kwargs_json
 LIFECYCLE_VERBS = ("start", "stop", "restart", "shutdown")
@@ -142,32 +146,47 @@ class BaseComponent(LifecycleNode):
             raise InvalidConfig(f"component '{self.component_name}': fallbacks are read-only once the node started")
         self._fallbacks = self._with_default(value)
 
-    def _set_fallback(self, slot: str, action: Action | list[Action], max_retries: int | None) -> None:
+    def _set_fallback(self, slot: str, action: Action | list[Action] | None, max_retries: int | None,
+                      fallback: Action | list[Action] | None = None) -> None:
+        if fallback is not None:  # the spelling of Sugarcoat's downstream docs
+            if action is not None:
+                raise InvalidAction(f"component '{self.component_name}': {slot}: give action= or fallback=, not both")
+            _log.warning("component '%s': %s(fallback=...) is Sugarcoat's spelling; Sugar's is %s(action=...) "
+                         "(accepted)", self.component_name, _SETTERS[slot], _SETTERS[slot])
+            action = fallback
+        if action is None:
+            raise InvalidAction(f"component '{self.component_name}': {_SETTERS[slot]}() needs an action")
         try:
-            fallback = Fallback(action, max_retries=max_retries)
+            fallback_ = Fallback(action, max_retries=max_retries)
         except InvalidAction as exc:
             raise InvalidAction(f"component '{self.component_name}': {slot}: {exc}") from exc
-        self.fallbacks = attrs.evolve(self._fallbacks, **{slot: fallback})
+        self.fallbacks = attrs.evolve(self._fallbacks, **{slot: fallback_})
 
-    def on_fail(self, action: Action | list[Action], max_retries: int | None = None) -> None:
-        """Sugarcoat's setter of ``fallbacks.on_any_fail`` (the fallback of any failure level without its own)."""
-        self._set_fallback("on_any_fail", action, max_retries)
+    def on_fail(self, action: Action | list[Action] | None = None, max_retries: int | None = None, *,
+                fallback: Action | list[Action] | None = None) -> None:
+        """Sugarcoat's setter of ``fallbacks.on_any_fail`` (the fallback of any failure level without its own).
+        ``fallback=`` is accepted for ``action=`` (the spelling of Sugarcoat's downstream docs), with a warning."""
+        self._set_fallback("on_any_fail", action, max_retries, fallback)
 
-    def on_system_fail(self, action: Action | list[Action], max_retries: int | None = None) -> None:
-        """Set ``fallbacks.on_system_fail``."""
-        self._set_fallback("on_system_fail", action, max_retries)
+    def on_system_fail(self, action: Action | list[Action] | None = None, max_retries: int | None = None, *,
+                       fallback: Action | list[Action] | None = None) -> None:
+        """Set ``fallbacks.on_system_fail`` (``fallback=``: as for `on_fail`)."""
+        self._set_fallback("on_system_fail", action, max_retries, fallback)
 
-    def on_component_fail(self, action: Action | list[Action], max_retries: int | None = None) -> None:
-        """Set ``fallbacks.on_component_fail``."""
-        self._set_fallback("on_component_fail", action, max_retries)
+    def on_component_fail(self, action: Action | list[Action] | None = None, max_retries: int | None = None, *,
+                          fallback: Action | list[Action] | None = None) -> None:
+        """Set ``fallbacks.on_component_fail`` (``fallback=``: as for `on_fail`)."""
+        self._set_fallback("on_component_fail", action, max_retries, fallback)
 
-    def on_algorithm_fail(self, action: Action | list[Action], max_retries: int | None = None) -> None:
-        """Set ``fallbacks.on_algorithm_fail``."""
-        self._set_fallback("on_algorithm_fail", action, max_retries)
+    def on_algorithm_fail(self, action: Action | list[Action] | None = None, max_retries: int | None = None, *,
+                          fallback: Action | list[Action] | None = None) -> None:
+        """Set ``fallbacks.on_algorithm_fail`` (``fallback=``: as for `on_fail`)."""
+        self._set_fallback("on_algorithm_fail", action, max_retries, fallback)
 
-    def on_giveup(self, action: Action | list[Action], max_retries: int | None = 1) -> None:
+    def on_giveup(self, action: Action | list[Action] | None = None, max_retries: int | None = 1, *,
+                  fallback: Action | list[Action] | None = None) -> None:
         """Set ``fallbacks.on_giveup``: what runs once every fallback of a failure is exhausted."""
-        self._set_fallback("on_giveup", action, max_retries)
+        self._set_fallback("on_giveup", action, max_retries, fallback)
 
     @property
     def status_topic(self) -> Topic:

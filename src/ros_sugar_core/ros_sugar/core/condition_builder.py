@@ -9,7 +9,7 @@ from __future__ import annotations
 from typing import Any
 
 from ..errors import InvalidPathStep, InvalidType, UnknownField
-from ..io.fields import FieldType, PathStep, child, field_label, read_path
+from ..io.fields import FieldType, Kind, PathStep, child, field_label, read_path
 from ..io.topic import Topic
 from .condition import Condition
 
@@ -33,6 +33,11 @@ class MsgConditionBuilder:
     def __getattr__(self, name: str) -> MsgConditionBuilder:
         if name.startswith("__"):
             raise UnknownField(name)
+        if name == "length" and self._field.kind in (Kind.SEQUENCE, Kind.STRING):
+            # Sugarcoat's downstream docs teach `labels.length() > 0`: refused, naming Sugar's spelling
+            raise UnknownField(f"'{field_label(self._topic.name, self._path)}': `.length()` is not a Sugar "
+                               "condition; compare the value itself: `!= []` (or `!= \"\"`) for non-empty, "
+                               "`[i]` for an element, `.contains(x)` for a member")
         return self._step(name)
 
     def __getitem__(self, step: int | str) -> MsgConditionBuilder:
