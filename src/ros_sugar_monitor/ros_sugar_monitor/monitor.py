@@ -69,6 +69,7 @@ from ros_sugar.errors import InvalidAction, InvalidConfig, InvalidState
 from ros_sugar.io.msg_json import to_json_value
 from ros_sugar.io.msg_types import is_message_class, type_name
 
+from ._backpressure import DropTally
 from ._log import HotLogger
 from ._monitor_params import PARAMETERS, monitor_arguments
 from ._routing import Route, route
@@ -91,6 +92,8 @@ EVENTS_QOS = QoSProfile(depth=EVENTS_DEPTH, durability=DurabilityPolicy.TRANSIEN
 STARTED_TOPIC = "sugar/started"  # relative, like the requests to the Launcher: /<namespace>/sugar/started
 DIAGNOSTICS_TOPIC = "/diagnostics"
 DIAGNOSTICS_PERIOD = 1.0  # seconds
+ACTION_QUEUE = 256  # fired actions waiting for a worker; past it they are dropped (counted, traced, told)
+LAG_WARN = 1.0  # seconds the oldest queued action may wait before /diagnostics says the Monitor lags
 HEARTBEAT_RATE = 5.0  # Hz: the Monitor's own ComponentStatus on <monitor name>/status
 _NS = 1_000_000_000
 _MAX_WAKE = 3600.0  # seconds: the farthest the wake timer is set ahead
@@ -233,8 +236,10 @@ class Monitor(Node):
         self._counts_lock = threading.Lock()
         self.actions_run = 0
         self.action_failures = 0
+        self._dropped_told = 0  # dropped actions already reflected in /diagnostics' level
         self._evaluation_s = 0.0  # seconds spent in the dispatcher on messages, for /diagnostics
-        self._runner = ActionRunner(f"{self.monitor_name}-actions", workers=4, queue_size=256, logger=logger)
+        self._runner = ActionRunner(f"{self.monitor_name}-actions", workers=4, queue_size=ACTION_QUEUE, logger=logger)
+        self._drops = DropTally(DIAGNOSTICS_PERIOD)  # actions not queued: counted, told once per second per event
         self._restart_runner = ActionRunner(f"{self.monitor_name}-restarts", workers=1,
                                             queue_size=max(8, len(self._components)), logger=logger)
         self.action_context = ActionContext(node=self, topics=self._dispatcher.cache, timeout=self.action_timeout)
@@ -368,12 +373,14 @@ class Monitor(Node):
         with self._counts_lock:
             self.actions_run += 1
             self.action_failures += 0 if success else 1
-        line = f"event '{event.name}': action {outcome}" if job is not None else \
-            f"event '{event.name}': action '{r.label}' not run: {outcome}"
-        if success:
-            self._hot_log.info(f"{line} ({latency * 1e3:.1f} ms after the trigger)")
+            told = None if job is not None else self._drops.dropped(event.name, outcome, time.monotonic())
+        if job is None:
+            if told is not None:  # a drop: one line per interval per event, not one per drop
+                self._hot_log.error(told)
+        elif success:
+            self._hot_log.info(f"event '{event.name}': action {outcome} ({latency * 1e3:.1f} ms after the trigger)")
         else:
-            self._hot_log.error(line)
+            self._hot_log.error(f"event '{event.name}': action {outcome}")
         trace = EventTrace(event_name=event.name, event_id=event.id, values_json=_values_json(firing.values),
                            action_name=r.label, success=success, outcome=outcome, latency_s=latency)
         trace.trigger_stamp = stamp
@@ -554,18 +561,29 @@ class Monitor(Node):
         from diagnostic_msgs.msg import DiagnosticStatus
 
         d = self._dispatcher
+        now = time.monotonic()
         with self._counts_lock:
             run, failed = self.actions_run, self.action_failures
-        hung = self._runner.hung
-        level = DiagnosticStatus.WARN if hung else DiagnosticStatus.OK
+            dropped, owed = self._drops.total, self._drops.pending(now)
+        for line in owed:
+            self._hot_log.error(line)
+        hung, lag = self._runner.hung, self._runner.oldest_wait(now)
+        newly_dropped = dropped > self._dropped_told
+        self._dropped_told = dropped
+        level = DiagnosticStatus.WARN if hung or newly_dropped or lag >= LAG_WARN else DiagnosticStatus.OK
         message = f"{len(d.events)} events, {d.firings} firings, {failed} of {run} actions failed"
+        if dropped:
+            message += f", {dropped} dropped (action queue full)"
+        if lag >= LAG_WARN:
+            message += f"; lagging: the oldest queued action has waited {lag:.1f} s"
         cost = f"{self._evaluation_s / d.messages * 1e6:.1f}" if d.messages else ""
         return DiagnosticStatus(level=level, name=f"sugar/{self.monitor_name}", hardware_id=self.monitor_name,
                                 message=message, values=_key_values(
                                     events=len(d.events), topics=len(d.topics), messages=d.messages,
                                     evaluations=d.evaluations, evaluation_us_per_message=cost,
                                     firings=d.firings, actions_run=run,
-                                    action_failures=failed, actions_hung=hung, actions_queued=self._runner.queued))
+                                    action_failures=failed, actions_hung=hung, actions_queued=self._runner.queued,
+                                    actions_dropped=dropped, oldest_queued_s=f"{lag:.3f}"))
 
 
 _LEVELS = {Health.ALIVE: "OK", Health.STARTING: "OK", Health.STOPPED: "OK", Health.FAILED: "WARN",

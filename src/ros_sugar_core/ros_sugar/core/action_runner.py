@@ -101,8 +101,8 @@ _FINAL = frozenset({Status.SUCCEEDED, Status.FAILED, Status.RAISED, Status.TIMEO
 class Job:
     """One submitted call: its label, status, value or error, and a way to wait for it."""
 
-    __slots__ = ("_callbacks", "_done", "_fn", "deadline", "error", "label", "pending", "started", "status",
-                 "timeout", "value")
+    __slots__ = ("_callbacks", "_done", "_fn", "deadline", "error", "label", "pending", "queued_at", "started",
+                 "status", "timeout", "value")
 
     def __init__(self, fn: Callable[[], Any], label: str, timeout: float) -> None:
         self._fn = fn
@@ -111,6 +111,7 @@ class Job:
         self.status = Status.QUEUED
         self.value: Any = None
         self.error: BaseException | None = None
+        self.queued_at = time.monotonic()
         self.started: float | None = None
         self.deadline = float("inf")
         self.pending: Pending | None = None  # its function returned a Pending: no thread waits for it
@@ -205,6 +206,12 @@ class ActionRunner:
     def queued(self) -> int:
         with self._lock:
             return len(self._queue)
+
+    def oldest_wait(self, now: float | None = None) -> float:
+        """Seconds the oldest queued job has waited for a worker (0.0: none waits): the lag."""
+        with self._lock:
+            first = self._queue[0] if self._queue else None
+        return 0.0 if first is None else max(0.0, (time.monotonic() if now is None else now) - first.queued_at)
 
     def submit(self, fn: Callable[[], Any], *, label: str, timeout: float) -> Job:
         """Queue `fn()`; it gets `timeout` seconds once it starts (``math.inf``: no deadline, for work that
