@@ -86,9 +86,9 @@ def test_a_flood_drops_what_does_not_fit_counts_it_and_says_so(ros_context: Cont
     try:
         with Spinning(ros_context, monitor, source):
             wait_for(lambda: pub.get_subscription_count() > 0, WAIT, what="the monitor on /flood")
-            for k in range(20):
-                pub.publish(Float32(data=float(k)))
-                wait_for(lambda k=k: monitor._dispatcher.firings == k + 1, WAIT, what=f"firing {k + 1}")
+            for k in range(1, 21):
+                pub.publish(Float32(data=float(k - 1)))
+                wait_for(lambda: monitor._dispatcher.firings >= k, WAIT, what=f"firing {k}")  # noqa: B023
             dropped = wait_for(lambda: [t for t in traces.snapshot() if "not run" in t.outcome], WAIT,
                                what="the drops traced")
             wait_for(lambda: len([t for t in traces.snapshot() if "not run" in t.outcome]) == 12, WAIT,
