@@ -7,12 +7,18 @@ and to that same constructor, which JSON loading calls. A built-in runs with an
 `shutdown`) drive the lifecycle itself, whatever methods a component's class defines: a
 component in the same process and context through ``drive_lifecycle``, any other through its
 standard ``lifecycle_msgs`` services; `update_parameter` likewise uses ``<name>/set_parameters``.
+A component's services are named relative to the acting node: ``<name>/change_state`` is
+``/<namespace>/<name>/change_state`` for a node in ``/<namespace>`` (the Monitor, the Launcher and the
+components of one recipe share its namespace), so a namespaced recipe acts on its own components.
 
 Process-level actions (`respawn`, `shutdown_all`) are requests to the `Launcher` (the seed's
 InternalEvent): a ``std_msgs/String`` on `RESPAWN_TOPIC` (a component's name) or `SHUTDOWN_TOPIC`
 (the reason), reliable, depth 10. Both names are relative: they resolve in the namespace of the node
-that publishes (the Monitor's, the Launcher's), so systems in different namespaces keep apart. One
-succeeds when it was published to a listening Launcher, and fails, saying so, when nothing listens.
+that publishes (the Monitor's, the Launcher's), so systems in different namespaces keep apart. A node
+of a recipe tags its request with the recipe's id (``"<text> @<recipe id>"``, `ros_sugar.core.recipe_id`:
+the node's ``sugar_recipe_id``, else ``SUGAR_RECIPE_ID``), and a Launcher ignores a request of another
+recipe, so two recipes that share a namespace do not act on each other. One succeeds when it was
+published to a listening Launcher, and fails, saying so, when nothing listens.
 """
 
 from __future__ import annotations
@@ -27,6 +33,7 @@ from typing import Any
 from ._shown import shown
 from .core.action import Action, ActionContext, Builtin
 from .core.condition_builder import MsgConditionBuilder
+from .core.recipe_id import env_recipe_id, tagged
 from .errors import InvalidAction, InvalidState, ServiceTimeout, UnknownServiceType
 from .io.fields import Kind
 from .io.msg_json import dict_to_message, message_to_dict
@@ -99,7 +106,8 @@ def call_service(context: ActionContext, srv_type: Any, srv_name: str, request: 
     future.add_done_callback(lambda _f: done.set())
     if not done.wait(max(0.0, deadline - time.monotonic())):
         client.remove_pending_request(future)
-        raise ServiceTimeout(f"service '{srv_name}' " + ("did not answer" if seen else "not available: no answer")
+        raise ServiceTimeout(f"service '{client.service_name}' "  # resolved: /<namespace>/<name>/...
+                             + ("did not answer" if seen else "not available: no answer")
                              + f" within {context.timeout}s")
     return future.result()
 
@@ -162,7 +170,7 @@ def publish_message(*, topic: Topic, msg: Any) -> Action:
 def _remote_state(context: ActionContext, name: str) -> str:
     from lifecycle_msgs.srv import GetState
 
-    return str(call_service(context, GetState, f"/{name}/get_state", GetState.Request()).current_state.label)
+    return str(call_service(context, GetState, f"{name}/get_state", GetState.Request()).current_state.label)
 
 
 def _remote_transition(context: ActionContext, name: str, label: str) -> bool:
@@ -170,7 +178,7 @@ def _remote_transition(context: ActionContext, name: str, label: str) -> bool:
 
     request = ChangeState.Request()
     request.transition.label = label
-    return bool(call_service(context, ChangeState, f"/{name}/change_state", request).success)
+    return bool(call_service(context, ChangeState, f"{name}/change_state", request).success)
 
 
 def _remote_start(context: ActionContext, name: str) -> bool:
@@ -248,7 +256,7 @@ def _update_parameter(context: ActionContext, *, component: Any, param_name: str
 
     request = SetParameters.Request(parameters=[Parameter(param_name, value=new_value).to_parameter_msg()])
     name = _component_name(component)
-    results = call_service(context, SetParameters, f"/{name}/set_parameters", request).results
+    results = call_service(context, SetParameters, f"{name}/set_parameters", request).results
     if not results or not results[0].successful:
         reason = results[0].reason if results else "no result"
         context.logger.error(f"update_parameter: '{name}' refused '{param_name}'={shown(new_value)}: {reason}")
@@ -350,7 +358,7 @@ def _broadcast(context: ActionContext, *, component: Any) -> None:
     from ros_sugar_msgs.srv import ExecuteMethod
 
     name = _component_name(component)
-    response = call_service(context, ExecuteMethod, f"/{name}/execute_method",
+    response = call_service(context, ExecuteMethod, f"{name}/execute_method",
                             ExecuteMethod.Request(name="broadcast_status", kwargs_json="{}"))
     if not response.success:
         raise InvalidAction(f"broadcast_status on '{name}' failed: {response.error_msg}")
@@ -394,7 +402,8 @@ def request_launcher(context: ActionContext, topic_name: str, text: str, wait: f
     if publisher.get_subscription_count() == 0:
         raise InvalidState(f"nothing listens on '{publisher.topic_name}': a process-level action needs the "
                            "recipe started by a Launcher")
-    publisher.publish(String(data=text))
+    recipe = getattr(context.node, "sugar_recipe_id", "") or env_recipe_id()
+    publisher.publish(String(data=tagged(text, recipe)))
     return True
 
 

@@ -4,7 +4,8 @@
   `ActionContext` (built-ins' publishers and clients made in `prepare`, before any firing).
 - A component method runs in its component: on the local instance when the component is in
   this process (threaded mode, ``component_instances``), else through
-  ``/<component>/execute_method``. Arguments cross as kwargs JSON: positional arguments are
+  ``<component>/execute_method``, relative: in the Monitor's namespace, which is the recipe's.
+  Arguments cross as kwargs JSON: positional arguments are
   bound to parameter names here when the method is known (a bound method of an instance),
   and refused when it is not (a reference loaded from JSON).
 - For an event over one topic, an action with one unfilled parameter gets it from that topic
@@ -48,7 +49,7 @@ class Route:
 
     @property
     def service(self) -> str | None:
-        return None if self.remote is None else f"/{self.remote}/execute_method"
+        return None if self.remote is None else f"{self.remote}/execute_method"
 
     def run(self, context: ActionContext) -> Any:
         if self.remote is None:
@@ -68,7 +69,7 @@ def _call_remote(action: Action, component: str, context: ActionContext) -> Pend
         raise InvalidAction(f"action '{action.label}': arguments cannot be sent as JSON: {exc}") from exc
     if context.node is None:
         raise InvalidAction(f"action '{action.label}': calling component '{component}' needs a node")
-    client = service_client(context, ExecuteMethod, f"/{component}/execute_method")
+    client = service_client(context, ExecuteMethod, f"{component}/execute_method")
     future = client.call_async(ExecuteMethod.Request(name=action.name, kwargs_json=text))
     pending = Pending(cancel=lambda: client.remove_pending_request(future))
 

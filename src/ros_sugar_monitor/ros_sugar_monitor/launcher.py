@@ -44,6 +44,14 @@ modes (the seed's InternalEvent; `ros_sugar.actions`): ``actions.respawn(compone
 threaded mode, a lifecycle restart: there is no process to replace), ``actions.shutdown_all(reason=)``
 on ``sugar/shutdown``, which ends `wait()` and so `bringup()`, as SIGINT does.
 
+Names and several recipes in one domain: ``Launcher(namespace="robot1")`` runs every node of the recipe
+(the components, the Monitor, its own ``sugar_launcher``) in ``/robot1``, and every name they use is
+relative, so it resolves there (services, status, request and trace topics; `ros_sugar_monitor.monitor`).
+Each run has a recipe id (`recipe_id`, `ros_sugar.core.recipe_id`), given to its processes
+(``SUGAR_RECIPE_ID``) and ending every instance id it makes: a request tagged by another recipe (one with
+the same names in the same namespace) is ignored, and logged as an ERROR once per recipe, as is the
+heartbeat of another recipe's Monitor.
+
 Process-level episodes (crashes, respawns, give-ups) are published on ``sugar/recoveries`` as
 ``RecoveryEpisode`` records of source ``"launcher"`` (`ProcessEpisodes`).
 
@@ -62,7 +70,6 @@ import json
 import logging
 import math
 import os
-import secrets
 import select
 import shutil
 import signal
@@ -90,9 +97,11 @@ from ros_sugar.core.action import Action
 from ros_sugar.core.base_component import RECOVERIES_QOS, BaseComponent
 from ros_sugar.core.config import Backoff
 from ros_sugar.core.event import Event
+from ros_sugar.core.recipe_id import RECIPE_ENV, instance_id, new_recipe_id, of_recipe, split_tag
 from ros_sugar.core.recovery_record import RECOVERIES_TOPIC, EpisodeRecord
 from ros_sugar.core.status import INSTANCE_ENV
 from ros_sugar.errors import SugarError
+from ros_sugar.io.names import topic_name_error
 from ros_sugar.limits import MAX_SECONDS, finite_real
 from ros_sugar_msgs.msg import ComponentStatus, RecoveryEpisode
 
@@ -137,6 +146,18 @@ class LaunchError(SugarError, RuntimeError):
     def __init__(self, causes: str | Sequence[str]) -> None:
         self.causes = [causes] if isinstance(causes, str) else list(causes)
         super().__init__("; ".join(self.causes))
+
+
+def _namespace(namespace: Any) -> str:
+    """A Launcher's namespace (``robot1``, ``/fleet/robot1``) without its outer slashes; InvalidRecipe if it is none."""
+    if not isinstance(namespace, str):
+        raise InvalidRecipe(f"Launcher: namespace must be a str, got {namespace!r:.60}")
+    name = namespace.strip("/")
+    problem = ("it holds a substitution" if "{" in name or "~" in name
+               else topic_name_error("/" + name) if name else None)
+    if problem is not None:
+        raise InvalidRecipe(f"Launcher: namespace {namespace!r:.80} is not a ROS namespace: {problem}")
+    return name
 
 
 def _all_up(jobs: Sequence[tuple[str, Callable[[], list[str]]]]) -> None:
@@ -226,7 +247,9 @@ class Launcher:
             self.record = None if record is None else record_path(record, "Launcher")
         except SugarError as exc:
             raise InvalidRecipe(str(exc)) from exc
-        self.namespace = namespace.strip("/")
+        self.namespace = _namespace(namespace)
+        self.recipe_id = new_recipe_id()  # this run's: its processes' instance ids end in @<recipe_id>
+        self._strangers: set[str] = set()  # what of another recipe was logged (once each)
         self.config_file = config_file
         self.activation_timeout = float(activation_timeout or DEFAULT_ACTIVATION_TIMEOUT)
         self._packages: list[_Package] = []
@@ -473,7 +496,30 @@ class Launcher:
                                            QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT))
         self._spin(context, self._node, "launcher")
 
+    def _stranger(self, key: str, line: str, *args: Any) -> None:
+        """One ERROR line per thing of another recipe heard here (`key`): two recipes share this namespace."""
+        with self._lock:
+            if key in self._strangers:
+                return
+            self._strangers.add(key)
+        _log.error("launcher: " + line + ": another recipe with the same names runs in namespace '/%s' on this "
+                   "domain; ignored here, but service calls to its components reach both recipes' nodes: give "
+                   "each recipe a namespace of its own", *args, self.namespace)
+
+    def _own_request(self, msg: String, kind: str) -> str | None:
+        """The text of a request of this recipe (or untagged); None for one of another recipe (logged once)."""
+        text, recipe = split_tag(str(msg.data))
+        if recipe and recipe != self.recipe_id:
+            self._stranger(f"request {recipe}", "a %s request (%r) of recipe %s, not this one (%s)", kind,
+                           text[:200], recipe, self.recipe_id)
+            return None
+        return text
+
     def _on_monitor_status(self, msg: ComponentStatus) -> None:
+        if msg.instance_id and not of_recipe(str(msg.instance_id), self.recipe_id):
+            self._stranger(f"monitor {msg.instance_id}", "a heartbeat on %s of monitor instance '%s', not of "
+                           "this recipe (%s)", f"{MONITOR_NODE}/status", str(msg.instance_id)[:200], self.recipe_id)
+            return
         if self._monitor_watch.heard(str(msg.instance_id), time.monotonic()):
             _log.info("launcher: the monitor's heartbeat is in (instance %s): watched, %g s of silence is a freeze",
                       msg.instance_id or "?", self.monitor_heartbeat_timeout)
@@ -491,13 +537,20 @@ class Launcher:
             _log.warning("launcher: recovery record of '%s' not published: %s", record.component, exc)
 
     def _on_shutdown_request(self, msg: String) -> None:
-        reason = f"shutdown_all: {str(msg.data)[:200]!r}"
+        text = self._own_request(msg, "shutdown")
+        if text is None:
+            return
+        reason = f"shutdown_all: {text[:200]!r}"
         _log.warning("launcher: shutdown asked (%s)", reason)
         self._ask_shutdown(reason)
 
     def _on_respawn_request(self, msg: String) -> None:
         if self._stopping.is_set():
             return
+        text = self._own_request(msg, "respawn")
+        if text is None:
+            return
+        msg = String(data=text)
         if self.multiprocessing:
             if self._watch is None:  # no process is supervised yet: every process is about to be new
                 _log.info("launcher: respawn request for %r before the processes started: ignored", str(msg.data)[:200])
@@ -569,8 +622,8 @@ class Launcher:
     def _launch(self, entry: _Process) -> None:
         assert self._supervisor is not None
         entry.starts += 1
-        entry.instance_id = f"{entry.name}-{entry.starts}-{secrets.token_hex(4)}"
-        env = {**entry.env, INSTANCE_ENV: entry.instance_id}
+        entry.instance_id = instance_id(entry.name, entry.starts, self.recipe_id)
+        env = {**entry.env, INSTANCE_ENV: entry.instance_id, RECIPE_ENV: self.recipe_id}
         entry.proc = self._supervisor.start(entry.argv, name=entry.name, echo=True, env=env)
         now = time.monotonic()
         entry.respawn.started(now)
@@ -837,7 +890,7 @@ class Launcher:
         return Monitor(MONITOR_NODE, events_actions=dict(self.events_actions),
                        components={c.component_name: c.config.heartbeat_timeout for c in self.components},
                        health_policy=policy, component_instances={c.component_name: c for c in self.components},
-                       record=None if self.record is None else str(self.record))
+                       record=None if self.record is None else str(self.record), recipe_id=self.recipe_id)
 
     # --- shutdown --------------------------------------------------------------------------------------
     def stop(self) -> None:

@@ -13,7 +13,8 @@ its callbacks are a few lines each and hand over to the engines.
   thread), each with a deadline (``action_timeout``), with an `ActionContext` whose ``topics``
   is the firing's snapshot. Where each action runs: `ros_sugar_monitor._routing`.
   Every outcome is logged with the event's name and published as one
-  ``ros_sugar_msgs/EventTrace`` on ``/sugar/events``.
+  ``ros_sugar_msgs/EventTrace`` on ``sugar/events`` (relative: ``/sugar/events``, or
+  ``/<namespace>/sugar/events`` for a Monitor in a namespace).
 - **Health.** The Monitor subscribes to ``<name>/status`` of every watched component and feeds
   a `HealthWatch`; its restarts run on a runner of their own: a ``LIFECYCLE`` restart is the
   ``restart`` built-in (``lifecycle_msgs`` services, or the local instance's lifecycle in
@@ -25,6 +26,15 @@ its callbacks are a few lines each and hand over to the engines.
   gives it the start grace again, so a new process the Monitor has not discovered yet is not
   "silent", and from then counts only the heartbeats of that instance (none said: the first
   heard); a status of another instance is ignored, logged once per instance.
+- **Names.** Every name the Monitor uses is relative, so it resolves in the Monitor's namespace, the
+  recipe's: the components' ``<name>/status``, ``<name>/execute_method`` and lifecycle services,
+  ``sugar/started``, ``sugar/respawn``, ``sugar/recoveries``, ``sugar/events``. ``/diagnostics`` is
+  global (the ROS convention); its statuses are named ``sugar/<namespace>/<name>`` there.
+- **Recipe.** A Monitor started by a Launcher knows the recipe's id (``recipe_id``, else
+  ``SUGAR_RECIPE_ID``; `ros_sugar.core.recipe_id`): a status or a ``sugar/started`` announcement of a
+  process instance that is not of its recipe (another recipe with the same names in this namespace)
+  is ignored, with one ERROR line per instance saying so; in threaded mode the instances it counts are
+  the local components' own. Its requests to the Launcher carry the id (``sugar_recipe_id``).
 - **Its own heartbeat.** ``ComponentStatus`` on ``<monitor name>/status`` at `HEARTBEAT_RATE`,
   with its own ``instance_id`` (`new_instance_id`), for the Launcher to watch. That steady timer
   also tells the Monitor whether it ran: a health callback more than the smallest
@@ -47,6 +57,7 @@ Parameters (`from_parameters`, docs/parameters.md): ``events``, ``actions``,
 
 from __future__ import annotations
 
+import functools
 import json
 import threading
 import time
@@ -62,6 +73,7 @@ from ros_sugar.core import Action, ActionContext, Event, EventDispatcher, Firing
 from ros_sugar.core.action import allowlist
 from ros_sugar.core.action_runner import ActionRunner, Job, RunnerFull, Status
 from ros_sugar.core.base_component import RECOVERIES_QOS
+from ros_sugar.core.recipe_id import env_recipe_id, of_recipe
 from ros_sugar.core.recovery_record import RECOVERIES_TOPIC, EpisodeRecord
 from ros_sugar.core.status import new_instance_id
 from ros_sugar.errors import InvalidAction, InvalidConfig, InvalidState
@@ -80,7 +92,7 @@ from .recovery_tally import RecoveryTally
 
 __all__ = ["EVENTS_TOPIC", "HEARTBEAT_RATE", "RECOVERIES_TOPIC", "RESPAWN_TOPIC", "STARTED_TOPIC", "Monitor"]
 
-EVENTS_TOPIC = "/sugar/events"
+EVENTS_TOPIC = "sugar/events"  # relative: /sugar/events, /<namespace>/sugar/events in a namespace
 STARTED_TOPIC = "sugar/started"  # relative, like the requests to the Launcher: /<namespace>/sugar/started
 DIAGNOSTICS_TOPIC = "/diagnostics"
 DIAGNOSTICS_PERIOD = 1.0  # seconds
@@ -151,6 +163,7 @@ class Monitor(Node):
         component_instances: Mapping[str, Any] | None = None,
         action_timeout: float = 5.0,
         record: str | None = None,
+        recipe_id: str | None = None,
     ) -> None:
         if not isinstance(node_name, str) or not node_name:
             raise InvalidConfig(f"monitor name must be a non-empty string, got {node_name!r}")
@@ -177,6 +190,7 @@ class Monitor(Node):
         self._recorder: Recorder | None = None
         self._node_started = False
         self._parameter_values: dict[str, str] = {}
+        self.sugar_recipe_id = env_recipe_id() if recipe_id is None else recipe_id  # "" : no recipe known
 
     # --- read-only views -----------------------------------------------------------------------------
     @property
@@ -243,6 +257,9 @@ class Monitor(Node):
 
                     builtins.service_client(self.action_context, ExecuteMethod, r.service)
         self._trace_pub = self.create_publisher(EventTrace, EVENTS_TOPIC, 100)
+        self._events_topic = self._trace_pub.topic_name  # resolved, in the namespace
+        namespace = self.get_namespace().strip("/")
+        self._label = functools.partial(_label, namespace)  # a name as diagnostics give it: <namespace>/<name>
         if self._components and self._policy.respawn:
             builtins.request_publisher(self.action_context, RESPAWN_TOPIC)
         self._diagnostics_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, 10)
@@ -251,6 +268,7 @@ class Monitor(Node):
         self._episodes = HealthEpisodes()
         self._tally = RecoveryTally()
         self._ignored: set[tuple[str, str]] = set()  # (component, instance) logged once
+        self._strangers: set[tuple[str, str]] = set()  # (component, instance of another recipe) logged once
         self._levels: dict[str, int] = {}  # the last failure level each component reported
         self.instance_id = new_instance_id()
         # a health callback later than this after the previous one: the Monitor was not running
@@ -266,7 +284,7 @@ class Monitor(Node):
                                      topic.qos_profile.to_profile())
         if self.record is not None:
             self._recorder = Recorder(self.record, {**{t.name: t.msg_type for t in self._topics.values()},
-                                                    EVENTS_TOPIC: EventTrace,
+                                                    self._events_topic: EventTrace,
                                                     self._recoveries_pub.topic_name: RecoveryEpisode})
             logger.info(f"monitor '{self.monitor_name}' records to {str(self.record)!r}")
         for name in self._components:
@@ -373,7 +391,7 @@ class Monitor(Node):
                 trace.header.stamp = self.get_clock().now().to_msg()
                 self._trace_pub.publish(trace)
                 if self._recorder is not None:
-                    self._recorder.message(EVENTS_TOPIC, trace, time.monotonic())
+                    self._recorder.message(self._events_topic, trace, time.monotonic())
 
     def _trigger_stamp(self, firing: Firing) -> Any:
         """The triggering message's header stamp, else when it was received (on the node's clock)."""
@@ -400,9 +418,28 @@ class Monitor(Node):
                                       "every component gets its start grace again")
         return now
 
+    def _of_this_recipe(self, name: str, instance: str, what: str) -> bool:
+        """Whether process `instance` of component `name` is this recipe's (a local component: that very
+        instance; else one a Launcher of this recipe started); if not, one ERROR line per instance."""
+        if not instance:
+            return True  # a publisher that does not say: counts (HealthWatch)
+        local = self._instances.get(name)
+        own = (instance == getattr(local, "instance_id", instance) if local is not None
+               else of_recipe(instance, self.sugar_recipe_id))
+        if not own and (name, instance) not in self._strangers:
+            self._strangers.add((name, instance))
+            where = self.get_namespace()
+            self.get_logger().error(
+                f"component '{name}': {what} of process instance '{instance}', which is not of this recipe: another "
+                f"recipe with the same names runs in namespace '{where}' on this domain; ignored here, but service "
+                f"calls to '{self._label(name)}' reach both recipes' nodes: give each recipe a namespace of its own")
+        return own
+
     def _on_status_of(self, name: str) -> Callable[[Any], None]:
         def on_status(msg: Any) -> None:
             instance = str(msg.instance_id)
+            if not self._of_this_recipe(name, instance, "a status"):
+                return
             with self._health_lock:
                 now = self._ran()
                 counted = self._health.heard(name, msg.status, msg.msg, now, instance)
@@ -420,7 +457,9 @@ class Monitor(Node):
     def _on_started(self, msg: Any) -> None:
         name, _, instance = str(msg.data).strip().partition(" ")
         instance = instance.strip()
-        if name not in self._components:
+        if name not in self._components or name in self._instances:
+            return  # a local component is announced by no one
+        if not self._of_this_recipe(name, instance, "a sugar/started announcement"):
             return
         with self._health_lock:
             self._health.started(name, self._ran(), instance)
@@ -534,7 +573,8 @@ class Monitor(Node):
                 if v.health is Health.ALIVE and v.age is not None:
                     self._tally.healthy(v.component, now - v.age)
             tallies = {v.component: self._tally.of(v.component) for v in verdicts}
-        array = DiagnosticArray(status=[*(_component_status(v, tallies[v.component]) for v in verdicts),
+        array = DiagnosticArray(status=[*(_component_status(v, tallies[v.component], self._label(v.component))
+                                          for v in verdicts),
                                         self._own_status()])
         with self._publish_lock:
             if self._alive and self.context.ok():
@@ -551,7 +591,8 @@ class Monitor(Node):
         level = DiagnosticStatus.WARN if hung else DiagnosticStatus.OK
         message = f"{len(d.events)} events, {d.firings} firings, {failed} of {run} actions failed"
         cost = f"{self._evaluation_s / d.messages * 1e6:.1f}" if d.messages else ""
-        return DiagnosticStatus(level=level, name=f"sugar/{self.monitor_name}", hardware_id=self.monitor_name,
+        label = self._label(self.monitor_name)
+        return DiagnosticStatus(level=level, name=f"sugar/{label}", hardware_id=label,
                                 message=message, values=_key_values(
                                     events=len(d.events), topics=len(d.topics), messages=d.messages,
                                     evaluations=d.evaluations, evaluation_us_per_message=cost,
@@ -563,7 +604,12 @@ _LEVELS = {Health.ALIVE: "OK", Health.STARTING: "OK", Health.STOPPED: "OK", Heal
            Health.SILENT: "STALE", Health.NEVER_HEARD: "STALE"}
 
 
-def _component_status(verdict: Verdict, tally: Any) -> Any:
+def _label(namespace: str, name: str) -> str:
+    """`name` of a node in `namespace` (no slashes at the ends) as diagnostics name it: ``robot1/worker``."""
+    return f"{namespace}/{name}" if namespace else name
+
+
+def _component_status(verdict: Verdict, tally: Any, label: str) -> Any:
     """A component's DiagnosticStatus: ERROR when the watch gave up, or its latest recovery record is a
     give-up (any source); else the level of its verdict."""
     from diagnostic_msgs.msg import DiagnosticStatus
@@ -576,7 +622,7 @@ def _component_status(verdict: Verdict, tally: Any) -> Any:
         message += f"; {tally.given_up_detail}"
     elif verdict.gave_up:
         message += "; given up by the monitor"
-    return DiagnosticStatus(level=level, name=f"sugar/{verdict.component}", hardware_id=verdict.component,
+    return DiagnosticStatus(level=level, name=f"sugar/{label}", hardware_id=label,
                             message=message, values=_key_values(
                                 health=verdict.health.name, status_level=verdict.level.name,
                                 heartbeat_age_s=age, restarts=verdict.restarts, attempts=verdict.attempts,

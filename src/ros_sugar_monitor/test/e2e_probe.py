@@ -1,5 +1,6 @@
 """The outside observer of the end-to-end tests: a node on the test's Context that reads what a running recipe
-does (the Monitor's EventTraces on /sugar/events, get_state, execute_method answers) and publishes its inputs."""
+does (the Monitor's EventTraces on /sugar/events, get_state, execute_method answers) and publishes its inputs.
+Service names are relative: a probe node in a recipe's namespace reaches that recipe's components."""
 
 from __future__ import annotations
 
@@ -24,9 +25,9 @@ def subscribed(pub: Any) -> bool:
 class GraphProbe:
     """Traces of /sugar/events, the publishers a test made (`publisher`), get_state and execute_method."""
 
-    def __init__(self, node: Node) -> None:
+    def __init__(self, node: Node, events_topic: str = "/sugar/events") -> None:
         self.node = node
-        self.traces = Recorder(node, EventTrace, "/sugar/events", depth=1000)
+        self.traces = Recorder(node, EventTrace, events_topic, depth=1000)
         self.publishers: list[Any] = []
         self.services = ServiceCaller(node)
 
@@ -50,18 +51,18 @@ class GraphProbe:
         return self.fired(event, action)
 
     def state(self, name: str, timeout: float = WAIT) -> str:
-        answer = self.services.call(GetState, f"/{name}/get_state", GetState.Request(), timeout, retry=True)
+        answer = self.services.call(GetState, f"{name}/get_state", GetState.Request(), timeout, retry=True)
         return str(answer.current_state.label)
 
     def execute(self, component: str, method: str, kwargs: dict[str, Any] | None = None,
                 timeout: float = WAIT) -> Any:
         """The raw ExecuteMethod response of `component`'s `method`, sent once (it may change something)."""
         request = ExecuteMethod.Request(name=method, kwargs_json=json.dumps(kwargs or {}))
-        return self.services.call(ExecuteMethod, f"/{component}/execute_method", request, timeout)
+        return self.services.call(ExecuteMethod, f"{component}/execute_method", request, timeout)
 
     def call(self, component: str, method: str, timeout: float = WAIT) -> Any:
         """A getter's answer (JSON-decoded), asked again until one comes (a getter may run twice)."""
-        response = self.services.call(ExecuteMethod, f"/{component}/execute_method",
+        response = self.services.call(ExecuteMethod, f"{component}/execute_method",
                                       ExecuteMethod.Request(name=method), timeout, retry=True)
         assert response.success, response.error_msg
         return json.loads(response.response_json)

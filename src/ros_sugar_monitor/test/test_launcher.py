@@ -197,7 +197,7 @@ def test_process_level_actions_stay_in_their_launchers_namespace(ros_context: Co
     b, worker_b = _namespaced_recipe("robot_b")
     node = Node("ns_probe", context=ros_context)
     trigger_a = node.create_publisher(Int32, "/ns_test/robot_a/trigger", 10)
-    traces = Recorder(node, EventTrace, "/sugar/events")
+    traces = Recorder(node, EventTrace, "/robot_a/sugar/events")  # the trace topic is the namespace's too
     try:
         with Spinning(ros_context, node):
             a.start()

@@ -53,8 +53,22 @@ def _parser() -> argparse.ArgumentParser:
     replay.add_argument("--quiet", action="store_true", help="print the summary only, not each firing")
     status = sub.add_parser("status", help="a live table of every component (Ctrl-C to quit)")
     status.add_argument("--interval", type=float, default=1.0, help="seconds between refreshes (default 1)")
-    sub.add_parser("events", help="a live tail of /sugar/events (Ctrl-C to quit)")
+    events = sub.add_parser("events", help="a live tail of /sugar/events (Ctrl-C to quit)")
+    for live in (status, events):
+        live.add_argument("--namespace", default="", type=_namespace_arg, metavar="NS",
+                          help="the recipe of Launcher(namespace=NS): its components, /NS/sugar/events")
     return parser
+
+
+def _namespace_arg(value: str) -> str:
+    """A ``--namespace`` value: a ROS namespace (``robot1``, ``/fleet/robot1``), without its outer slashes."""
+    from ros_sugar.io.names import topic_name_error
+
+    name = value.strip("/")
+    problem = topic_name_error("/" + name) if name else None
+    if problem is not None:
+        raise argparse.ArgumentTypeError(f"{value!r} is not a ROS namespace: {problem}")
+    return name
 
 
 def _replay(args: argparse.Namespace) -> int:
@@ -114,8 +128,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         from .live import run_events, run_status
 
         if args.command == "status":
-            return run_status(args.interval, ros_args)
-        return run_events(ros_args)
+            return run_status(args.interval, ros_args, args.namespace)
+        return run_events(ros_args, args.namespace)
     except SugarError as exc:
         print(f"sugar {args.command}: error: {exc}", file=sys.stderr)
         return 1

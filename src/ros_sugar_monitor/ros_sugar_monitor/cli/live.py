@@ -12,6 +12,11 @@
 - `EventsView`: one readable line per ``EventTrace`` on ``/sugar/events``, and one per closed
   ``RecoveryEpisode`` on ``sugar/recoveries`` (`recovery_line`).
 
+``--namespace NS`` (both): the view's node is in ``/NS``, so it reads the recipe of ``Launcher(namespace=NS)``:
+its components (``/NS/<name>/status``, shown as ``<name>``), its Monitor's diagnostics (``sugar/NS/<name>``),
+``/NS/sugar/recoveries`` and ``/NS/sugar/events``. Without it: every component of the domain, a namespaced
+one shown as ``NS/<name>``; the recoveries and traces of the root namespace.
+
 Both are ordinary nodes on a single-threaded executor (`spin_node`): SIGINT or SIGTERM ends them
 cleanly.
 """
@@ -51,10 +56,18 @@ def _cut(text: str, width: int) -> str:
     return text if len(text) <= width else text[: width - 1] + "~"
 
 
+def _namespace(namespace: str) -> str:
+    """``/NS`` (``/`` for none) of a ``--namespace`` value."""
+    return "/" + namespace.strip("/")
+
+
 class StatusView(Node):
-    def __init__(self, context: Context, *, out: TextIO, interval: float = 1.0) -> None:
+    def __init__(self, context: Context, *, out: TextIO, interval: float = 1.0, namespace: str = "") -> None:
         super().__init__(f"sugar_status_{time.monotonic_ns() % 10**9}", context=context, enable_rosout=False,
-                         start_parameter_services=False)
+                         start_parameter_services=False, namespace=_namespace(namespace))
+        ns = namespace.strip("/")
+        self._topic_prefix = f"/{ns}/" if ns else "/"  # status topics read: /<prefix><name>/status
+        self._diag_prefix = f"sugar/{ns}/" if ns else "sugar/"  # diagnostics read: <prefix><name>
         from diagnostic_msgs.msg import DiagnosticArray
 
         from ros_sugar_msgs.msg import RecoveryEpisode
@@ -77,9 +90,10 @@ class StatusView(Node):
         from ros_sugar_msgs.msg import ComponentStatus
 
         for topic, types in self.get_topic_names_and_types():
-            if _STATUS_TYPE in types and topic.endswith("/status") and topic not in self._subscribed:
+            name = topic[len(self._topic_prefix): -len("/status")]
+            if (_STATUS_TYPE in types and topic.startswith(self._topic_prefix) and topic.endswith("/status")
+                    and name and (self._topic_prefix == "/" or "/" not in name) and topic not in self._subscribed):
                 self._subscribed.add(topic)
-                name = topic[: -len("/status")].lstrip("/")
                 self.create_subscription(ComponentStatus, topic, functools.partial(self._on_status, name), 10)
 
     def _on_status(self, name: str, msg: Any) -> None:
@@ -87,11 +101,12 @@ class StatusView(Node):
 
     def _on_diagnostics(self, msg: Any) -> None:
         for status in msg.status:
-            if not status.name.startswith("sugar/"):
+            name = status.name[len(self._diag_prefix):]
+            if not status.name.startswith(self._diag_prefix) or (self._diag_prefix != "sugar/" and "/" in name):
                 continue
             values = {kv.key: kv.value for kv in status.values}
             if "health" in values:  # a component's status (the Monitor's own has none)
-                self._diag[status.hardware_id] = {**values, "message": status.message}
+                self._diag[name] = {**values, "message": status.message}
 
     def _on_recovery(self, msg: Any) -> None:
         text = episode_text(str(msg.state), len(msg.attempts), bool(msg.closed))
@@ -102,7 +117,7 @@ class StatusView(Node):
 
         client = self._state_clients.get(name)
         if client is None:
-            client = self._state_clients[name] = self.create_client(GetState, f"/{name}/get_state")
+            client = self._state_clients[name] = self.create_client(GetState, f"{name}/get_state")
         if name in self._state_pending and not self._state_pending[name].done():
             return
         if not client.service_is_ready():
@@ -185,15 +200,15 @@ def recovery_line(record: Any) -> str:
 
 
 class EventsView(Node):
-    def __init__(self, context: Context, *, out: TextIO) -> None:
+    def __init__(self, context: Context, *, out: TextIO, namespace: str = "") -> None:
         super().__init__(f"sugar_events_{time.monotonic_ns() % 10**9}", context=context, enable_rosout=False,
-                         start_parameter_services=False)
+                         start_parameter_services=False, namespace=_namespace(namespace))
         from ros_sugar_msgs.msg import EventTrace, RecoveryEpisode
 
         self._view_out = out
-        self.create_subscription(EventTrace, EVENTS_TOPIC, self._on_trace, 100)
-        self.create_subscription(RecoveryEpisode, RECOVERIES_TOPIC, self._on_recovery, 100)
-        out.write(f"sugar events: tailing {EVENTS_TOPIC} and {RECOVERIES_TOPIC} (Ctrl-C to quit)\n")
+        traces = self.create_subscription(EventTrace, EVENTS_TOPIC, self._on_trace, 100)
+        records = self.create_subscription(RecoveryEpisode, RECOVERIES_TOPIC, self._on_recovery, 100)
+        out.write(f"sugar events: tailing {traces.topic_name} and {records.topic_name} (Ctrl-C to quit)\n")
         out.flush()
 
     def _on_trace(self, trace: Any) -> None:
@@ -206,13 +221,14 @@ class EventsView(Node):
             self._view_out.flush()
 
 
-def run_status(interval: float, args: list[str]) -> int:
+def run_status(interval: float, args: list[str], namespace: str = "") -> int:
     from .._spin import spin_node
 
-    return spin_node(lambda context: StatusView(context, out=sys.stdout, interval=interval), ["sugar", *args])
+    return spin_node(lambda context: StatusView(context, out=sys.stdout, interval=interval, namespace=namespace),
+                     ["sugar", *args])
 
 
-def run_events(args: list[str]) -> int:
+def run_events(args: list[str], namespace: str = "") -> int:
     from .._spin import spin_node
 
-    return spin_node(lambda context: EventsView(context, out=sys.stdout), ["sugar", *args])
+    return spin_node(lambda context: EventsView(context, out=sys.stdout, namespace=namespace), ["sugar", *args])

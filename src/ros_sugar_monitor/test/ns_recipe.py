@@ -1,0 +1,102 @@
+"""A recipe written once and run in a namespace (`build(namespace=...)`), importable by every process of the
+namespace tests (this directory on PYTHONPATH).
+
+One component, ``worker``; one relative topic, ``trigger`` (``/<namespace>/trigger``), whose value picks the
+action: 1 a component method, 2 a plain function, 3/4/5 the lifecycle built-ins stop/start/restart, 6
+``respawn``, 9 ``shutdown_all``. The worker can hang its next step (``hang_next_step``), for the health
+policy's restart (and, multi-process, respawn). `note` appends one JSON line per call to ``$SUGAR_NS_NOTES``.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import threading
+from typing import Any
+
+from ros_sugar import actions
+from ros_sugar.core import Action, Event
+from ros_sugar.core.base_component import BaseComponent
+from ros_sugar.core.config import Backoff, BaseComponentConfig
+from ros_sugar.io import Topic
+from ros_sugar.utils import component_action
+from ros_sugar_monitor import Launcher
+from ros_sugar_monitor.health import RestartPolicy
+
+NOTES_ENV = "SUGAR_NS_NOTES"
+trigger = Topic(name="trigger", msg_type="std_msgs/msg/Int32", data_timeout=None)  # relative: in the namespace
+CONFIG = BaseComponentConfig(step_timeout=0.3, heartbeat_timeout=1.0)
+POLICY = RestartPolicy(start_grace=10.0, failure_timeout=0.5, lifecycle_deadline=2.0, respawn_deadline=15.0,
+                       max_retries=3, backoff=Backoff(initial=0.2, factor=1.0, max_delay=0.2), stable_after=5.0)
+_FOREVER = threading.Event()  # never set
+
+
+def note(value: int) -> bool:
+    """The recipe's plain function: one line in $SUGAR_NS_NOTES (the value, and the process that ran it)."""
+    with open(os.environ[NOTES_ENV], "a", encoding="utf-8") as f:
+        f.write(json.dumps({"value": value, "pid": os.getpid()}) + "\n")
+    return True
+
+
+def notes(path: str) -> list[dict[str, Any]]:
+    try:
+        with open(path, encoding="utf-8") as f:
+            return [json.loads(line) for line in f if line.endswith("\n")]
+    except FileNotFoundError:
+        return []
+
+
+class Worker(BaseComponent):
+    def __init__(self, name: str, **kwargs: Any) -> None:
+        super().__init__(name, **kwargs)
+        self.tags: list[str] = []
+        self.activations = 0
+        self._hang = threading.Event()
+
+    def _execution_step(self) -> None:
+        if self._hang.is_set():
+            self._hang.clear()  # one step hangs; the ones of a new process do not
+            _FOREVER.wait()
+
+    def on_activate(self, state: Any) -> Any:
+        self.activations += 1
+        return super().on_activate(state)
+
+    @component_action
+    def record(self, tag: str) -> bool:
+        self.tags.append(tag)
+        return True
+
+    @component_action
+    def recorded(self) -> bool:
+        return self.tags  # type: ignore[return-value]  # any JSON value is an answer
+
+    @component_action
+    def activated(self) -> bool:
+        return self.activations  # type: ignore[return-value]
+
+    @component_action
+    def pid(self) -> bool:
+        return os.getpid()  # type: ignore[return-value]
+
+    @component_action
+    def hang_next_step(self) -> bool:
+        self._hang.set()
+        return True
+
+
+def build(namespace: str, *, multiprocessing: bool, **launcher_kwargs: Any) -> tuple[Launcher, Worker]:
+    worker = Worker("worker", config=CONFIG)
+    value = trigger.msg.data
+    launcher = Launcher(namespace=namespace, health_policy=POLICY, **launcher_kwargs)
+    launcher.add_pkg(components=[worker], multiprocessing=multiprocessing, events_actions={
+        Event(value == 1, name="method"): Action(worker.record, kwargs={"tag": "method"}),
+        Event(value == 2, name="function"): Action(note, args=(value,)),
+        Event(value == 3, name="stop"): actions.stop(component=worker),
+        Event(value == 4, name="start"): actions.start(component=worker),
+        Event(value == 5, name="restart"): actions.restart(component=worker),
+        Event(value == 6, name="respawn"): actions.respawn(component=worker),
+        Event(value == 9, name="finish"): actions.shutdown_all(reason=f"{namespace} is done")})
+    launcher.on_process_fail(max_retries=5, backoff=Backoff(initial=0.2, factor=1.0, max_delay=0.2),
+                             stable_after=600.0)
+    return launcher, worker
