@@ -92,7 +92,7 @@ def test_remote_component_method_gets_keyword_arguments() -> None:
     low = Event(LEVEL.msg.data < 5.0, name="low")
     monitor = Monitor(events_actions={low: Action(nav.go, args=(1.5,), kwargs={"y": LEVEL.msg.data})})
     (r,) = monitor.routes(low)
-    assert r.remote == "nav" and r.service == "/nav/execute_method"
+    assert r.remote == "nav" and r.service == "nav/execute_method"
     assert r.action.args == () and r.action.kwargs["x"] == 1.5 and r.action.kwargs["y"].path == ("data",)
     with pytest.raises(InvalidAction, match=r"event 'low': action 'nav\.go': positional arguments .* as kwargs"):
         Monitor(events_actions={low: Action.component_method("nav", "go", args=(1.0,))})
