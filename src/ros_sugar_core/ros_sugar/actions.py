@@ -15,8 +15,8 @@ Process-level actions (`respawn`, `shutdown_all`) are requests to the `Launcher`
 InternalEvent): a ``std_msgs/String`` on `RESPAWN_TOPIC` (a component's name) or `SHUTDOWN_TOPIC`
 (the reason), reliable, depth 10. Both names are relative: they resolve in the namespace of the node
 that publishes (the Monitor's, the Launcher's), so systems in different namespaces keep apart. A node
-of a recipe tags its request with the recipe's id (``"<text> @<recipe id>"``, `ros_sugar.core.recipe_id`:
-the node's ``sugar_recipe_id``, else ``SUGAR_RECIPE_ID``), and a Launcher ignores a request of another
+of a recipe tags its request with the recipe's id (``"<text> @<recipe id>"``; `ros_sugar.core.recipe_id`,
+whose `recipe_of` knows a node's recipe in either mode), and a Launcher ignores a request of another
 recipe, so two recipes that share a namespace do not act on each other. One succeeds when it was
 published to a listening Launcher, and fails, saying so, when nothing listens.
 """
@@ -33,7 +33,7 @@ from typing import Any
 from ._shown import shown
 from .core.action import Action, ActionContext, Builtin
 from .core.condition_builder import MsgConditionBuilder
-from .core.recipe_id import env_recipe_id, tagged
+from .core.recipe_id import recipe_of, tagged
 from .errors import InvalidAction, InvalidState, ServiceTimeout, UnknownServiceType
 from .io.fields import Kind
 from .io.msg_json import dict_to_message, message_to_dict
@@ -402,8 +402,7 @@ def request_launcher(context: ActionContext, topic_name: str, text: str, wait: f
     if publisher.get_subscription_count() == 0:
         raise InvalidState(f"nothing listens on '{publisher.topic_name}': a process-level action needs the "
                            "recipe started by a Launcher")
-    recipe = getattr(context.node, "sugar_recipe_id", "") or env_recipe_id()
-    publisher.publish(String(data=tagged(text, recipe)))
+    publisher.publish(String(data=tagged(text, recipe_of(context.node))))
     return True
 
 

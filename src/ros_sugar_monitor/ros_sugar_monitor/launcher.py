@@ -49,7 +49,7 @@ Names and several recipes in one domain: ``Launcher(namespace="robot1")`` runs e
 relative, so it resolves there (services, status, request and trace topics; `ros_sugar_monitor.monitor`).
 Each run has a recipe id (`recipe_id`, `ros_sugar.core.recipe_id`), given to its processes
 (``SUGAR_RECIPE_ID``) and ending every instance id it makes: a request tagged by another recipe (one with
-the same names in the same namespace) is ignored, and logged as an ERROR once per recipe, as is the
+the same names in the same namespace) is ignored, and logged as an ERROR once per kind and recipe, as is the
 heartbeat of another recipe's Monitor.
 
 Process-level episodes (crashes, respawns, give-ups) are published on ``sugar/recoveries`` as
@@ -97,7 +97,7 @@ from ros_sugar.core.action import Action
 from ros_sugar.core.base_component import RECOVERIES_QOS, BaseComponent
 from ros_sugar.core.config import Backoff
 from ros_sugar.core.event import Event
-from ros_sugar.core.recipe_id import RECIPE_ENV, instance_id, new_recipe_id, of_recipe, split_tag
+from ros_sugar.core.recipe_id import RECIPE_ENV, instance_id, new_recipe_id, of_recipe, register, split_tag
 from ros_sugar.core.recovery_record import RECOVERIES_TOPIC, EpisodeRecord
 from ros_sugar.core.status import INSTANCE_ENV
 from ros_sugar.errors import SugarError
@@ -467,6 +467,7 @@ class Launcher:
         context = Context()
         rclpy.init(args=["sugar_launcher", *self._ros_args(), *extra], context=context,
                    signal_handler_options=SignalHandlerOptions.NO)
+        register(context, self.recipe_id)  # its nodes' requests are this recipe's (threaded mode)
         return context
 
     def _spin(self, context: Context, node: Node, name: str) -> None:
@@ -510,7 +511,7 @@ class Launcher:
         """The text of a request of this recipe (or untagged); None for one of another recipe (logged once)."""
         text, recipe = split_tag(str(msg.data))
         if recipe and recipe != self.recipe_id:
-            self._stranger(f"request {recipe}", "a %s request (%r) of recipe %s, not this one (%s)", kind,
+            self._stranger(f"{kind} request {recipe}", "a %s request (%r) of recipe %s, not this one (%s)", kind,
                            text[:200], recipe, self.recipe_id)
             return None
         return text

@@ -22,6 +22,7 @@ from rclpy.node import Node
 from std_msgs.msg import Int32
 
 from ros_sugar import actions
+from ros_sugar.core import ActionContext
 from ros_sugar.testing import Recorder, Spinning, wait_for
 from ros_sugar_monitor import Launcher, Monitor
 from ros_sugar_monitor.cli import _parser
@@ -212,10 +213,16 @@ def test_two_recipes_with_the_same_names_in_one_namespace_ignore_each_other_and_
             return stranger in "".join(err)
 
         wait_for(said, WAIT, what="second's Monitor: first's worker is not its own")
-        # second's shutdown_all, run by second's Monitor (not the trigger: both Monitors read /robot1/trigger):
-        # a request tagged with second's recipe id; first ignores it, and says so
+        # requests of second's nodes (run here, not by the trigger: both Monitors read /robot1/trigger) are
+        # tagged with second's recipe id: first's Launcher ignores them, and says so. A respawn by second's
+        # Monitor: first's worker is not replaced
         assert isinstance(second._monitor_node, Monitor)
-        assert actions.shutdown_all(reason="robot1 is done").execute(second._monitor_node.action_context) is True
+        assert actions.respawn(component="worker").execute(second._monitor_node.action_context) is True
+        wait_for(lambda: f"a respawn request ('worker') of recipe {second.recipe_id}" in caplog.text, WAIT,
+                 what="first's Launcher: second's respawn request ignored")
+        assert first.process("worker") is new
+        # a shutdown_all by second's worker (a component's node, threaded: known by its Context)
+        assert actions.shutdown_all(reason="robot1 is done").execute(ActionContext(node=worker_2)) is True
         assert second.wait(WAIT) and second.shutdown_reason == "shutdown_all: 'robot1 is done'"
         assert not first.wait(1.0) and first.shutdown_reason is None  # absence: a bounded look once second's came
         wait_for(lambda: any("a shutdown request ('robot1 is done') of recipe" in r.getMessage()
