@@ -432,7 +432,8 @@ class Monitor(Node):
             self.get_logger().error(
                 f"component '{name}': {what} of process instance '{instance}', which is not of this recipe: another "
                 f"recipe with the same names runs in namespace '{where}' on this domain; ignored here, but service "
-                f"calls to '{self._label(name)}' reach both recipes' nodes: give each recipe a namespace of its own")
+                f"calls to '{where.rstrip('/')}/{name}' reach both recipes' nodes: give each recipe a namespace of "
+                "its own")
         return own
 
     def _on_status_of(self, name: str) -> Callable[[Any], None]:
