@@ -19,7 +19,8 @@ from ros_sugar.errors import InvalidConfig, SerializationError, SugarError
 
 from .health import RestartPolicy
 
-PARAMETERS = ("events", "actions", "allowed_functions", "components", "health_policy", "record")
+PARAMETERS = ("events", "actions", "allowed_functions", "components", "health_policy", "record",
+              "record_chunk_seconds")
 _POLICY_FIELDS = tuple(a.name for a in attrs.fields(RestartPolicy))
 _BACKOFF_FIELDS = tuple(a.name for a in attrs.fields(Backoff))
 
@@ -84,6 +85,15 @@ def _record(data: Any) -> str | None:
     return data
 
 
+def _chunk_seconds(data: Any) -> float:
+    from .recording import CHUNK_SECONDS, check_chunk_seconds
+
+    try:
+        return check_chunk_seconds(CHUNK_SECONDS if data is None else data, "parameter")
+    except InvalidConfig as exc:
+        raise SerializationError(str(exc).removeprefix("parameter: ")) from exc
+
+
 def monitor_arguments(values: Mapping[str, Any]) -> dict[str, Any]:
     """Keyword arguments of `Monitor` from the parameter values (name -> string), checked."""
     try:
@@ -100,4 +110,5 @@ def monitor_arguments(values: Mapping[str, Any]) -> dict[str, Any]:
         "allowed_functions": tuple(sorted(allowed)),
         "health_policy": _policy(_json(values, "health_policy", None)),
         "record": _record(_json(values, "record", None)),
+        "record_chunk_seconds": _chunk_seconds(_json(values, "record_chunk_seconds", None)),
     }

@@ -118,7 +118,7 @@ from .recipe_params import (
     recipe_params,
     write_params_file,
 )
-from .recording import record_path
+from .recording import CHUNK_SECONDS, check_chunk_seconds, record_path
 
 __all__ = ["LaunchError", "Launcher"]
 
@@ -194,7 +194,9 @@ class Launcher:
     `RestartPolicy` for silent or failed components (None: its default); in threaded mode a
     process respawn is not possible, so the Monitor's restarts are lifecycle restarts only.
     `record`: the path of an MCAP file the Monitor writes the events' topics and ``/sugar/events``
-    to (its ``record`` parameter; `ros_sugar_monitor.recording`), for ``sugar replay`` and Foxglove.
+    to (its ``record`` parameter; `ros_sugar_monitor.recording`), for ``sugar replay`` and Foxglove; a
+    respawned Monitor writes the next segment (``run.1.mcap``, ...), never over the last;
+    `record_chunk_seconds`: each chunk of it is on disk at most that long after its first message.
     `monitor_heartbeat_timeout`: seconds without the Monitor's heartbeat before it is killed and started
     again (multi-process mode). `on_monitor_fail`: ``"respawn"`` (a Monitor that keeps failing is
     respawned with the back-off, without a budget) or ``"shutdown"`` (respawned within the
@@ -203,7 +205,7 @@ class Launcher:
 
     def __init__(self, namespace: str = "", config_file: str | None = None,
                  activation_timeout: float | None = None, *, health_policy: RestartPolicy | None = None,
-                 record: str | os.PathLike[str] | None = None,
+                 record: str | os.PathLike[str] | None = None, record_chunk_seconds: float = CHUNK_SECONDS,
                  monitor_heartbeat_timeout: float = DEFAULT_MONITOR_HEARTBEAT_TIMEOUT,
                  on_monitor_fail: str = "respawn") -> None:
         if activation_timeout is not None and not (isinstance(activation_timeout, (int, float))
@@ -224,6 +226,7 @@ class Launcher:
         self.health_policy = health_policy
         try:
             self.record = None if record is None else record_path(record, "Launcher")
+            self.record_chunk_seconds = check_chunk_seconds(record_chunk_seconds, "Launcher")
         except SugarError as exc:
             raise InvalidRecipe(str(exc)) from exc
         self.namespace = namespace.strip("/")
@@ -338,8 +341,9 @@ class Launcher:
             recipe = recipe_params(self.components, self.events_actions, health_policy=self.health_policy)
             if self.record is None:
                 return recipe
+            record_path(self.record, "Launcher")  # still writable (a probe file, removed)
             monitor = attrs.evolve(recipe.monitor, params={**recipe.monitor.params, "record": json.dumps(
-                str(self.record))})
+                str(self.record)), "record_chunk_seconds": json.dumps(self.record_chunk_seconds)})
             return attrs.evolve(recipe, monitor=monitor)
         check_actions(self.events_actions, {c.component_name for c in self.components})
         self._local_monitor()  # the Monitor's own refusals (no node is made)
@@ -837,7 +841,8 @@ class Launcher:
         return Monitor(MONITOR_NODE, events_actions=dict(self.events_actions),
                        components={c.component_name: c.config.heartbeat_timeout for c in self.components},
                        health_policy=policy, component_instances={c.component_name: c for c in self.components},
-                       record=None if self.record is None else str(self.record))
+                       record=None if self.record is None else str(self.record),
+                       record_chunk_seconds=self.record_chunk_seconds)
 
     # --- shutdown --------------------------------------------------------------------------------------
     def stop(self) -> None:

@@ -75,7 +75,7 @@ from .event_polling import EventPolling
 from .health import Health, HealthWatch, Restart, RestartKind, RestartPolicy, Verdict
 from .health_episodes import HealthEpisodes
 from .recipe_params import misspelled_parameters
-from .recording import Recorder, record_path
+from .recording import CHUNK_SECONDS, Recorder, check_chunk_seconds, record_path
 from .recovery_tally import RecoveryTally
 
 __all__ = ["EVENTS_TOPIC", "HEARTBEAT_RATE", "RECOVERIES_TOPIC", "RESPAWN_TOPIC", "STARTED_TOPIC", "Monitor"]
@@ -137,7 +137,8 @@ class Monitor(Node):
     methods are called directly. ``allowed_functions`` is the allowlist the parameters were
     loaded with (kept as the read-only parameter). ``action_timeout``: seconds each action has.
     ``record``: the path of an MCAP file to write the messages of the events' topics and the
-    ``/sugar/events`` traces to (`ros_sugar_monitor.recording`), for ``sugar replay`` and Foxglove.
+    ``/sugar/events`` traces to (`ros_sugar_monitor.recording`), for ``sugar replay`` and Foxglove;
+    ``record_chunk_seconds``: a chunk of it is written at most that long after its first message.
     """
 
     def __init__(
@@ -151,6 +152,7 @@ class Monitor(Node):
         component_instances: Mapping[str, Any] | None = None,
         action_timeout: float = 5.0,
         record: str | None = None,
+        record_chunk_seconds: float = CHUNK_SECONDS,
     ) -> None:
         if not isinstance(node_name, str) or not node_name:
             raise InvalidConfig(f"monitor name must be a non-empty string, got {node_name!r}")
@@ -174,6 +176,7 @@ class Monitor(Node):
             raise InvalidConfig(f"monitor '{node_name}': action_timeout must be seconds > 0, got {action_timeout!r}")
         self.action_timeout = float(action_timeout)
         self.record = None if record is None else record_path(record, f"monitor '{node_name}'")
+        self.record_chunk_seconds = check_chunk_seconds(record_chunk_seconds, f"monitor '{node_name}'")
         self._recorder: Recorder | None = None
         self._node_started = False
         self._parameter_values: dict[str, str] = {}
@@ -267,8 +270,9 @@ class Monitor(Node):
         if self.record is not None:
             self._recorder = Recorder(self.record, {**{t.name: t.msg_type for t in self._topics.values()},
                                                     EVENTS_TOPIC: EventTrace,
-                                                    self._recoveries_pub.topic_name: RecoveryEpisode})
-            logger.info(f"monitor '{self.monitor_name}' records to {str(self.record)!r}")
+                                                    self._recoveries_pub.topic_name: RecoveryEpisode},
+                                      chunk_seconds=self.record_chunk_seconds, log=logger.error)
+            logger.info(f"monitor '{self.monitor_name}' records to {str(self._recorder.path)!r}")
         for name in self._components:
             self.create_subscription(ComponentStatus, f"{name}/status", self._on_status_of(name), 10)
         from std_msgs.msg import String
@@ -536,6 +540,8 @@ class Monitor(Node):
             tallies = {v.component: self._tally.of(v.component) for v in verdicts}
         array = DiagnosticArray(status=[*(_component_status(v, tallies[v.component]) for v in verdicts),
                                         self._own_status()])
+        if self._recorder is not None:
+            array.status.append(self._recorder.diagnostic_status(self.monitor_name))
         with self._publish_lock:
             if self._alive and self.context.ok():
                 array.header.stamp = self.get_clock().now().to_msg()

@@ -43,7 +43,8 @@ def _parser() -> argparse.ArgumentParser:
                     "values, and which actions would have run; write the timeline as JSON and a PNG plot.\n\n"
                     + _TARGET_HELP)
     replay.add_argument("target", metavar="TARGET")
-    replay.add_argument("recording", help="an MCAP file (ROS 2, CDR): what rosbag2 or Launcher(record=...) writes")
+    replay.add_argument("recording", help="an MCAP file (ROS 2, CDR): what rosbag2 or Launcher(record=...) writes; "
+                                          "RECORDING.mcap reads its segments RECORDING.1.mcap, ... too, in order")
     replay.add_argument("--json", dest="json_out", metavar="FILE",
                         help="timeline JSON file (default: RECORDING with .timeline.json)")
     replay.add_argument("--png", metavar="FILE", help="plot file (default: RECORDING with .timeline.png)")
@@ -89,6 +90,9 @@ def _replay(args: argparse.Namespace) -> int:
     span = (result.end_ns - result.start_ns) / 1e9 if result.start_ns is not None and result.end_ns else 0.0
     print(f"sugar replay: {firings} firing(s) over {span:.3f} s of recording; {result.messages} message(s) replayed "
           f"in {result.seconds:.3f} s ({result.rate:,.0f} msg/s)")
+    if len(result.segments) > 1 or not all(s.complete for s in result.segments):
+        for segment in result.segments:
+            print(f"  segment {segment.note()}")
     print(f"  timeline: {json_path}")
     if not args.no_plot:
         png_path = Path(args.png) if args.png else recording.with_suffix(".timeline.png")

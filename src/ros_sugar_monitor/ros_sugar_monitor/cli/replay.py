@@ -7,6 +7,12 @@ ending, data going stale) run at their own times between messages, as live; afte
 message the clock runs on to the end of the recording. So what fires, and when, is what the
 Monitor would have fired had it received the messages at those instants.
 
+A recording is a base name and its segments (`ros_sugar_monitor.recording.segment_paths`):
+``run.mcap``, then ``run.1.mcap``, ``run.2.mcap``, ... (a respawned Monitor writes the next one),
+merged in log-time order; ``run.2.mcap`` named is that file alone. Each segment is in
+`Replay.segments`: whether it was complete (had its summary) and, for one cut short (the writer
+killed, the disk full), how many messages and seconds were recovered from its complete chunks.
+
 Reading streams: an indexed file (what rosbag2 and `Recorder` write) is read chunk by chunk in
 log-time order (memory: the chunks that overlap in time); a file without an index (a recording
 cut short) is read in file order through a reorder window of `REORDER_WINDOW` messages, and a
@@ -25,9 +31,10 @@ import heapq
 import io
 import json
 import math
+import os
 import struct
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -45,8 +52,8 @@ from .._routing import route
 from .findings import action_text
 from .mcap_chunks import iter_chunk_messages
 
-__all__ = ["MAX_POINTS", "MAX_TIMELINE", "REORDER_WINDOW", "RecordingError", "Replay", "TimelineEntry", "TimelineFile",
-           "UnexpectedMessageType", "replay"]
+__all__ = ["MAX_POINTS", "MAX_TIMELINE", "REORDER_WINDOW", "RecordingError", "Replay", "Segment", "TimelineEntry",
+           "TimelineFile", "UnexpectedMessageType", "replay"]
 
 REORDER_WINDOW = 100_000  # messages, for a recording without an index
 MAX_POINTS = 4096  # points kept per plotted field
@@ -98,6 +105,34 @@ class _Series:
 
 
 @attrs.define
+class Segment:
+    """One file of a recording: `complete` (its summary read) or cut short (`cut`: why reading stopped);
+    `messages` in it (on every topic; for a file cut short, those recovered) from `start_ns` to `end_ns`."""
+
+    path: str
+    complete: bool = False
+    messages: int = 0
+    start_ns: int | None = None
+    end_ns: int | None = None
+    cut: str = ""
+
+    @property
+    def span(self) -> float:
+        return (self.end_ns - self.start_ns) / _NS if self.start_ns is not None and self.end_ns is not None else 0.0
+
+    def note(self) -> str:
+        """One line: what was read of it."""
+        name = Path(self.path).name
+        if self.complete:
+            return f"{name}: complete, {self.messages} message(s) over {self.span:.3f} s"
+        return (f"{name}: cut short, {self.cut or 'no summary'} (its writer was killed, or could not write): "
+                f"recovered {self.messages} message(s) over {self.span:.3f} s")
+
+    def to_dict(self) -> dict[str, Any]:
+        return {**attrs.asdict(self), "seconds": self.span}
+
+
+@attrs.define
 class Replay:
     """What a replay found: the timeline, the plotted series, counts and speed."""
 
@@ -113,6 +148,7 @@ class Replay:
     start_ns: int | None = None
     end_ns: int | None = None
     seconds: float = 0.0  # wall time the replay took
+    segments: list[Segment] = attrs.field(factory=list)  # the files read, in order
 
     @property
     def rate(self) -> float:
@@ -123,11 +159,12 @@ class Replay:
         return {"recording": self.recording, "events": self.events, "start_ns": self.start_ns, "end_ns": self.end_ns,
                 "messages": self.messages, "missing_topics": self.missing_topics, "not_replayed": self.polled,
                 "firings": len(self.timeline) + self.dropped_firings, "seconds": self.seconds,
-                "timeline": [e.to_dict() for e in self.timeline]}
+                "segments": [s.to_dict() for s in self.segments], "timeline": [e.to_dict() for e in self.timeline]}
 
 
 # --- reading -------------------------------------------------------------------------------------------
 def _open_reader(path: Path) -> tuple[Any, Any]:
+    """The open stream and SeekingReader of `path`; (stream, None) for an empty file."""
     from mcap.exceptions import McapError
     from mcap.reader import SeekingReader
 
@@ -135,6 +172,8 @@ def _open_reader(path: Path) -> tuple[Any, Any]:
         stream = open(path, "rb")
     except OSError as exc:
         raise RecordingError(f"recording {str(path)!r}: {exc.strerror}") from exc
+    if os.fstat(stream.fileno()).st_size == 0:
+        return stream, None
     try:
         reader = SeekingReader(stream)
     except (McapError, ValueError, EOFError, struct.error) as exc:
@@ -148,26 +187,34 @@ def _summary(reader: Any, path: Path) -> Any:
 
     try:
         summary = reader.get_summary()
-    except (McapError, ValueError, EOFError, struct.error):
+    except (McapError, ValueError, EOFError, OSError, struct.error):
         return None  # no summary (a recording cut short): read linearly
     return summary if summary is not None and summary.chunk_indexes else None
 
 
-def _linear(stream: Any, topics: list[str], path: Path, channels: dict[int, tuple[Any, Any]]
+def _linear(stream: Any, topics: list[str], path: Path, channels: dict[int, tuple[Any, Any]], segment: Segment
             ) -> Iterator[tuple[int, int, int, bytes]]:
     """File order through a reorder window of REORDER_WINDOW messages (a recording without an index);
-    each channel met is put into `channels` (id -> (channel, schema)) before its first message comes out."""
+    each channel met is put into `channels` (id -> (channel, schema)) before its first message comes out;
+    every message read, on any topic, counted in `segment`, and why reading stopped (a file cut short)."""
     from mcap.exceptions import McapError
     from mcap.reader import NonSeekingReader
 
     stream.seek(0)
     heap: list[tuple[int, int, int, bytes]] = []
+    wanted = set(topics)
     last = -1
     count = 0
     try:
-        for schema, channel, message in NonSeekingReader(stream).iter_messages(topics=topics, log_time_order=False):
+        for schema, channel, message in NonSeekingReader(stream).iter_messages(log_time_order=False):
+            segment.messages += 1
+            t = message.log_time
+            segment.start_ns = t if segment.start_ns is None else min(segment.start_ns, t)
+            segment.end_ns = t if segment.end_ns is None else max(segment.end_ns, t)
+            if channel.topic not in wanted:
+                continue
             channels.setdefault(channel.id, (channel, schema))
-            heapq.heappush(heap, (message.log_time, count, channel.id, message.data))
+            heapq.heappush(heap, (t, count, channel.id, message.data))
             count += 1
             if len(heap) > REORDER_WINDOW:
                 out = heapq.heappop(heap)
@@ -177,10 +224,20 @@ def _linear(stream: Any, topics: list[str], path: Path, channels: dict[int, tupl
                                          f"{REORDER_WINDOW} messages")
                 last = out[0]
                 yield out
-    except (McapError, EOFError, ValueError, struct.error):
-        pass  # the end of a file cut short: what was read is replayed
+        segment.cut = "no summary"
+    except (McapError, EOFError, ValueError, struct.error) as exc:  # a file cut short: what was read is replayed
+        segment.cut = f"it ends inside a record ({type(exc).__name__})"
     while heap:
         yield heapq.heappop(heap)
+
+
+def _registering(items: Iterator[tuple[int, int, int, bytes]], seen: dict[int, tuple[Any, Any]],
+                 channels: dict[tuple[int, int], tuple[Any, Any]], seg: int) -> Iterator[tuple[int, int, int, bytes]]:
+    """`items` of a linear read, each channel `_linear` met copied into `channels` under `seg` first."""
+    for item in items:
+        if (seg, item[2]) not in channels:
+            channels[seg, item[2]] = seen[item[2]]
+        yield item
 
 
 def _check_channel(channel: Any, schema: Any, topic: Topic, readers: dict[str, list[str]], path: Path) -> None:
@@ -257,23 +314,48 @@ def replay(pairs: list[tuple[Event, list[Action]]], recording: str | Path, *, ex
     from ros_sugar.io.fields import safe_reader
 
     readers_of = {name: [(label, safe_reader(p)) for label, p in items] for name, items in by_topic.items()}
-    stream, reader = _open_reader(path)
+    from ..recording import segment_paths
+
+    files = segment_paths(path)
+    if not files:
+        raise RecordingError(f"recording {str(path)!r}: No such file (nor any segment {path.stem}.N{path.suffix})")
     began = time.perf_counter()
+    streams: list[Any] = []
     try:
-        summary = _summary(reader, path)
-        channels: dict[int, tuple[Any, Any]] = {}  # id -> (channel, schema), of the recipe's topics
-        if summary is not None:
-            present = {c.topic for c in summary.channels.values()}
-            result.missing_topics = sorted(set(topics) - present)
-            for channel in summary.channels.values():
-                if channel.topic in topics:
-                    channels[channel.id] = (channel, summary.schemas.get(channel.schema_id))
-                    _check_channel(*channels[channel.id], topics[channel.topic], readers, path)  # before any replay
-            stats = summary.statistics
-            items: Iterator[tuple[int, int, int, bytes]] = iter_chunk_messages(stream, summary, list(channels))
-        else:
-            stats = None
-            items = _linear(stream, list(topics), path, channels)
+        channels: dict[tuple[int, int], tuple[Any, Any]] = {}  # (segment, id) -> (channel, schema)
+        sources: list[Iterable[tuple[int, int, int, int, bytes]]] = []
+        present: set[str] = set()
+        stats_end = 0
+        for seg, file in enumerate(files):
+            segment = Segment(str(file))
+            result.segments.append(segment)
+            stream, reader = _open_reader(file)
+            streams.append(stream)
+            if reader is None:
+                segment.cut = "the file is empty"
+                continue
+            summary = _summary(reader, file)
+            if summary is not None:
+                segment.complete = True
+                present |= {c.topic for c in summary.channels.values()}
+                ids = []
+                for channel in summary.channels.values():
+                    if channel.topic in topics:
+                        channels[seg, channel.id] = (channel, summary.schemas.get(channel.schema_id))
+                        _check_channel(*channels[seg, channel.id], topics[channel.topic], readers, file)  # before any
+                        ids.append(channel.id)  # replay
+                stats = summary.statistics
+                if stats is not None and stats.message_count:
+                    segment.messages = stats.message_count
+                    segment.start_ns, segment.end_ns = stats.message_start_time, stats.message_end_time
+                    stats_end = max(stats_end, stats.message_end_time)
+                found: Iterator[tuple[int, int, int, bytes]] = iter_chunk_messages(stream, summary, ids)
+            else:
+                seen: dict[int, tuple[Any, Any]] = {}
+                found = _linear(stream, list(topics), file, seen, segment)
+                found = _registering(found, seen, channels, seg)
+            sources.append((t, seg, order, cid, data) for t, order, cid, data in found)
+        items: Iterable[tuple[int, int, int, int, bytes]] = sources[0] if len(sources) == 1 else heapq.merge(*sources)
         t0: int | None = None
         last_ns = 0
         seen_topics: set[str] = set()
@@ -296,19 +378,19 @@ def replay(pairs: list[tuple[Event, list[Action]]], recording: str | Path, *, ex
             return t0 + round(now * _NS)
 
         on_message = dispatcher.on_message
-        names: dict[int, tuple[str, type]] = {}
-        for log_time, _, channel_id, data in items:
-            known = names.get(channel_id)
+        names: dict[tuple[int, int], tuple[str, type]] = {}
+        for log_time, seg, _, channel_id, data in items:
+            known = names.get((seg, channel_id))
             if known is None:
-                channel, schema = channels[channel_id]
-                _check_channel(channel, schema, topics[channel.topic], readers, path)
-                known = names[channel_id] = (channel.topic, classes[channel.topic])
+                channel, schema = channels[seg, channel_id]
+                _check_channel(channel, schema, topics[channel.topic], readers, files[seg])
+                known = names[seg, channel_id] = (channel.topic, classes[channel.topic])
                 seen_topics.add(channel.topic)
             name, cls = known
             if t0 is None:
                 t0 = log_time
             now = (log_time - t0) / _NS
-            last_ns = log_time
+            last_ns = max(last_ns, log_time)
             msg = deserialize_message(data, cls)
             fired = on_message(name, msg, now)
             if fired:
@@ -320,15 +402,16 @@ def replay(pairs: list[tuple[Event, list[Action]]], recording: str | Path, *, ex
                     if value is not None:
                         result.series[label].add(now, value)
         result.messages = dispatcher.messages
-        if summary is None:
-            result.missing_topics = sorted(set(topics) - seen_topics)
-        end_ns = stats.message_end_time if stats is not None and stats.message_count else last_ns
+        result.missing_topics = sorted(set(topics) - present - seen_topics)
+        ends = [s.end_ns for s in result.segments if s.end_ns is not None]
+        end_ns = max([stats_end, *ends]) if ends else stats_end
         if t0 is not None:
             record(dispatcher.on_tick((max(end_ns, last_ns) - t0) / _NS), at_ns)
             result.start_ns, result.end_ns = t0, max(end_ns, last_ns)
-        result.messages_in_file = stats.message_count if stats is not None else result.messages
+        result.messages_in_file = sum(s.messages for s in result.segments)
     finally:
-        stream.close()
+        for stream in streams:
+            stream.close()
     result.seconds = time.perf_counter() - began
     return result
 
