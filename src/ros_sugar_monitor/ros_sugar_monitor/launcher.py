@@ -341,7 +341,10 @@ class Launcher:
             recipe = recipe_params(self.components, self.events_actions, health_policy=self.health_policy)
             if self.record is None:
                 return recipe
-            record_path(self.record, "Launcher")  # still writable (a probe file, removed)
+            try:
+                record_path(self.record, "Launcher")  # still writable (a probe file, removed)
+            except SugarError as exc:
+                raise InvalidRecipe(str(exc)) from exc
             monitor = attrs.evolve(recipe.monitor, params={**recipe.monitor.params, "record": json.dumps(
                 str(self.record)), "record_chunk_seconds": json.dumps(self.record_chunk_seconds)})
             return attrs.evolve(recipe, monitor=monitor)

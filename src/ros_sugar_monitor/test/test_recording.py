@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import base64
 import json
+import math
 import os
 import shutil
 import signal
@@ -28,7 +29,7 @@ from ros_sugar_monitor.cli.recipe_file import load_recipe
 from ros_sugar_monitor.cli.replay import replay
 from ros_sugar_monitor.processes import ManagedProcess, resolve_executable
 from ros_sugar_monitor.recipe_params import InvalidRecipe
-from ros_sugar_monitor.recording import Recorder, segment_paths
+from ros_sugar_monitor.recording import Recorder
 
 WAIT = 30.0
 
@@ -73,12 +74,13 @@ def _sugar(*args: str) -> subprocess.CompletedProcess[str]:
 
 # --- time-bounded chunks --------------------------------------------------------------------------------------
 def test_a_message_is_on_disk_within_the_chunk_time(tmp_path: Path) -> None:
-    """Recorder(chunk_seconds=0.3), messages at 10 Hz, the file never closed: each message is readable from the
-    file (a copy replays it) within 0.3 s plus the writer's wake-up, long before a 1 MiB chunk could fill."""
+    """A Recorder (the default chunk time, 1 s), one small message at a time, the file never closed: each message
+    is readable from the file (a copy replays it) within 1 s plus the writer's wake-up, where a 1 MiB chunk
+    would take hours to fill."""
     level = Topic(name="/rec/level", msg_type=Float32, data_timeout=None)
     event = Event(level.msg.data >= 0.0, name="seen")
     path = tmp_path / "run.mcap"
-    recorder = Recorder(path, {level.name: Float32}, chunk_seconds=0.3)
+    recorder = Recorder(path, {level.name: Float32})
     lags = []
     try:
         for i in range(5):
@@ -89,18 +91,18 @@ def test_a_message_is_on_disk_within_the_chunk_time(tmp_path: Path) -> None:
                 shutil.copyfile(path, tmp_path / "copy.mcap")
                 return value in _values(tmp_path / "copy.mcap", event)
 
-            wait_for(on_disk, 2.0, what=f"message {i} on disk", poll=0.02)
+            wait_for(on_disk, 3.0, what=f"message {i} on disk", poll=0.02)
             lags.append(time.monotonic() - sent)
     finally:
         recorder.close()
-    assert max(lags) < 1.0, lags
+    assert max(lags) < 1.5, lags
     assert recorder.written == 5 and recorder.dropped == 0
     assert _values(path, event) == [0.0, 1.0, 2.0, 3.0, 4.0]  # closed: complete, with its summary
 
 
 def test_a_second_recorder_writes_the_next_segment_and_replay_reads_both_in_order(tmp_path: Path) -> None:
     """A Recorder on a base name that exists writes run.1.mcap, never over run.mcap; replay of run.mcap reads both,
-    merged in log time; run.1.mcap named alone is that segment; `sugar replay` prints each segment."""
+    merged in log time; run.1.mcap named alone is that segment."""
     level = Topic(name="/rec/level", msg_type=Float32, data_timeout=None)
     event = Event(level.msg.data >= 0.0, name="seen")
     base = tmp_path / "run.mcap"
@@ -109,7 +111,7 @@ def test_a_second_recorder_writes_the_next_segment_and_replay_reads_both_in_orde
         for i in range(3):
             recorder.message(level.name, Float32(data=float(first + i)), time.monotonic())
         recorder.close()
-    assert [p.name for p in segment_paths(base)] == ["run.mcap", "run.1.mcap"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["run.1.mcap", "run.mcap"]
     assert _values(base, event) == [0.0, 1.0, 2.0, 10.0, 11.0, 12.0]
     assert _values(tmp_path / "run.1.mcap", event) == [10.0, 11.0, 12.0]
 
@@ -123,7 +125,7 @@ from ros_sugar.io import Topic
 from ros_sugar_monitor import Launcher
 
 level = Topic(name="/rec_kill/level", msg_type="std_msgs/msg/Float32", data_timeout=None)
-launcher = Launcher(activation_timeout=20.0, record={path!r}, record_chunk_seconds=0.5)
+launcher = Launcher(activation_timeout=20.0, record={path!r})
 launcher.add_pkg(components=[BaseComponent("rec_nav")], multiprocessing=True,
                  events_actions={{Event(level.msg.data >= 0.0, name="seen"): actions.log(msg="seen")}})
 """
@@ -156,15 +158,19 @@ def test_a_monitor_killed_mid_run_leaves_its_recording_and_the_respawn_writes_be
             on_disk = wait_for(before_kill, WAIT, what="20 values on disk before the kill", poll=0.1)
             size_at_kill = base.stat().st_size
             os.kill(old.pid, signal.SIGKILL)
-            new: ManagedProcess = wait_for(lambda: (p := launcher.process("monitor")) is not None and p is not old
-                                           and p, WAIT, what="the respawned monitor")
+            wait_for(lambda: (p := launcher.process("monitor")) is not None and p is not old, WAIT,
+                     what="the respawned monitor")
             assert old.returncode == -signal.SIGKILL
             second = tmp_path / "run.1.mcap"
             wait_for(second.exists, WAIT, what="the respawned monitor's segment")
-            after = feed.sent
-            wait_for(lambda: feed is not None and feed.sent >= after + 20, WAIT, what="2 s more of data")
+
+            def after_respawn() -> list[float]:
+                shutil.copyfile(second, copy)
+                got = _values(copy, event)
+                return got if len(got) >= 10 else []
+
+            on_disk_after = wait_for(after_respawn, WAIT, what="10 values in the new segment", poll=0.1)
             feed.stop()
-        wait_for(lambda: "records to" in new.output(), WAIT, what="the new monitor recording")
     finally:
         if feed is not None:
             feed.stop()
@@ -178,7 +184,8 @@ def test_a_monitor_killed_mid_run_leaves_its_recording_and_the_respawn_writes_be
     timeline = json.loads((tmp_path / "run.timeline.json").read_text())
     replayed = [v for e in timeline["timeline"] for v in e["values"].values()]
     assert set(on_disk) <= set(replayed)  # the data from before the crash is there
-    assert max(replayed) >= after + 10  # and what the respawned Monitor recorded
+    assert set(on_disk_after) <= set(replayed), out.stdout  # and what the respawned Monitor recorded
+    assert min(on_disk_after) > max(on_disk)
     first, second_seg = timeline["summary"]["segments"]
     assert not first["complete"] and first["messages"] >= 20 and second_seg["complete"]
 
@@ -217,7 +224,7 @@ def test_a_full_disk_stops_the_recording_not_the_run(small_disk: Path, ros_conte
     blob = Topic(name="/rec_full/blob", msg_type="std_msgs/msg/String", data_timeout=None)
     level = Topic(name="/rec_full/level", msg_type="std_msgs/msg/Float32", data_timeout=None)
     path = small_disk / "run.mcap"
-    launcher = Launcher(activation_timeout=20.0, record=path, record_chunk_seconds=0.5)
+    launcher = Launcher(activation_timeout=20.0, record=path)
     launcher.add_pkg(components=[BaseComponent("rec_full_nav")], multiprocessing=True, events_actions={
         Event(blob.msg.data == "never", name="blob_never"): actions.log(msg="never"),
         Event(level.msg.data > 0.0, name="level_up"): actions.log(msg="up")})
@@ -319,3 +326,29 @@ launcher.add_pkg(components=[BaseComponent("rec_f_nav")], multiprocessing=True)
     lines = [line for line in out.stdout.splitlines() if "cannot be written" in line]
     assert len(lines) == 1 and f"'{a_file}' is a file, not a directory" in lines[0], out.stdout
     assert "Traceback" not in out.stdout + out.stderr
+
+
+@pytest.mark.parametrize("value", [0, -1.0, math.nan, math.inf, 7200.0, "1", True])
+def test_a_chunk_time_that_is_not_seconds_is_refused_naming_it(tmp_path: Path, value: object) -> None:
+    """record_chunk_seconds: a finite number of seconds in (0, 3600]; else refused by the Launcher, the Monitor and
+    the Monitor's parameter, naming it; a good one reaches the Monitor's parameters and the Recorder."""
+    from ros_sugar.core.base_component import BaseComponent
+    from ros_sugar.errors import InvalidConfig, SerializationError
+    from ros_sugar_monitor import Monitor
+    from ros_sugar_monitor._monitor_params import monitor_arguments
+
+    with pytest.raises(InvalidRecipe, match="Launcher: record_chunk_seconds must be seconds > 0"):
+        Launcher(record=tmp_path / "run.mcap", record_chunk_seconds=value)
+    with pytest.raises(InvalidConfig, match="monitor 'm': record_chunk_seconds"):
+        Monitor("m", record=str(tmp_path / "run.mcap"), record_chunk_seconds=value)
+    with pytest.raises(SerializationError, match="record_chunk_seconds"):
+        monitor_arguments({"record_chunk_seconds": json.dumps(value)})
+    launcher = Launcher(record=tmp_path / "run.mcap", record_chunk_seconds=0.25)
+    launcher.add_pkg(components=[BaseComponent("rec_cs_nav")], multiprocessing=True)
+    recipe = launcher.check()
+    assert recipe is not None and monitor_arguments(recipe.monitor.params)["record_chunk_seconds"] == 0.25
+    assert monitor_arguments({})["record_chunk_seconds"] == 1.0
+    level = Topic(name="/rec/level", msg_type=Float32)
+    recorder = Recorder(tmp_path / "run.mcap", {level.name: Float32}, chunk_seconds=0.25)
+    recorder.close()
+    assert recorder.chunk_seconds == 0.25

@@ -240,6 +240,12 @@ def _registering(items: Iterator[tuple[int, int, int, bytes]], seen: dict[int, t
         yield item
 
 
+def _tagged(items: Iterator[tuple[int, int, int, bytes]], seg: int) -> Iterator[tuple[int, int, int, int, bytes]]:
+    """`items` of segment `seg` as (log_time, seg, order, channel_id, data): merged, segments keep their order."""
+    for t, order, cid, data in items:
+        yield t, seg, order, cid, data
+
+
 def _check_channel(channel: Any, schema: Any, topic: Topic, readers: dict[str, list[str]], path: Path) -> None:
     type_name = getattr(schema, "name", None) if schema is not None else None
     if type_name != topic.type_name:
@@ -354,7 +360,7 @@ def replay(pairs: list[tuple[Event, list[Action]]], recording: str | Path, *, ex
                 seen: dict[int, tuple[Any, Any]] = {}
                 found = _linear(stream, list(topics), file, seen, segment)
                 found = _registering(found, seen, channels, seg)
-            sources.append((t, seg, order, cid, data) for t, order, cid, data in found)
+            sources.append(_tagged(found, seg))
         items: Iterable[tuple[int, int, int, int, bytes]] = sources[0] if len(sources) == 1 else heapq.merge(*sources)
         t0: int | None = None
         last_ns = 0
