@@ -116,6 +116,22 @@ def test_a_second_recorder_writes_the_next_segment_and_replay_reads_both_in_orde
     assert _values(tmp_path / "run.1.mcap", event) == [10.0, 11.0, 12.0]
 
 
+def test_a_file_killed_before_its_first_chunk_replays_as_empty_not_a_traceback(tmp_path: Path) -> None:
+    """A recording holding only its header (34 bytes: killed within its first chunk time) or nothing (killed
+    before the header): replayed as a segment cut short with 0 messages recovered, no exception."""
+    from ros_sugar_monitor.recording import McapSink
+
+    level = Topic(name="/rec/level", msg_type=Float32, data_timeout=None)
+    event = Event(level.msg.data >= 0.0, name="seen")
+    McapSink(tmp_path / "header.mcap")  # never finished
+    (tmp_path / "empty.mcap").write_bytes(b"")
+    for name in ("header.mcap", "empty.mcap"):
+        result = replay([(event, [Action(noted)])], tmp_path / name)
+        (segment,) = result.segments
+        assert (segment.complete, segment.messages, result.messages) == (False, 0, 0)
+        assert "cut short" in segment.note() and "recovered 0 message(s) over 0.000 s" in segment.note()
+
+
 # --- kill -9 of the Monitor ---------------------------------------------------------------------------------------
 _KILL_RECIPE = """\
 from ros_sugar import actions

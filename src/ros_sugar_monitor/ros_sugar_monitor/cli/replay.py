@@ -322,6 +322,9 @@ def replay(pairs: list[tuple[Event, list[Action]]], recording: str | Path, *, ex
     readers_of = {name: [(label, safe_reader(p)) for label, p in items] for name, items in by_topic.items()}
     from ..recording import segment_paths
 
+    if path.is_dir():
+        raise RecordingError(f"recording {str(path)!r} is a directory: name the recording's file (run.mcap), "
+                             "whose segments (run.1.mcap, ...) are read with it")
     files = segment_paths(path)
     if not files:
         raise RecordingError(f"recording {str(path)!r}: No such file (nor any segment {path.stem}.N{path.suffix})")
