@@ -225,8 +225,8 @@ def _linear(stream: Any, topics: list[str], path: Path, channels: dict[int, tupl
                 last = out[0]
                 yield out
         segment.cut = "no summary"
-    except (McapError, EOFError, ValueError, struct.error) as exc:  # a file cut short: what was read is replayed
-        segment.cut = f"it ends inside a record ({type(exc).__name__})"
+    except (McapError, EOFError, ValueError, struct.error):  # a file cut short: what was read is replayed
+        segment.cut = "no summary nor footer"
     while heap:
         yield heapq.heappop(heap)
 
