@@ -109,6 +109,8 @@ def open_segment(base: Path) -> tuple[Path, int]:
             return path, os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644)
         except FileExistsError:
             continue
+        except OSError as exc:  # the directory went read-only, or away, since the check
+            raise InvalidConfig(f"record {str(path)!r} cannot be written: {exc.strerror}") from exc
     raise InvalidConfig(f"record {str(base)!r}: {MAX_SEGMENTS} segments exist already; choose another path")
 
 

@@ -320,6 +320,11 @@ def test_an_unwritable_record_path_is_refused_by_check_and_sugar_check(tmp_path:
         assert launcher.process("rec_ro_nav") is None and launcher.process("monitor") is None
         with pytest.raises(InvalidRecipe, match=r"Read-only file system|Permission denied"):
             Launcher(record=ro / "run.mcap")
+        from ros_sugar.errors import InvalidConfig
+        from ros_sugar_monitor.recording import open_segment
+
+        with pytest.raises(InvalidConfig, match=f"record '{ro / 'run.mcap'}' cannot be written: {why}"):
+            open_segment(ro / "run.mcap")  # a Monitor started after its directory went read-only: one line
     finally:
         if launcher is not None:
             launcher.stop()
