@@ -688,6 +688,9 @@ def test_builtin_lifecycle_actions_drive_the_lifecycle_whatever_the_subclass_def
         assert Action(nav.shutdown).execute(context) is True
         assert nav.lifecycle_state == "finalized"
         assert nav.start() is False and nav.lifecycle_state == "finalized"
+        assert "start is not possible: component 'navigator' is finalized (shut down); only a new process" \
+            in nav.last_transition_error  # a reason, not a silent False
+        assert nav.drive_lifecycle("restart") is False and "restart is not possible" in nav.last_transition_error
 
 
 # --- destroy -----------------------------------------------------------------------------------------

@@ -84,6 +84,7 @@ from ros_sugar.io.msg_types import is_message_class, type_name
 from ._backpressure import DropTally
 from ._log import HotLogger
 from ._monitor_params import PARAMETERS, monitor_arguments
+from ._parameter_reader import parameter_reader
 from ._routing import Route, route
 from .event_polling import EventPolling
 from .health import Health, HealthWatch, Restart, RestartKind, RestartPolicy, Verdict
@@ -220,8 +221,7 @@ class Monitor(Node):
     @classmethod
     def from_parameters(cls, context: Any = None, **node_kwargs: Any) -> Monitor:
         """The Monitor its ROS parameters describe (docs/parameters.md), with its node made in `context`."""
-        reader = Node("monitor", context=context, allow_undeclared_parameters=True, start_parameter_services=False,
-                      enable_rosout=False, automatically_declare_parameters_from_overrides=True)
+        reader = parameter_reader(context, "monitor")
         try:
             for line in misspelled_parameters(reader.get_parameters_by_prefix(""), PARAMETERS):
                 reader.get_logger().warning(line)

@@ -101,3 +101,63 @@ def test_a_child_exits_when_its_supervisor_is_killed_9(executable: str, processe
             os.killpg(child, signal.SIGKILL)  # only if the test failed: never leave it running
         except (ProcessLookupError, UnboundLocalError):
             pass
+
+
+@pytest.mark.parametrize("executable", ["monitor", "component"])
+@pytest.mark.parametrize("flag", ["--help", "-h"])
+def test_help_prints_the_usage_and_starts_no_node(executable: str, flag: str, processes: ProcessSupervisor) -> None:
+    proc = processes.run_ros("ros_sugar_monitor", executable, flag)
+    assert proc.wait(20.0) == 0, proc.output()
+    assert f"``{executable} --ros-args" in proc.output() and "ready" not in proc.output(), proc.output()
+
+
+@pytest.mark.parametrize(("args", "params_file", "said"), [
+    (["--ros-args", "-r", "__node:=1bad"], None, "component: error: failed to initialize rcl: Couldn't parse remap "
+                                                "rule: '-r __node:=1bad'"),
+    (["--ros-args"], "/**:\n  ros__parameters:\n    config: []\n", "an empty list (events: []) has no type: give "
+                                                                   "the JSON as text, in quotes"),
+])
+def test_what_rcl_or_rclpy_refuse_is_one_line(args: list[str], params_file: str | None, said: str,
+                                              processes: ProcessSupervisor, tmp_path: os.PathLike[str]) -> None:
+    """An argument rcl refuses, an empty list in a params file: exit 1, one line naming it, no traceback."""
+    if params_file is not None:
+        path = os.path.join(tmp_path, "p.yaml")
+        with open(path, "w") as out:
+            out.write(params_file)
+        args = [*args, "--params-file", path]
+    proc = processes.run_ros("ros_sugar_monitor", "component", *args)
+    assert proc.wait(20.0) == 1, proc.output()
+    assert said in proc.output() and "Traceback" not in proc.output(), proc.output()
+
+
+def test_a_json_parameter_typed_as_users_type_it_is_taken(ros_context: Context, processes: ProcessSupervisor) -> None:
+    """`-p config:={"loop_rate": 10}` (the shell ate the quotes: YAML would read a mapping, which rcl refuses) is
+    taken as the JSON text it is: the component starts with that loop_rate."""
+    from rcl_interfaces.srv import GetParameters
+
+    from ros_sugar.testing import Spinning, call_service
+
+    proc = processes.run_ros("ros_sugar_monitor", "component", "--ros-args", "-r", "__node:=typed",
+                             "-p", 'config:={"loop_rate": 10}')
+    probe = Node("probe_typed", context=ros_context)
+    try:
+        wait_for(lambda: "typed" in _node_names(probe) or proc.poll() is not None, 20.0, what="the component up")
+        assert proc.poll() is None, proc.output()
+        with Spinning(ros_context, probe):
+            request = GetParameters.Request(names=["config"])
+            answer = call_service(probe, GetParameters, "/typed/get_parameters", request, 20.0, retry=True)
+        assert answer.values[0].string_value == '{"loop_rate": 10}'
+    finally:
+        probe.destroy_node()
+    assert proc.stop(signal.SIGINT) == 0, proc.output()
+
+
+def test_yaml_safe_quotes_only_json_parameters_that_yaml_would_not_read_as_text() -> None:
+    from ros_sugar_monitor.executables._command_line import yaml_safe
+
+    argv = ["x", "--ros-args", "-p", 'config:={"a": 1}', "-p", "events:=[]", "-p", "loop:=5", "-p", "config:='{}'",
+            "--param", "inputs:=[{\"name\": \"o'k\"}]", "-r", "__node:={n}"]
+    assert yaml_safe(argv, ("config", "events", "inputs")) == [
+        "x", "--ros-args", "-p", "config:='{\"a\": 1}'", "-p", "events:='[]'", "-p", "loop:=5", "-p", "config:='{}'",
+        "--param", "inputs:='[{\"name\": \"o''k\"}]'", "-r", "__node:={n}"]
+    assert yaml_safe(["x", "-p", "config:={}"], ("config",)) == ["x", "-p", "config:={}"]  # not a ROS argument

@@ -567,6 +567,12 @@ class BaseComponent(LifecycleNode):
                                           f"{self.last_transition_error}")
                 return False
             self.last_transition_error = ""
+            if verb != "shutdown" and self.lifecycle_state == "finalized":
+                self.last_transition_error = (f"{verb} is not possible: component '{self.component_name}' is "
+                                              "finalized (shut down); only a new process can start it again "
+                                              "(respawn)")
+                self.get_logger().error(self.last_transition_error)
+                return False
             if verb == "start":
                 ok = self._start()
             elif verb == "stop":

@@ -23,8 +23,10 @@ from ros_sugar.core.fallbacks import ComponentFallbacks
 from ros_sugar.errors import InvalidConfig, SerializationError
 from ros_sugar.io import Topic
 
+from .._parameter_reader import parameter_reader
 from .._spin import spin_node
 from ..recipe_params import misspelled_parameters
+from ._command_line import run
 
 _CLASS_PARAM = "component_class"
 _JSON_PARAMS = ("config", "inputs", "outputs", "fallbacks", "allowed_functions")
@@ -50,8 +52,7 @@ def _startup_parameters(context: Context) -> tuple[str, dict[str, str]]:
 
     A throwaway node reads them: the component's own node can only be made once its class is known.
     """
-    reader = Node("component", context=context, allow_undeclared_parameters=True, start_parameter_services=False,
-                  enable_rosout=False, automatically_declare_parameters_from_overrides=True)
+    reader = parameter_reader(context, "component")
     try:
         params = {}
         for line in misspelled_parameters(reader.get_parameters_by_prefix(""), (_CLASS_PARAM, *_JSON_PARAMS)):
@@ -113,7 +114,7 @@ def _make_component(context: Context) -> Node:
 
 
 def main() -> int:
-    return spin_node(_make_component)
+    return run(lambda argv: spin_node(_make_component, argv), __doc__ or "", _JSON_PARAMS)
 
 
 if __name__ == "__main__":

@@ -12,8 +12,10 @@ from __future__ import annotations
 from rclpy.context import Context
 from rclpy.node import Node
 
+from .._monitor_params import PARAMETERS
 from .._spin import spin_node
 from ..monitor import Monitor
+from ._command_line import run
 
 
 def _make_monitor(context: Context) -> Node:
@@ -21,7 +23,7 @@ def _make_monitor(context: Context) -> Node:
 
 
 def main() -> int:
-    return spin_node(_make_monitor)
+    return run(lambda argv: spin_node(_make_monitor, argv), __doc__ or "", PARAMETERS)
 
 
 if __name__ == "__main__":
