@@ -172,6 +172,15 @@ def test_execute_method_refusals_and_errors(planner_service: Any, name: str, kwa
     assert fragment in response.error_msg, response.error_msg
 
 
+def test_a_huge_method_name_is_not_echoed_whole(planner_service: Any) -> None:
+    """A 120 kB method name: refused, the error a few hundred characters, not the name again."""
+    planner, call = planner_service
+    response = call("x" * 120_000, "")
+    assert response.success is False and "is not a @component_action of component 'svc'" in response.error_msg
+    assert len(response.error_msg) < 1000, len(response.error_msg)
+    assert planner.calls == []
+
+
 def test_active_only_action_runs_once_active(planner_service: Any) -> None:
     """@component_action(active=True) runs when the component is ACTIVE."""
     planner, call = planner_service

@@ -668,8 +668,8 @@ class BaseComponent(LifecycleNode):
         """The call an ExecuteMethod request asks for; `_Refused` with the reason if it may not run."""
         name = request.name
         action = find_component_action(type(self), name)
-        if action is None:
-            raise _Refused(f"'{name}' is not a @component_action of component '{self.component_name}'; "
+        if action is None:  # the name is the caller's: shown short (a 120 kB name is not echoed whole)
+            raise _Refused(f"{shown(name)} is not a @component_action of component '{self.component_name}'; "
                            f"its actions are: {', '.join(self.action_names())}")
         if action._action_active and self.lifecycle_state != "active":
             raise _Refused(f"'{name}' needs component '{self.component_name}' active; it is {self.lifecycle_state}")
