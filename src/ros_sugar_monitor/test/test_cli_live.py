@@ -252,3 +252,34 @@ def test_the_monitor_records_the_recovery_records(ros_context: Context, source: 
                for _, _, m in make_reader(f).iter_messages(topics=["/sugar/recoveries"])]
     assert [(r.component, r.state, r.closed, len(r.attempts)) for r in got] == [
         ("cli_rec", "recovering", False, 1), ("cli_rec", "gave_up", True, 2)]
+
+
+def test_sugar_status_shows_a_gone_component_as_gone(ros_context: Context, source: Node,
+                                                     monkeypatch: pytest.MonkeyPatch) -> None:
+    """A real component, active and heartbeating, then destroyed: `sugar status` stops showing it active and
+    HEALTHY: its lifecycle becomes '?', its health SILENT, 'no heartbeat for N s' (STALE_AFTER shortened)."""
+    import io
+
+    import ros_sugar_monitor.cli.live as live
+    from ros_sugar.core.base_component import BaseComponent
+
+    monkeypatch.setattr(live, "STALE_AFTER", 0.6)
+    out = io.StringIO()
+    component = BaseComponent("gone_worker")
+    component.init_node(context=ros_context)
+    status = live.StatusView(ros_context, out=out, interval=0.2)
+    try:
+        with Spinning(ros_context, source, status):
+            with Spinning(ros_context, component):
+                assert component.start()
+                wait_for(lambda: any(r[:3] == ["gone_worker", "active", "HEALTHY"] for r in status.rows()), WAIT,
+                         what="the worker active and HEALTHY")
+            component.destroy_node()  # (its spin ended first)
+            try:
+                row = wait_for(lambda: next((r for r in status.rows() if r[0] == "gone_worker" and r[1] == "?"
+                                             and r[2] == "SILENT"), None), WAIT, what="the worker shown gone")
+            except TimeoutError:
+                raise AssertionError(status.rows()) from None
+            assert row[-1].startswith("no heartbeat for "), row
+    finally:
+        status.destroy_node()

@@ -44,6 +44,9 @@ __all__ = ["EventsView", "StatusView", "recovery_line", "trace_line"]
 _STATUS_TYPE = "ros_sugar_msgs/msg/ComponentStatus"
 
 
+STALE_AFTER = 3.0  # seconds without a heartbeat (or /diagnostics) after which `sugar status` shows it as gone
+
+
 def _level_name(value: int) -> str:
     """A ComponentStatus level by its `StatusLevel` name (as the Monitor's diagnostics name it)."""
     try:
@@ -75,7 +78,7 @@ class StatusView(Node):
         self._view_out = out
         self._tty = out.isatty()
         self._heard: dict[str, tuple[float, Any]] = {}  # name -> (monotonic, ComponentStatus)
-        self._diag: dict[str, dict[str, str]] = {}  # name -> key values (+ "message")
+        self._diag: dict[str, tuple[float, dict[str, str]]] = {}  # name -> (monotonic, key values + "message")
         self._state: dict[str, str] = {}
         self._subscribed: set[str] = set()
         self._state_clients: dict[str, Any] = {}
@@ -106,7 +109,7 @@ class StatusView(Node):
                 continue
             values = {kv.key: kv.value for kv in status.values}
             if "health" in values:  # a component's status (the Monitor's own has none)
-                self._diag[name] = {**values, "message": status.message}
+                self._diag[name] = (time.monotonic(), {**values, "message": status.message})
 
     def _on_recovery(self, msg: Any) -> None:
         text = episode_text(str(msg.state), len(msg.attempts), bool(msg.closed))
@@ -121,7 +124,7 @@ class StatusView(Node):
         if name in self._state_pending and not self._state_pending[name].done():
             return
         if not client.service_is_ready():
-            self._state.setdefault(name, "?")
+            self._state[name] = "?"  # gone (or not up yet): its last state is no longer known
             return
         future = client.call_async(GetState.Request())
         self._state_pending[name] = future
@@ -140,13 +143,18 @@ class StatusView(Node):
         rows = []
         for name in self.names():
             heard = self._heard.get(name)
-            diag = self._diag.get(name, {})
+            diag_at, diag = self._diag.get(name, (now, {}))
+            if diag and now - diag_at > STALE_AFTER:  # the Monitor is gone or silent: its verdict is old
+                diag = {**diag, "health": f"{diag.get('health', '-')} (stale)"}
             level = _level_name(heard[1].status) if heard else diag.get("status_level", "-")
             message = heard[1].msg if heard else ""
+            state = self._state.get(name, "?")
+            if heard and now - heard[0] > STALE_AFTER:  # a gone component is not shown as it last said
+                state, level, message = "?", "SILENT", f"no heartbeat for {now - heard[0]:.0f} s"
             age = f"{now - heard[0]:.1f} s" if heard else (f"{float(diag['heartbeat_age_s']):.1f} s"
                                                            if diag.get("heartbeat_age_s") else "never")
             recovery = self._recovery.get(name) or diag.get("last_recovery") or "-"
-            rows.append([name, self._state.get(name, "?"), level, diag.get("health", "-"), age,
+            rows.append([name, state, level, diag.get("health", "-"), age,
                          diag.get("restarts", "-"), recovery, message])
         return rows
 
