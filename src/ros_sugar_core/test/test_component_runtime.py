@@ -710,3 +710,37 @@ def test_destroy_ends_the_worker_threads_and_nothing_is_published_after_it(ros_c
         wait_for(lambda: not [t for t in threading.enumerate() if t.name.startswith("destroyed-")], 10.0,
                  what="the component's threads to end")
     probe.destroy_node()
+
+
+class Speaker(Worker):
+    @component_action
+    def say(self, text: str = "") -> bool:
+        from std_msgs.msg import String
+
+        self.publishers_dict["/speaker_out"].publish(String(data=text))
+        return True
+
+
+def test_outputs_are_lifecycle_publishers_silent_unless_active(ros_context: Context) -> None:
+    """An output publishes only while ACTIVE (a deactivated navigator's method no longer drives the robot):
+    said while INACTIVE, nothing arrives; ACTIVE, it arrives; deactivated again, nothing (Sugar's transition
+    wrapper enables them, whatever a subclass's on_activate calls)."""
+    from std_msgs.msg import String
+
+    comp = Speaker("speaker", config=FAST, outputs=[Topic(name="/speaker_out", msg_type="std_msgs/msg/String")])
+    listener = Node("listener", context=ros_context)
+    heard = Recorder(listener, String, "/speaker_out")
+    try:
+        with running(ros_context, comp), Spinning(ros_context, listener):
+            assert comp.drive_lifecycle("start") and comp.drive_lifecycle("stop")  # configured, INACTIVE
+            wait_for(lambda: comp.publishers_dict["/speaker_out"].get_subscription_count() > 0, 10.0,
+                     what="the listener matched")
+            assert comp.say("while inactive")
+            assert comp.start() and comp.say("active")
+            wait_for(lambda: [m.data for m in heard.snapshot()] == ["active"], 10.0, what="the active message")
+            assert comp.stop() and comp.say("after stop")
+            assert comp.start() and comp.say("active again")
+            wait_for(lambda: len(heard.snapshot()) == 2, 10.0, what="the second active message")
+            assert [m.data for m in heard.snapshot()] == ["active", "active again"]
+    finally:
+        listener.destroy_node()

@@ -39,10 +39,23 @@ def _since_go(component: BaseComponent) -> float | None:
     return None if received is None else time.monotonic() - received
 
 
+def _command(component: BaseComponent) -> Any:
+    """The latest message on the component's first input, or None: none yet, or older than that topic's
+    ``data_timeout`` (a stale command is no command: a robot whose navigator went quiet stops)."""
+    if not component.inputs:
+        return None
+    topic = component.inputs[0]
+    cmd = component.topics.get(topic.name)
+    if cmd is None or topic.data_timeout is None:
+        return cmd
+    fresh = component.topics.clock() - component.topics.received[topic.name] <= topic.data_timeout
+    return cmd if fresh else None
+
+
 class BatterySimulator(BaseComponent):
     """A battery that drains while the robot drives: publishes its level (std_msgs/Float32) on its first
-    output at every step (``config.loop_rate``); from `START` it loses `DRAIN` per step while the last
-    velocity command on its first input (geometry_msgs/Twist) is not zero, down to `FLOOR`. (So the level
+    output at every step (``config.loop_rate``); from `START` it loses `DRAIN` per step while the latest
+    fresh velocity command on its first input (geometry_msgs/Twist) is not zero, down to `FLOOR`. (So the level
     says how far the robot went, whenever it started.)"""
 
     START = 20.0
@@ -59,15 +72,15 @@ class BatterySimulator(BaseComponent):
             self.health_status.set_fail_component(msg="battery: no output topic to publish the level on")
             return
         publisher.publish(self.outputs[0].msg_type(data=self.level))
-        cmd = self.topics.get(self.inputs[0].name) if self.inputs else None
+        cmd = _command(self)
         if cmd is not None and (cmd.linear.x or cmd.linear.y):
             self.level = max(self.FLOOR, self.level - self.DRAIN)
 
 
 class Odometry(BaseComponent):
-    """Integrates the velocity commands of its first input (geometry_msgs/Twist) into a pose, published
-    as nav_msgs/Odometry on its first output at every step once it has heard a first command (so that
-    odometry on the graph means the base is commanded). The robot starts at (0, 0)."""
+    """Integrates the fresh velocity commands of its first input (geometry_msgs/Twist; a stale one is no
+    command) into a pose, published as nav_msgs/Odometry on its first output at every step once it has heard
+    a first command (so that odometry on the graph means the base is commanded). The robot starts at (0, 0)."""
 
     def __init__(self, component_name: str, **kwargs: Any) -> None:
         super().__init__(component_name, **kwargs)
@@ -77,16 +90,17 @@ class Odometry(BaseComponent):
     def _execution_step(self) -> None:
         now = time.monotonic()
         dt, self._last = (0.0 if self._last is None else now - self._last), now
-        cmd = self.topics.get(self.inputs[0].name) if self.inputs else None
+        cmd = _command(self)
         if cmd is not None:
             self.x += cmd.linear.x * dt
             self.y += cmd.linear.y * dt
         publisher = self.publishers_dict.get(self.outputs[0].name) if self.outputs else None
-        if publisher is not None and cmd is not None:
+        heard = bool(self.inputs) and self.topics.get(self.inputs[0].name) is not None
+        if publisher is not None and heard:
             msg = OdometryMsg()
             msg.header.stamp = self.get_clock().now().to_msg()
             msg.pose.pose.position.x, msg.pose.pose.position.y = self.x, self.y
-            msg.twist.twist = cmd
+            msg.twist.twist = cmd if cmd is not None else Twist()
             publisher.publish(msg)
 
 

@@ -408,9 +408,9 @@ class BaseComponent(LifecycleNode):
         for topic in self.inputs:
             self._input_subscriptions.append(self.create_subscription(
                 topic.msg_type, topic.name, self._cache_input(topic.name), topic.qos_profile.to_profile()))
-        for topic in self.outputs:
-            self.publishers_dict[topic.name] = self.create_publisher(topic.msg_type, topic.name,
-                                                                     topic.qos_profile.to_profile())
+        for topic in self.outputs:  # lifecycle publishers: silent unless ACTIVE, as a ROS lifecycle node's are
+            self.publishers_dict[topic.name] = self.create_lifecycle_publisher(topic.msg_type, topic.name,
+                                                                               topic.qos_profile.to_profile())
         return TransitionCallbackReturn.SUCCESS
 
     def _cache_input(self, name: str) -> Callable[[Any], None]:
@@ -446,7 +446,7 @@ class BaseComponent(LifecycleNode):
             self.destroy_subscription(sub)
         self._input_subscriptions.clear()
         for pub in self.publishers_dict.values():
-            self.destroy_publisher(pub)
+            self.destroy_lifecycle_publisher(pub)
         self.publishers_dict.clear()
 
     def on_shutdown(self, state: LifecycleState) -> TransitionCallbackReturn:
@@ -473,6 +473,8 @@ class BaseComponent(LifecycleNode):
                 self.get_logger().warning(f"component '{self.component_name}': {self.last_transition_error}: "
                                           "refused")
                 return TransitionCallbackReturn.FAILURE
+            if transition != "configure" and transition != "activate":
+                self._enable_outputs(False, state)  # silent from the start of a deactivate (cleanup, shutdown)
             self._transition_started = (transition, time.monotonic())
             try:
                 result = callback(state)
@@ -485,12 +487,18 @@ class BaseComponent(LifecycleNode):
             finally:
                 self._transition_started = None
                 self._hang_over("transition")
+            if result == TransitionCallbackReturn.SUCCESS and transition == "activate":
+                self._enable_outputs(True, state)  # whatever a subclass's on_activate calls or not
             if result != TransitionCallbackReturn.SUCCESS:
                 self.get_logger().error(f"component '{self.component_name}': transition '{transition}' from "
                                         f"{state.label}: {self.last_transition_error}")
             return result
 
         return run
+
+    def _enable_outputs(self, enabled: bool, state: LifecycleState) -> None:
+        for pub in self.publishers_dict.values():
+            (pub.on_activate if enabled else pub.on_deactivate)(state)
 
     def _serve_change_state_off_the_executor(self) -> None:
         """rclpy runs ChangeState on the executor thread and raises on a transition invalid in the
