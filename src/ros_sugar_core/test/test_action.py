@@ -5,13 +5,17 @@ from __future__ import annotations
 import asyncio
 import json
 import os
+import re
 from collections.abc import Callable
 from typing import Any
 
 import pytest
+from geometry_msgs.msg import Pose as PoseMsg
 from nav_msgs.msg import Odometry as RosOdometry
 from std_msgs.msg import Float32 as RosFloat32
+from std_msgs.msg import Float64 as Float64Msg
 from std_msgs.msg import String as RosString
+from std_msgs.msg import String as StringMsg
 
 from ros_sugar import actions
 from ros_sugar.core import Action, ActionContext, ComponentFallbacks, Fallback
@@ -112,11 +116,12 @@ def test_conversion_feeds_the_whole_message_for_its_type() -> None:
     (takes_float, odom, "no float field"),
     (takes_two, battery, "needs a, b: only one parameter"),
     (takes_untyped, battery, "has no type annotation"),
-    (takes_odom, battery, "expects Odometry: no conversion from std_msgs/msg/Float32"),
+    (takes_odom, battery, "expects nav_msgs/msg/Odometry: no conversion from std_msgs/msg/Float32 (the fields header, "
+                          "child_frame_id, pose, twist are not found in it"),
 ])
 def test_ambiguous_or_impossible_conversions_are_refused(fn: Any, topic: Topic, fragment: str) -> None:
     """A conversion that is not unambiguous is refused, naming the choices."""
-    with pytest.raises(InvalidAction, match=fragment):
+    with pytest.raises(InvalidAction, match=re.escape(fragment)):
         Action(fn).converted_for(topic)
 
 
@@ -419,3 +424,41 @@ def test_topics_goes_only_to_a_callable_that_names_it() -> None:
     assert Action(json.dumps, args=([1],)).execute(context) == "[1]"
     assert Action(named).execute(context) == {"/a": 1}
     assert Action(loose).execute(context) == {}
+
+
+def as_float64(x: Float64Msg) -> float:
+    return float(x.data)
+
+
+def as_pose(p: PoseMsg) -> float:
+    return float(p.position.x)
+
+
+def as_string(s: StringMsg) -> str:
+    return str(s.data)
+
+
+def test_a_parameter_of_another_message_type_is_converted() -> None:
+    """Float32 -> Float64: built from the fields found by name and kind; Odometry -> Pose: the one field of that
+    type (pose.pose); both survive JSON (a process boundary)."""
+    f32 = Topic(name="/f32", msg_type="std_msgs/msg/Float32")
+    odom = Topic(name="/odom", msg_type="nav_msgs/msg/Odometry")
+    to64 = Action(as_float64).converted_for(f32)
+    assert to64.execute(ActionContext(topics={"/f32": RosFloat32(data=2.5)})) == 2.5
+    to_pose = Action(as_pose).converted_for(odom)
+    assert repr(to_pose.kwargs["p"]) == "</odom.pose.pose: geometry_msgs/msg/Pose>"
+    msg = RosOdometry()
+    msg.pose.pose.position.x = 3.0
+    assert to_pose.execute(ActionContext(topics={"/odom": msg})) == 3.0
+    for action, topics in ((to64, {"/f32": RosFloat32(data=-1.5)}), (to_pose, {"/odom": msg})):
+        again = Action.from_json(action.to_json(), allowed_functions=[action.name])
+        assert again.execute(ActionContext(topics=topics)) == action.execute(ActionContext(topics=topics))
+
+
+def test_a_message_type_with_no_conversion_is_refused_with_the_fields_named() -> None:
+    """Odometry -> String: no field of that type, `data` not found by name and type: refused, naming both."""
+    odom = Topic(name="/odom", msg_type="nav_msgs/msg/Odometry")
+    with pytest.raises(InvalidAction, match=r"parameter 's' expects std_msgs/msg/String: no conversion from "
+                                            r"nav_msgs/msg/Odometry \(the fields data are not found in it by name "
+                                            r"and type; its fields are header, child_frame_id, pose, twist\)"):
+        Action(as_string).converted_for(odom)

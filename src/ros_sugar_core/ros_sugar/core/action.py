@@ -23,10 +23,12 @@ from .. import _json as J
 from .._shown import shown
 from ..errors import InvalidAction, InvalidType
 from ..io.fields import Kind, field_names
+from ..io.msg_types import is_message_class
 from ..io.names import node_name_error
 from ..io.topic import Topic
 from ..limits import MAX_DEPTH, nesting_depth
 from .condition_builder import MsgConditionBuilder
+from .msg_conversion import converted_field
 
 _IDENTIFIER = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")  # matched with fullmatch (`$` takes a trailing "\n")
 _FUNCTION_REF = re.compile(r"[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z_][A-Za-z0-9_]*)*:[A-Za-z_][A-Za-z0-9_.]*")
@@ -324,6 +326,8 @@ def _conversion(topic: Topic, hint: Any, where: str) -> MsgConditionBuilder:
                             f"({topic.type_name}); annotate it or pass it in kwargs")
     if hint is topic.msg_type:
         return topic.msg
+    if is_message_class(hint):
+        return converted_field(topic, hint, where)
     kind = _HINT_KINDS.get(hint)
     if kind is None:
         raise InvalidAction(f"{where} expects {getattr(hint, '__name__', hint)}: no conversion from "

@@ -19,11 +19,12 @@ from .._shown import shown
 from ..actions import BUILTINS
 from ..errors import InvalidAction, SerializationError, SugarError
 from ..io.msg_json import from_json_value, to_json_value
-from ..io.msg_types import is_message_class
+from ..io.msg_types import import_msg_type, is_message_class, type_name
 from ..io.topic import Topic
 from ..limits import MAX_DEPTH
 from .action import Action, allowlist, function_ref, is_component
 from .condition_builder import MsgConditionBuilder
+from .msg_conversion import ConvertedField, built
 
 SCHEMA = "ros_sugar/action"
 VERSION = 1
@@ -55,6 +56,8 @@ def to_dict(action: Action) -> dict[str, Any]:
 
 
 def _encode(value: Any, where: str) -> Any:
+    if isinstance(value, ConvertedField):  # built into another message type when read
+        return {"$field": {"topic": value.topic.to_dict(), "path": list(value.path), "as": type_name(value.target)}}
     if isinstance(value, MsgConditionBuilder):
         return {"$field": {"topic": value.topic.to_dict(), "path": list(value.path)}}
     if isinstance(value, Topic):
@@ -132,7 +135,7 @@ def _decode(value: Any, where: str, depth: int) -> Any:
         return {k: _decode(v, f"{where}.{k}", depth + 1) for k, v in value.items()}
     form = special[0]
     if form == "$field":
-        spec = J.record(J.record(value, where, ("$field",))["$field"], f"{where}.$field", ("topic", "path"))
+        spec = J.record(J.record(value, where, ("$field",))["$field"], f"{where}.$field", ("topic", "path", "as"))
         topic = Topic.from_dict(J.field(spec, "topic", dict, f"{where}.$field"), f"{where}.$field.topic")
         builder = topic.msg
         path = J.field(spec, "path", list, f"{where}.$field")
@@ -141,6 +144,12 @@ def _decode(value: Any, where: str, depth: int) -> Any:
                 builder = builder[step]
         except SugarError as exc:
             raise SerializationError(f"{where}.$field.path: {exc}") from exc
+        if "as" in spec:
+            target = J.field(spec, "as", str, f"{where}.$field")
+            try:
+                return built(builder, import_msg_type(target), f"{where}.$field.as")
+            except SugarError as exc:
+                raise SerializationError(str(exc)) from exc
         return builder
     if form == "$topic":
         return Topic.from_dict(J.record(value, where, ("$topic",))["$topic"], f"{where}.$topic")
