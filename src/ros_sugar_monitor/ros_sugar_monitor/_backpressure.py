@@ -1,5 +1,6 @@
-"""`DropTally`: actions the Monitor could not queue (its action runner was full), counted per event and
-told once per interval. Pure: time passed in.
+"""What the Monitor says of a high rate of firings, once per interval instead of once per firing. Pure: time
+passed in. `DropTally`: actions the Monitor could not queue (its action runner was full), counted per event
+and told once per interval; `FiringLog`: a firing's log line, at most one per interval per event.
 
 When firings come faster than actions run, the runner's queue is bounded, and what does not fit is
 dropped: each drop is still traced on ``/sugar/events`` ("not run: ..."), but a line per drop at
@@ -11,7 +12,7 @@ from __future__ import annotations
 
 import attrs
 
-__all__ = ["DropTally"]
+__all__ = ["DropTally", "FiringLog"]
 
 
 @attrs.define
@@ -57,3 +58,22 @@ class DropTally:
     def of(self, event: str) -> int:
         e = self._events.get(event)
         return 0 if e is None else e.total
+
+
+class FiringLog:
+    """``FiringLog(interval=1.0)``: an event's firing is logged at most once per `interval` (``/sugar/events``
+    traces every one); `due(event, now)` gives None (not this one) or how many firings went unlogged since
+    its last line."""
+
+    def __init__(self, interval: float = 1.0) -> None:
+        self.interval = interval
+        self._last: dict[str, float] = {}
+        self._unlogged: dict[str, int] = {}
+
+    def due(self, event: str, now: float) -> int | None:
+        last = self._last.get(event)
+        if last is not None and now - last < self.interval:
+            self._unlogged[event] = self._unlogged.get(event, 0) + 1
+            return None
+        self._last[event] = now
+        return self._unlogged.pop(event, 0)

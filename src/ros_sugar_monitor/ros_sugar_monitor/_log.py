@@ -34,6 +34,9 @@ class HotLogger:
         _rclpy.rclpy_logging_rcutils_log(severity, self.name, message, caller.f_code.co_name,
                                          caller.f_code.co_filename, caller.f_lineno)
 
+    def debug(self, message: str) -> None:
+        self._log(LoggingSeverity.DEBUG, message)
+
     def info(self, message: str) -> None:
         self._log(LoggingSeverity.INFO, message)
 

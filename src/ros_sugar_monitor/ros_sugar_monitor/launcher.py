@@ -86,6 +86,7 @@ import attrs
 import rclpy
 from rclpy.context import Context
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.impl.logging_severity import LoggingSeverity
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
@@ -173,6 +174,19 @@ def _all_up(jobs: Sequence[tuple[str, Callable[[], list[str]]]]) -> None:
         raise LaunchError(failures)
 
 
+_SEVERITIES = {"debug": LoggingSeverity.DEBUG, "info": LoggingSeverity.INFO, "warn": LoggingSeverity.WARN,
+               "error": LoggingSeverity.ERROR, "fatal": LoggingSeverity.FATAL}
+
+
+def _log_level(value: str | None, what: str) -> str | None:
+    """A ROS log level by name (any case), lower-cased; None stays None."""
+    if value is None:
+        return None
+    if not isinstance(value, str) or value.lower() not in _SEVERITIES:
+        raise InvalidRecipe(f"{what} {value!r:.60} is not one of {', '.join(_SEVERITIES)}")
+    return value.lower()
+
+
 def _child_env(params: ProcessParams) -> dict[str, str]:
     """Our environment, with what the process needs to import the recipe by path (if it does), and our own
     import path: what this process imports (a module beside the recipe script), its processes import too,
@@ -236,6 +250,7 @@ class Launcher:
     to (its ``record`` parameter; `ros_sugar_monitor.recording`), for ``sugar replay`` and Foxglove; a
     respawned Monitor writes the next segment (``run.1.mcap``, ...), never over the last;
     `record_chunk_seconds`: each chunk of it is on disk at most that long after its first message.
+    `monitor_log_level`: the Monitor's ROS log level (``"warn"``: no line per firing at all), in both modes.
     `monitor_heartbeat_timeout`: seconds without the Monitor's heartbeat before it is killed and started
     again (multi-process mode). `on_monitor_fail`: ``"respawn"`` (a Monitor that keeps failing is
     respawned with the back-off, without a budget) or ``"shutdown"`` (respawned within the
@@ -246,7 +261,7 @@ class Launcher:
                  activation_timeout: float | None = None, *, health_policy: RestartPolicy | None = None,
                  record: str | os.PathLike[str] | None = None, record_chunk_seconds: float = CHUNK_SECONDS,
                  monitor_heartbeat_timeout: float = DEFAULT_MONITOR_HEARTBEAT_TIMEOUT,
-                 on_monitor_fail: str = "respawn") -> None:
+                 on_monitor_fail: str = "respawn", monitor_log_level: str | None = None) -> None:
         if activation_timeout is not None and not (isinstance(activation_timeout, (int, float))
                                                    and math.isfinite(activation_timeout) and activation_timeout > 0):
             raise InvalidRecipe(f"Launcher: activation_timeout must be seconds > 0 or None, got {activation_timeout!r}")
@@ -260,6 +275,7 @@ class Launcher:
             choices = ", ".join(map(repr, MONITOR_FAIL_CHOICES))
             raise InvalidRecipe(f"Launcher: on_monitor_fail must be one of {choices}, got {on_monitor_fail!r:.60}")
         self.monitor_heartbeat_timeout, self.on_monitor_fail = beat, on_monitor_fail
+        self.monitor_log_level = _log_level(monitor_log_level, "Launcher: monitor_log_level")
         if health_policy is not None and not isinstance(health_policy, RestartPolicy):
             raise InvalidRecipe(f"Launcher: health_policy must be a RestartPolicy or None, got {health_policy!r:.80}")
         self.health_policy = health_policy
@@ -328,9 +344,7 @@ class Launcher:
             if unknown:
                 raise InvalidRecipe(f"Launcher.add_pkg: components_to_activate_on_start names "
                                     f"{', '.join(repr(u) for u in unknown)}, not among this package's components")
-        if ros_log_level is not None and ros_log_level.lower() not in ("debug", "info", "warn", "error", "fatal"):
-            raise InvalidRecipe(f"Launcher.add_pkg: ros_log_level {ros_log_level!r} is not one of "
-                                "debug, info, warn, error, fatal")
+        ros_log_level = _log_level(ros_log_level, "Launcher.add_pkg: ros_log_level")
         self._pairs.extend(normalize_events_actions(events_actions))
         self._packages.append(_Package(components, multiprocessing=bool(multiprocessing),
                                        package=package_name or _DEFAULT_PACKAGE,
@@ -646,7 +660,8 @@ class Launcher:
         extra = ["--params-file", self.config_file] if self.config_file else []
         monitor_file = write_params_file(self._tmp / "monitor.yaml", MONITOR_NODE, recipe.monitor.params,
                                          self.namespace)
-        monitor_argv = [str(resolve_executable(_DEFAULT_PACKAGE, _MONITOR_EXE)), *self._ros_args(),
+        monitor_argv = [str(resolve_executable(_DEFAULT_PACKAGE, _MONITOR_EXE)),
+                        *self._ros_args(self.monitor_log_level),
                         "--params-file", str(monitor_file), *extra]
         monitor_policy = (attrs.evolve(self._policy, max_retries=None) if self.on_monitor_fail == "respawn"
                           else self._policy)  # a Monitor is never given up silently
@@ -935,6 +950,8 @@ class Launcher:
         monitor = self._local_monitor()
         context = self._init_context()
         monitor.init_node(context=context)
+        if self.monitor_log_level is not None:  # its own logger only: this process's components keep theirs
+            rclpy.logging.set_logger_level(monitor.get_logger().name, _SEVERITIES[self.monitor_log_level])
         self._monitor_node = monitor
         self._spin(context, monitor, MONITOR_NODE)
 

@@ -81,7 +81,7 @@ from ros_sugar.errors import InvalidAction, InvalidConfig, InvalidState
 from ros_sugar.io.msg_json import to_json_value
 from ros_sugar.io.msg_types import is_message_class, type_name
 
-from ._backpressure import DropTally
+from ._backpressure import DropTally, FiringLog
 from ._log import HotLogger
 from ._monitor_params import PARAMETERS, monitor_arguments
 from ._parameter_reader import parameter_reader
@@ -256,7 +256,8 @@ class Monitor(Node):
         self._dropped_told = 0  # dropped actions already reflected in /diagnostics' level
         self._evaluation_s = 0.0  # seconds spent in the dispatcher on messages, for /diagnostics
         self._runner = ActionRunner(f"{self.monitor_name}-actions", workers=4, queue_size=ACTION_QUEUE, logger=logger)
-        self._drops = DropTally(DIAGNOSTICS_PERIOD)  # actions not queued: counted, told once per second per event
+        self._drops = DropTally(DIAGNOSTICS_PERIOD)
+        self._firing_log = FiringLog(DIAGNOSTICS_PERIOD)  # actions not queued: counted, told once per second per event
         self._restart_runner = ActionRunner(f"{self.monitor_name}-restarts", workers=1,
                                             queue_size=max(8, len(self._components)), logger=logger)
         self.action_context = ActionContext(node=self, topics=self._dispatcher.cache, timeout=self.action_timeout)
@@ -355,8 +356,11 @@ class Monitor(Node):
 
     def _fired(self, firing: Firing) -> None:
         event = firing.event
-        values = ", ".join(f"{k}={_json_text(v)}" for k, v in firing.values.items())
-        self._hot_log.info(f"event '{event.name}' fired" + (f": {values}" if values else ""))
+        unlogged = self._firing_log.due(event.name, firing.now)  # at most one line a second per event
+        if unlogged is not None:
+            values = ", ".join(f"{k}={_json_text(v)}" for k, v in firing.values.items())
+            self._hot_log.info(f"event '{event.name}' fired" + (f": {values}" if values else "")
+                               + (f" ({unlogged} more firing(s) since its last line)" if unlogged else ""))
         routes = self._routes[event.id]
         if routes:
             context = ActionContext(node=self, topics=firing.data, timeout=self.action_timeout,
@@ -399,8 +403,8 @@ class Monitor(Node):
         if job is None:
             if told is not None:  # a drop: one line per interval per event, not one per drop
                 self._hot_log.error(told)
-        elif success:
-            self._hot_log.info(f"event '{event.name}': action {outcome} ({latency * 1e3:.1f} ms after the trigger)")
+        elif success:  # traced on /sugar/events; a line only at DEBUG
+            self._hot_log.debug(f"event '{event.name}': action {outcome} ({latency * 1e3:.1f} ms after the trigger)")
         else:
             self._hot_log.error(f"event '{event.name}': action {outcome}")
         trace = EventTrace(event_name=event.name, event_id=event.id, values_json=_values_json(firing.values),

@@ -118,3 +118,35 @@ def test_a_flood_drops_what_does_not_fit_counts_it_and_says_so(ros_context: Cont
     lines = [x for x in err.splitlines() if "action(s) dropped" in x]
     assert 1 <= len(lines) <= 3 and "event 'flood': " in lines[0], err[-2000:]
     assert len([x for x in err.splitlines() if "queue full" in x]) == len(lines)  # no line per drop
+
+
+def test_a_firing_is_logged_at_most_once_a_second_per_event() -> None:
+    from ros_sugar_monitor._backpressure import FiringLog
+
+    log = FiringLog(interval=1.0)
+    assert log.due("a", 0.0) == 0 and [log.due("a", t) for t in (0.1, 0.2, 0.99)] == [None, None, None]
+    assert log.due("b", 0.5) == 0  # another event: its own interval
+    assert log.due("a", 1.0) == 3 and log.due("a", 1.5) is None and log.due("a", 2.0) == 1
+
+
+def test_a_burst_of_firings_is_one_line_and_every_firing_is_traced(ros_context: Context, source: Node,
+                                                                   capfd: pytest.CaptureFixture[str]) -> None:
+    """20 firings within a second: 20 traces, one 'fired' line at INFO, no success line at INFO."""
+    level = Topic(name="/burst", msg_type="std_msgs/msg/Float32")
+    monitor = Monitor(events_actions={Event(level.msg.data >= 0.0, name="burst"): Action(lambda: True)})
+    monitor.init_node(context=ros_context)
+    traces = Recorder(source, EventTrace, "/sugar/events", depth=100)
+    pub = source.create_publisher(Float32, "/burst", 100)
+    try:
+        with Spinning(ros_context, monitor, source):
+            wait_for(lambda: pub.get_subscription_count() > 0, WAIT, what="the monitor on /burst")
+            for k in range(1, 21):
+                pub.publish(Float32(data=float(k)))
+                wait_for(lambda: monitor._dispatcher.firings >= k, WAIT, what=f"firing {k}")  # noqa: B023
+            wait_for(lambda: len(traces.snapshot()) == 20, WAIT, what="20 traces")
+    finally:
+        monitor.destroy_node()
+    err = capfd.readouterr().err
+    fired = [x for x in err.splitlines() if "event 'burst' fired" in x]
+    assert 1 <= len(fired) <= 2, fired  # (2 if the burst straddles a second)
+    assert "ms after the trigger" not in err

@@ -243,3 +243,35 @@ def test_a_respawn_that_does_not_come_up_is_a_crash_then_given_up(launcher: Laun
     assert len(killed) == 2, [r.getMessage() for r in caplog.records]
     assert any("crash 3 in a row: giving up" in r.getMessage() for r in caplog.records)
     assert len([r for r in caplog.records if "respawned 'driver'" in r.getMessage()]) == 2
+
+
+def test_the_monitors_log_level_is_the_recipes_to_set_in_both_modes() -> None:
+    """Launcher(monitor_log_level="warn"): threaded, the Monitor's own logger is at WARN (its components' are
+    not); multi-process, its process gets --log-level warn; a level that is none is refused, naming it."""
+    from rclpy.impl.logging_severity import LoggingSeverity
+
+    from ros_sugar_monitor.recipe_params import InvalidRecipe
+
+    with pytest.raises(InvalidRecipe, match=r"Launcher: monitor_log_level 'loud' is not one of debug, info, warn"):
+        Launcher(monitor_log_level="loud")
+    launcher = Launcher(monitor_log_level="WARN")
+    launcher.add_pkg(components=[BaseComponent("quiet_worker")], multiprocessing=False)
+    try:
+        launcher.start()
+        monitor = launcher._monitor_node
+        assert monitor is not None
+        assert monitor.get_logger().get_effective_level() == LoggingSeverity.WARN
+        worker = launcher.components[0]
+        assert worker.get_logger().get_effective_level() != LoggingSeverity.WARN
+    finally:
+        launcher.stop()
+    multi = Launcher(monitor_log_level="warn")
+    multi.add_pkg(components=[BaseComponent("quiet_proc")], multiprocessing=True)
+    try:
+        multi.start()
+        proc = multi.process("monitor")
+        assert proc is not None
+        at = proc.argv.index("--log-level")
+        assert proc.argv[at + 1] == "warn"
+    finally:
+        multi.stop()
