@@ -99,6 +99,19 @@ def worker(ros_context: Context) -> Any:
         probe.destroy_node()
 
 
+def _recorded_episodes(comp: BaseComponent) -> list[tuple[str, bool]]:
+    """(state, closed) of each recovery record `comp` publishes once its node is made, in order."""
+    states: list[tuple[str, bool]] = []
+    publish = comp._publish_record
+
+    def record(episode: Any) -> None:
+        states.append((episode.state, episode.closed))
+        publish(episode)
+
+    comp._publish_record = record  # type: ignore[method-assign,assignment]
+    return states
+
+
 def _recorded_verbs(comp: BaseComponent) -> list[str]:
     """The lifecycle verbs `comp` is driven through from now on, in order."""
     verbs: list[str] = []
@@ -275,14 +288,7 @@ def test_a_fallback_restart_of_itself_by_name_is_its_own_lifecycle(ros_context: 
 
     comp = Flaky("selfbyname", config=attrs.evolve(FAST, recovery=RecoveryPolicy(verify_for=0.3)))
     comp.fallbacks = ComponentFallbacks(on_component_fail=Fallback(actions.restart(component="selfbyname")))
-    states: list[tuple[str, bool]] = []
-    publish = comp._publish_record
-
-    def record(episode: Any) -> None:
-        states.append((episode.state, episode.closed))
-        publish(episode)
-
-    comp._publish_record = record  # type: ignore[method-assign,assignment]
+    states = _recorded_episodes(comp)
     with running(ros_context, comp):
         verbs = _recorded_verbs(comp)
         assert comp.start()
@@ -406,14 +412,7 @@ def test_a_timed_out_fallback_cannot_deactivate_under_the_attempt_that_replaced_
     comp = LateDeactivate("latedeactivate", config=config)
     comp.fallbacks = ComponentFallbacks(on_component_fail=Fallback([Action(comp.park), Action(comp.reload)],
                                                                    max_retries=1))
-    states: list[tuple[str, bool]] = []
-    publish = comp._publish_record
-
-    def record(episode: Any) -> None:
-        states.append((episode.state, episode.closed))
-        publish(episode)
-
-    comp._publish_record = record  # type: ignore[method-assign,assignment]
+    states = _recorded_episodes(comp)
     with running(ros_context, comp):
         assert comp.start()
         wait_for(lambda: ("verifying", False) in states, 10.0, what="reload's success under verification")

@@ -10,12 +10,12 @@ when it stops the robot and answers ``recorded``/``pid``/``stops`` through execu
 
 from __future__ import annotations
 
-import json
 import os
 import threading
 import time
 from typing import Any
 
+import jsonl_notes
 from geometry_msgs.msg import Twist
 
 from ros_sugar import actions
@@ -38,10 +38,7 @@ cmd_topic = Topic(name="/e2e/cmd_vel", msg_type="geometry_msgs/msg/Twist")
 
 def alarm(level: float) -> bool:
     """The recipe's plain function: records (in the file named by $SUGAR_E2E_ALARMS) the value it got, and where."""
-    path = os.environ.get(ALARMS_ENV)
-    if path:
-        with open(path, "a", encoding="utf-8") as f:
-            f.write(json.dumps({"level": level, "pid": os.getpid()}) + "\n")
+    jsonl_notes.append(ALARMS_ENV, {"level": level})
     return True
 
 
@@ -54,13 +51,7 @@ def hang() -> bool:
     return True
 
 
-def alarms(path: str) -> list[dict[str, Any]]:
-    """What `alarm` recorded in `path` so far."""
-    try:
-        with open(path, encoding="utf-8") as f:
-            return [json.loads(line) for line in f if line.endswith("\n")]
-    except FileNotFoundError:
-        return []
+alarms = jsonl_notes.read  # what `alarm` recorded in a file so far
 
 
 class Battery(BaseComponent):

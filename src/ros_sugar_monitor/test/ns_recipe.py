@@ -9,10 +9,11 @@ policy's restart (and, multi-process, respawn). `note` appends one JSON line per
 
 from __future__ import annotations
 
-import json
 import os
 import threading
 from typing import Any
+
+import jsonl_notes
 
 from ros_sugar import actions
 from ros_sugar.core import Action, Event
@@ -33,17 +34,11 @@ _FOREVER = threading.Event()  # never set
 
 def note(value: int) -> bool:
     """The recipe's plain function: one line in $SUGAR_NS_NOTES (the value, and the process that ran it)."""
-    with open(os.environ[NOTES_ENV], "a", encoding="utf-8") as f:
-        f.write(json.dumps({"value": value, "pid": os.getpid()}) + "\n")
+    jsonl_notes.append(NOTES_ENV, {"value": value})
     return True
 
 
-def notes(path: str) -> list[dict[str, Any]]:
-    try:
-        with open(path, encoding="utf-8") as f:
-            return [json.loads(line) for line in f if line.endswith("\n")]
-    except FileNotFoundError:
-        return []
+notes = jsonl_notes.read
 
 
 class Worker(BaseComponent):
