@@ -462,3 +462,23 @@ def test_a_message_type_with_no_conversion_is_refused_with_the_fields_named() ->
                                             r"nav_msgs/msg/Odometry \(the fields data are not found in it by name "
                                             r"and type; its fields are header, child_frame_id, pose, twist\)"):
         Action(as_string).converted_for(odom)
+
+
+@pytest.mark.parametrize(("source", "target", "field"), [
+    ("std_msgs/msg/Int64", "std_msgs/msg/UInt8", "data"),  # 300 would wrap to 44
+    ("std_msgs/msg/Float64", "std_msgs/msg/Float32", "data"),  # 1e300 would be inf
+    ("std_msgs/msg/UInt8MultiArray", "std_msgs/msg/Int8MultiArray", "data"),  # 200 would not fit
+])
+def test_a_narrowing_conversion_is_refused(source: str, target: str, field: str) -> None:
+    """Built by name and kind only where every source value fits the target's field: no narrowing."""
+    from ros_sugar.io.msg_types import import_msg_type
+
+    target_class = import_msg_type(target)
+
+    def takes(x: Any) -> Any:
+        return x
+
+    takes.__annotations__ = {"x": target_class}
+    with pytest.raises(InvalidAction, match=rf"expects {target}: no conversion from {source} \(the fields "
+                                            rf".*{field}.* are not found in it by name and type"):
+        Action(takes).converted_for(Topic(name="/n", msg_type=source))

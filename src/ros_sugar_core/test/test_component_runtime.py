@@ -712,6 +712,13 @@ def test_destroy_ends_the_worker_threads_and_nothing_is_published_after_it(ros_c
 
 
 class Speaker(Worker):
+    refuse_deactivate = False
+
+    def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        if self.refuse_deactivate:
+            return TransitionCallbackReturn.FAILURE
+        return super().on_deactivate(state)
+
     @component_action
     def say(self, text: str = "") -> bool:
         from std_msgs.msg import String
@@ -741,5 +748,8 @@ def test_outputs_are_lifecycle_publishers_silent_unless_active(ros_context: Cont
             assert comp.start() and comp.say("active again")
             wait_for(lambda: len(heard.snapshot()) == 2, 10.0, what="the second active message")
             assert [m.data for m in heard.snapshot()] == ["active", "active again"]
+            comp.refuse_deactivate = True  # a deactivate that fails leaves it ACTIVE: and its outputs on
+            assert not comp.stop() and comp.lifecycle_state == "active" and comp.say("still active")
+            wait_for(lambda: len(heard.snapshot()) == 3, 10.0, what="the message after the failed deactivate")
     finally:
         listener.destroy_node()

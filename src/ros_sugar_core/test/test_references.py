@@ -127,3 +127,12 @@ def test_python_huge_reference_is_a_sugar_error_not_overflow() -> None:
     with pytest.raises(SugarError, match=r"'/f32\.data'") as err:
         f32.msg.data < 10**400  # noqa: B015
     assert isinstance(err.value.__cause__, SugarError)
+
+
+def test_a_huge_integer_reference_is_judged_not_crashed_on() -> None:
+    """10**400 on a uint8: `>` can never be true (refused as such), `<` is true of every value (legal); no
+    OverflowError from turning it into a float."""
+    u8 = Topic(name="/u8", msg_type="std_msgs/msg/UInt8")
+    with pytest.raises(InvalidReference, match="can never be true"):
+        u8.msg.data > 10**400  # noqa: B015
+    assert (u8.msg.data < 10**400).ref == 10**400

@@ -73,6 +73,7 @@ import os
 import select
 import shutil
 import signal
+import site
 import sys
 import tempfile
 import threading
@@ -205,7 +206,8 @@ def _child_env(params: ProcessParams) -> dict[str, str]:
 def _import_path() -> list[str]:
     """The directories on this process's sys.path that are not the interpreter's own (its standard library and
     site-packages): the recipe script's directory, and what the recipe added to sys.path."""
-    own = tuple(os.path.realpath(p) + os.sep for p in {sys.prefix, sys.base_prefix, sys.exec_prefix})
+    own = tuple(os.path.realpath(p) + os.sep for p in {sys.prefix, sys.base_prefix, sys.exec_prefix,
+                                                       site.getuserbase(), *site.getsitepackages()})
     found: list[str] = []
     for entry in sys.path:
         path = os.path.realpath(entry or os.getcwd())

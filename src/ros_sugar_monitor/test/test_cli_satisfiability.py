@@ -152,3 +152,11 @@ def test_strings_and_bytes() -> None:
     assert can_be_true((s >= "a") & (s < "a\x01"))[0] is Verdict.SOMETIMES
     assert can_be_true(U8.msg.data.not_in(list(range(256))))[0] is Verdict.NEVER
     assert String(data="a").data == "a" and UInt8(data=1).data == 1
+
+
+def test_a_float_reference_on_an_integer_field_cuts_between_integers() -> None:
+    """`x > -0.5` on a uint8 (legal: true of the whole range) with `0 < x < 1`: no integer lies there: NEVER
+    (a non-integer witness such as 0.5 was taken before)."""
+    verdict = can_be_true((U8.msg.data > -0.5) & (U8.msg.data > 0) & (U8.msg.data < 1))[0]
+    assert verdict is Verdict.NEVER
+    assert can_be_true((U8.msg.data < 255.5) & (U8.msg.data > 254) & (U8.msg.data < 255))[0] is Verdict.NEVER

@@ -52,7 +52,7 @@ def _beyond_range(op: Operator, field: FieldType, ref: Any, where: str) -> int |
     field can hold (``uint8 > -1``: `sugar check` reports it as true on every message). None: the usual rules
     apply (`ref` within the range, or not a number)."""
     if field.kind is not Kind.INT or field.int_range is None or isinstance(ref, bool) \
-            or not isinstance(ref, (int, float)) or not math.isfinite(ref):
+            or not isinstance(ref, (int, float)) or (isinstance(ref, float) and not math.isfinite(ref)):
         return None
     low, high = field.int_range
     if low <= ref <= high and not float(ref).is_integer():

@@ -487,8 +487,9 @@ class BaseComponent(LifecycleNode):
             finally:
                 self._transition_started = None
                 self._hang_over("transition")
-            if result == TransitionCallbackReturn.SUCCESS and transition == "activate":
-                self._enable_outputs(True, state)  # whatever a subclass's on_activate calls or not
+            if (result == TransitionCallbackReturn.SUCCESS and transition == "activate") \
+                    or (result != TransitionCallbackReturn.SUCCESS and state.label == "active"):
+                self._enable_outputs(True, state)  # ACTIVE (again: a deactivate that failed), whatever on_* call
             if result != TransitionCallbackReturn.SUCCESS:
                 self.get_logger().error(f"component '{self.component_name}': transition '{transition}' from "
                                         f"{state.label}: {self.last_transition_error}")

@@ -248,8 +248,8 @@ class EventDispatcher:
         messages = cache.messages
         for name in [n for n, m in slot.consumed.items() if messages.get(n) is not m]:
             del slot.consumed[name]  # a newer message arrived there
-        view = TopicCache(cache.clock)
-        view.messages = {n: m for n, m in messages.items() if n not in slot.consumed}
+        view = TopicCache(cache.clock)  # the event's own topics only: a few, whatever the cache holds
+        view.messages = {n: messages[n] for n in slot.topics if n in messages and n not in slot.consumed}
         view.received = cache.received
         return view
 

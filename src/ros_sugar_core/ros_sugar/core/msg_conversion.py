@@ -5,7 +5,8 @@
 1. A field of the topic's message (at any depth, outside sequences) whose type is `target`, if
    exactly one: ``nav_msgs/Odometry`` -> ``geometry_msgs/Pose`` is ``odom.msg.pose.pose``.
 2. Else a `target` built from the message's fields found by name and kind, every field of
-   `target` found (recursively for message fields): ``Float32`` -> ``Float64`` copies ``data``.
+   `target` found (recursively for message fields) and able to hold every value of its source
+   (no narrowing: ``Float32`` -> ``Float64`` copies ``data``; ``Int64`` -> ``UInt8`` is refused).
 3. Else refused, naming the fields not found and what can be passed instead.
 """
 
@@ -14,7 +15,7 @@ from __future__ import annotations
 from typing import Any
 
 from ..errors import InvalidAction
-from ..io.fields import Kind, field_names
+from ..io.fields import FieldType, Kind, field_names
 from ..io.topic import Topic
 from .condition_builder import MsgConditionBuilder
 
@@ -75,12 +76,37 @@ def _plan(source: MsgConditionBuilder, target: type, missing: list[str], prefix:
             assert want.msg_class is not None
             plan[name] = None if got.field_type.msg_class is want.msg_class else \
                 _plan(got, want.msg_class, missing, f"{prefix}{name}.")
-        elif want.kind is Kind.SEQUENCE and (want.element is None or got.field_type.element is None
-                                             or want.element.kind is not got.field_type.element.kind):
+        elif not _fits(got.field_type, want):
             missing.append(prefix + name)
         else:
             plan[name] = None
     return plan
+
+
+def _fits(got: FieldType, want: FieldType) -> bool:
+    """Every value a field of type `got` can hold is one of `want` (no narrowing: int64 -> uint8 would wrap,
+    float64 -> float32 overflow, a longer list not fit)."""
+    if got.kind is not want.kind:
+        return False
+    if want.kind is Kind.INT:
+        lo, hi = got.int_range or (-(1 << 63), (1 << 64) - 1)
+        wlo, whi = want.int_range or (-(1 << 63), (1 << 64) - 1)
+        return wlo <= lo and hi <= whi
+    if want.kind is Kind.FLOAT:
+        return not want.float32 or got.float32
+    if want.kind in (Kind.STRING, Kind.SEQUENCE):
+        if want.size is not None and got.size != want.size:
+            return False
+        longest = got.size if got.size is not None else got.max_size
+        if want.max_size is not None and (longest is None or longest > want.max_size):
+            return False
+    if want.kind is Kind.SEQUENCE:
+        if want.element is None or got.element is None:
+            return False
+        if want.element.kind is Kind.MESSAGE:
+            return got.element.msg_class is want.element.msg_class
+        return _fits(got.element, want.element)
+    return True
 
 
 def converted_field(topic: Topic, target: type, where: str) -> MsgConditionBuilder:

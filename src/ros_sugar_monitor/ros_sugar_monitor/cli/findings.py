@@ -99,8 +99,9 @@ def describe(launcher: Launcher) -> dict[str, Any]:
                        for c in launcher.components],
         "events": [{"name": e.name, "condition": _condition_text(e),
                     "topics": [_topic(t) for t in e.topics.values()],
-                    "action_topics": [_topic(t) for t in {n: t for a in acts for n, t in a.topics.items()
-                                                          if n not in e.topics}.values()],
+                    "action_topics": [] if e.is_generic else [  # (a polled event's actions get its check's data)
+                        _topic(t) for t in {n: t for a in acts for n, t in a.topics.items()
+                                            if n not in e.topics}.values()],
                     "options": {k: v for k, v in e.options().items() if v},
                     "actions": [action_text(a) for a in acts]}
                    for e, acts in launcher.events_actions],

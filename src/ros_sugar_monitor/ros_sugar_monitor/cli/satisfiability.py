@@ -101,8 +101,9 @@ def _representatives(field: FieldType, constants: Iterable[Any]) -> list[Any]:
     if kind is Kind.INT:
         lo, hi = field.int_range or (-(1 << 63), (1 << 63) - 1)
         points: set[Any] = {lo, hi}
-        for c in consts:
-            points.update((c - 1, c, c + 1))
+        for c in consts:  # a float reference (legal beyond the range, `> -0.5`) cuts between two integers
+            low, high = (c, c) if isinstance(c, int) else (math.floor(c), math.ceil(c))
+            points.update((low - 1, low, high, high + 1))
         return sorted(p for p in points if lo <= p <= hi)
     if kind is Kind.FLOAT:
         points = {-math.inf, math.inf, 0.0}  # a float field can hold the infinities (NaN: see the module doc)
