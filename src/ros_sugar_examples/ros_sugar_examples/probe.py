@@ -23,13 +23,13 @@ import rclpy
 from lifecycle_msgs.srv import GetState
 from rcl_interfaces.msg import Log
 from rclpy.context import Context
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSDurabilityPolicy, QoSProfile, QoSReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 from rclpy.utilities import try_shutdown
 
 from ros_sugar.core.recovery_record import RECOVERIES_TOPIC
+from ros_sugar.core.spin_thread import SpinThread
 from ros_sugar_monitor.monitor import EVENTS_TOPIC
 from ros_sugar_msgs.msg import ComponentStatus, EventTrace, RecoveryEpisode
 from ros_sugar_msgs.srv import ExecuteMethod
@@ -123,10 +123,7 @@ class Probe:
         self.node.create_subscription(EventTrace, EVENTS_TOPIC, self._on_trace, 100)
         self.node.create_subscription(Log, "/rosout", self._on_log, _ROSOUT_QOS)
         self.node.create_subscription(RecoveryEpisode, f"/{RECOVERIES_TOPIC}", self._on_recovery, _RECOVERIES_QOS)
-        self._executor = SingleThreadedExecutor(context=self.context)
-        self._executor.add_node(self.node)
-        self._thread = threading.Thread(target=self._spin, name=f"spin-{name}", daemon=True)
-        self._thread.start()
+        self._spin = SpinThread(self.context, self.node, name=name)
 
     def now(self) -> float:
         return time.monotonic() - self.t0
@@ -305,17 +302,9 @@ class Probe:
                 self.node.destroy_client(client)
 
     # --- the end -------------------------------------------------------------------------------------
-    def _spin(self) -> None:
-        try:
-            self._executor.spin()
-        except ExternalShutdownException:
-            pass
-
     def close(self) -> None:
-        self._executor.shutdown(timeout_sec=5.0)
-        self._thread.join(timeout=5.0)
-        self.node.destroy_node()
-        try_shutdown(context=self.context)
+        if self._spin.close(5.0):  # the node is destroyed only once its spin has ended (else left, logged)
+            try_shutdown(context=self.context)
 
 
 def _clip(text: str, limit: int = 90) -> str:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import logging
 import os
 import sys
 import threading
@@ -20,7 +21,7 @@ from ros_sugar.errors import SugarError
 
 from .processes import PARENT_PID_ENV
 
-SHUTDOWN_TIMEOUT = 2.0  # seconds to wait for callbacks in progress once a signal came
+SHUTDOWN_TIMEOUT = 2.0  # seconds for the node's destroy and the context's shutdown once the spin ended
 _SHUTDOWN_POLL = 0.1  # seconds between checks that the context is still valid
 
 
@@ -74,22 +75,57 @@ def spin_node(make_node: Callable[[Context], Node], args: Sequence[str] | None =
     threading.Thread(target=_wake_when_shut_down, args=(context, executor, _supervisor_pid()), daemon=True,
                      name="wake-on-shutdown").start()
     node: Node | None = None
+    code = 0
     try:
         node = make_node(context)
         executor.add_node(node)
-        executor.spin()
+        executor.spin()  # in this thread: once it returns, nothing spins the node
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except SugarError as exc:  # bad start-up configuration: one clear line, not a traceback
         print(f"{Path(sys.argv[0]).name}: error: {exc}", file=sys.stderr)
-        return 1
+        code = 1
     except Exception:
         if context.ok():
             raise
         # a signal shut the context down while the node was being built: a clean stop
     finally:
-        executor.shutdown(timeout_sec=SHUTDOWN_TIMEOUT)
+        executor.shutdown(timeout_sec=0)  # the spin ended in this thread: no callback is in progress
+        _tear_down(node, context)
+    return _leave(code)
+
+
+def _tear_down(node: Node | None, context: Context) -> None:
+    """Destroy `node`, shut `context` down, within SHUTDOWN_TIMEOUT: on a thread of its own, so that a
+    destroy that hangs (seen: a Monitor at 100% CPU in destroy_node after its actions timed out,
+    deaf to SIGINT and SIGTERM) cannot keep the process from exiting."""
+    def tear_down() -> None:
         if node is not None:
             node.destroy_node()
         _shut_down(context)
-    return 0
+
+    worker = threading.Thread(target=tear_down, name="tear-down", daemon=True)
+    worker.start()
+    worker.join(SHUTDOWN_TIMEOUT)
+    if worker.is_alive():
+        print(f"{Path(sys.argv[0]).name}: shutdown still running after {SHUTDOWN_TIMEOUT:g} s: exiting without it",
+              file=sys.stderr)
+
+
+def _leave(code: int) -> int:
+    """`code`, or the process ended now with it when other threads are still running.
+
+    The interpreter's exit with a thread inside rcl/DDS (a spin thread, a hung action waiting on a
+    service, a teardown that hung) runs the C++ static destructors under it: the process then dies by
+    "terminate called without an active exception" (SIGABRT) or SIGSEGV instead of exiting (seen: 20
+    exits of 20 with a spin thread left in rcl_wait; the component that exited -11 at shutdown). With
+    such threads left, the output is flushed and the process exits at once, with its code."""
+    if all(t is threading.current_thread() or t.name == "wake-on-shutdown" for t in threading.enumerate()):
+        return code
+    logging.shutdown()
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except Exception:  # a closed pipe: nothing more can be said
+            pass
+    os._exit(code)

@@ -78,7 +78,6 @@ from typing import Any
 import attrs
 import rclpy
 from rclpy.context import Context
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
@@ -91,6 +90,7 @@ from ros_sugar.core.base_component import RECOVERIES_QOS, BaseComponent
 from ros_sugar.core.config import Backoff
 from ros_sugar.core.event import Event
 from ros_sugar.core.recovery_record import RECOVERIES_TOPIC, EpisodeRecord
+from ros_sugar.core.spin_thread import SpinThread
 from ros_sugar.core.status import INSTANCE_ENV
 from ros_sugar.errors import SugarError
 from ros_sugar.limits import MAX_SECONDS, finite_real
@@ -125,6 +125,7 @@ __all__ = ["LaunchError", "Launcher"]
 _log = logging.getLogger(__name__)
 DEFAULT_ACTIVATION_TIMEOUT = 30.0  # seconds for a component to become ACTIVE when activation_timeout is None
 WIND_DOWN_TIMEOUT = 5.0  # seconds for the lifecycle deactivate + shutdown of all components at stop
+SPIN_STOP_TIMEOUT = 5.0  # seconds for all the spin threads to end at stop (a callback in progress finishes)
 SIGINT_TIMEOUT = 5.0  # seconds a process has after SIGINT, then after SIGTERM, before SIGKILL
 DEFAULT_MONITOR_HEARTBEAT_TIMEOUT = 3.0  # seconds of Monitor silence before it is killed and respawned
 MONITOR_FAIL_CHOICES = ("respawn", "shutdown")
@@ -252,7 +253,8 @@ class Launcher:
         self._watch: threading.Thread | None = None
         self._workers: list[threading.Thread] = []
         # ROS state (the launcher's own node, and the threaded mode's components)
-        self._contexts: list[tuple[Context, SingleThreadedExecutor, threading.Thread]] = []
+        # (context, node, name, its spin once started): the node is destroyed by stop() only if its spin ended
+        self._contexts: list[tuple[Context, Node, str, SpinThread | None]] = []
         self._node: Node | None = None
         self._started_pub: Any = None
         self._local: list[BaseComponent] = []
@@ -419,6 +421,7 @@ class Launcher:
         try:
             self._start_launcher_node()
             if recipe is not None:
+                self._start_spins()
                 self._start_processes(recipe)
             else:
                 self._start_threads()
@@ -447,18 +450,11 @@ class Launcher:
         return context
 
     def _spin(self, context: Context, node: Node, name: str) -> None:
-        executor = SingleThreadedExecutor(context=context)
-        executor.add_node(node)
+        """`node` to be spun on a thread of its own, from `_start_spins` (all nodes are made before any spins)."""
+        self._contexts.append((context, node, name, None))
 
-        def spin() -> None:
-            try:
-                executor.spin()
-            except ExternalShutdownException:
-                pass
-
-        thread = threading.Thread(target=spin, name=f"sugar-spin-{name}", daemon=True)
-        thread.start()
-        self._contexts.append((context, executor, thread))
+    def _start_spins(self) -> None:
+        self._contexts = [(c, n, name, spin or SpinThread(c, n, name=name)) for c, n, name, spin in self._contexts]
 
     def _start_launcher_node(self) -> None:
         """The launcher's own node: lifecycle clients, and the process-level requests it serves."""
@@ -799,6 +795,9 @@ class Launcher:
                 self._local.append(component)
                 self._spin(context, component, component.component_name)
         self._start_local_monitor()
+        # every node is made before any executor spins: Node() in one context while executors spin in
+        # others is where the start-up freeze was seen (issue 17)
+        self._start_spins()
         _all_up([(c.component_name, functools.partial(self._activate_local, c, p))
                  for p in self._packages for c in p.components])
 
@@ -857,17 +856,7 @@ class Launcher:
             self._publish(record)
         self._wind_down()
         self._stop_processes()
-        for _context, executor, thread in reversed(self._contexts):
-            executor.shutdown(timeout_sec=2.0)
-            thread.join(timeout=5.0)
-        for component in self._local:
-            component.destroy_node()
-        if self._monitor_node is not None:
-            self._monitor_node.destroy_node()
-        if self._node is not None:
-            self._node.destroy_node()
-        for context, _, _ in self._contexts:
-            try_shutdown(context=context)
+        self._stop_spins()
         for fd in (self._wake_r, self._wake_w):
             if fd >= 0:
                 os.close(fd)
@@ -875,6 +864,21 @@ class Launcher:
         if self._tmp is not None:
             shutil.rmtree(self._tmp, ignore_errors=True)
         _log.info("launcher: stopped")
+
+    def _stop_spins(self) -> None:
+        """Stop every spin (all asked at once), then destroy each node and shut its context down, but only
+        those whose spin ended within SPIN_STOP_TIMEOUT: a node is never destroyed under a live spin."""
+        for _, _, _, spin in self._contexts:
+            if spin is not None:
+                spin.stop(0.0)
+        deadline = time.monotonic() + SPIN_STOP_TIMEOUT
+        for context, node, _name, spin in reversed(self._contexts):
+            if spin is None:  # never spun (a bring-up cut short): nothing can be under it
+                node.destroy_node()
+            elif not spin.close(max(0.0, deadline - time.monotonic())):
+                continue  # logged by close: node and context left as they are
+            try_shutdown(context=context)
+        self._contexts = []
 
     def _wind_down(self) -> None:
         """The lifecycle part of the shutdown: deactivate, then shutdown, all components at once."""

@@ -63,6 +63,7 @@ from ros_sugar.core.action import allowlist
 from ros_sugar.core.action_runner import ActionRunner, Job, RunnerFull, Status
 from ros_sugar.core.base_component import RECOVERIES_QOS
 from ros_sugar.core.recovery_record import RECOVERIES_TOPIC, EpisodeRecord
+from ros_sugar.core.spin_thread import is_spun
 from ros_sugar.core.status import new_instance_id
 from ros_sugar.errors import InvalidAction, InvalidConfig, InvalidState
 from ros_sugar.io.msg_json import to_json_value
@@ -286,6 +287,10 @@ class Monitor(Node):
 
     def destroy_node(self) -> None:
         if not self._node_started:
+            return
+        if is_spun(self):  # never destroyed under a live spin (`spin_thread`): left, and said so
+            self.get_logger().warning("monitor: not destroyed: its spin thread is still running (a callback did not "
+                                      "return)")
             return
         with self._publish_lock:
             self._alive = False

@@ -68,6 +68,7 @@ from .config import BaseComponentConfig
 from .error_throttle import ErrorThrottle
 from .fallbacks import ComponentFallbacks, Fallback, FallbackChain, bind_fallbacks
 from .recovery_record import RECOVERIES_DEPTH, RECOVERIES_TOPIC, EpisodeRecord
+from .spin_thread import is_spun
 from .status import HealthStatus, StatusLevel, StatusSnapshot, new_instance_id
 from .step_loop import StepLoop
 from .topic_cache import TopicCache
@@ -221,6 +222,10 @@ class BaseComponent(LifecycleNode):
         logger.info(f"component '{name}' ready")
 
     def destroy_node(self) -> None:
+        if is_spun(self):  # never destroyed under a live spin (`spin_thread`): left, and said so
+            self.get_logger().warning(f"component '{self.component_name}': not destroyed: its spin thread is still "
+                                      "running (a callback did not return)")
+            return
         if self._node_started:
             # a transition in progress finishes first; one that hangs is waited for DESTROY_WAIT at most, so
             # that a signal ends the process in time whatever action_timeout is (the loop is closed, so a

@@ -6,30 +6,26 @@ import threading
 from types import TracebackType
 from typing import Any
 
+STOP_TIMEOUT = 5.0  # seconds for the spin to end at the end of the block; longer is a stuck callback: an error
+
 
 class Spinning:
-    """``with Spinning(context, node_a, node_b) as spin:`` spins the nodes until the block ends."""
+    """``with Spinning(context, node_a, node_b) as spin:`` spins the nodes until the block ends.
+
+    The block's end stops the spin and waits for its thread (`ros_sugar.core.spin_thread`): the nodes
+    may then be destroyed. A spin that does not end (a callback stuck) fails the test, and its nodes
+    are left as they are (a Sugar node's `destroy_node` refuses while it is spun)."""
 
     def __init__(self, context: Any, *nodes: Any) -> None:
-        from rclpy.executors import SingleThreadedExecutor
+        from ros_sugar.core.spin_thread import SpinThread
 
-        self.executor = SingleThreadedExecutor(context=context)
-        for node in nodes:
-            self.executor.add_node(node)
-        self._thread = threading.Thread(target=self._spin, name="sugar-test-spin", daemon=True)
-        self._thread.start()
-
-    def _spin(self) -> None:
-        from rclpy.executors import ExternalShutdownException
-
-        try:
-            self.executor.spin()
-        except ExternalShutdownException:
-            pass
+        self._spin = SpinThread(context, *nodes, name="test")
+        self.executor = self._spin.executor
 
     def close(self) -> None:
-        self.executor.shutdown(timeout_sec=5.0)
-        self._thread.join(timeout=5.0)
+        if not self._spin.stop(STOP_TIMEOUT):
+            raise AssertionError(f"the test's spin did not end within {STOP_TIMEOUT:g} s of its stop (a callback is "
+                                 "stuck): its nodes are left undestroyed")
 
     def __enter__(self) -> Spinning:
         return self
