@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import threading
 import time
 
@@ -85,10 +86,14 @@ def test_a_component_refuses_to_be_destroyed_while_it_is_spun(ros_context: Conte
     assert spin.close(WAIT)  # now destroyed, by close
 
 
+def _matched(node: Node) -> bool:
+    return node.count_subscribers("stress") > 1
+
+
 def test_nodes_and_contexts_made_and_destroyed_while_spins_run_in_other_threads(ros_domain: int) -> None:
     """Stress (both cores busy: 1 kHz timers publishing to subscriptions in 3 spun contexts): contexts and
-    nodes with every kind of entity are made, spun, stopped mid-callback and destroyed, 10 times (a longer soak: bench/spin_soak.py). Each
-    round is bounded: a livelock or a crash fails here, not in a later test."""
+    nodes with every kind of entity are made, spun, stopped mid-callback and destroyed, 10 times (a longer
+    soak: bench/spin_soak.py). Each round is bounded: a livelock or a crash fails here, not later."""
     import rclpy
     from rclpy.utilities import try_shutdown
     from std_msgs.msg import String
@@ -118,7 +123,7 @@ def test_nodes_and_contexts_made_and_destroyed_while_spins_run_in_other_threads(
             c = context()
             node = busy_node(c, f"round{i}")
             spin = SpinThread(c, node, name=f"round{i}")
-            wait_for(lambda: node.count_subscribers("stress") > 1, WAIT, what="the round's node matched")
+            wait_for(functools.partial(_matched, node), WAIT, what="the round's node matched")
             assert spin.close(WAIT), f"round {i}: the spin did not end"
             try_shutdown(context=c)
             assert time.monotonic() - began < WAIT, f"round {i} took {time.monotonic() - began:.1f} s"

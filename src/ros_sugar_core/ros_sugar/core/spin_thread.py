@@ -26,14 +26,16 @@ from typing import Any
 _log = logging.getLogger(__name__)
 
 
-_spun: weakref.WeakSet[Any] = weakref.WeakSet()  # nodes whose SpinThread has not ended
-_spun_lock = threading.Lock()
+_live: weakref.WeakSet[SpinThread] = weakref.WeakSet()  # spins whose thread has not ended
+_live_lock = threading.Lock()
 
 
 def is_spun(node: Any) -> bool:
-    """True while a `SpinThread` that spins `node` is alive: destroying `node` now would be under it."""
-    with _spun_lock:
-        return node in _spun
+    """True while a live `SpinThread` spins `node` (one it was not removed from with the executor's
+    ``remove_node``): destroying `node` now would be under it."""
+    with _live_lock:
+        spins = list(_live)
+    return any(node in spin.executor.get_nodes() for spin in spins)
 
 
 class SpinThread:
@@ -49,8 +51,8 @@ class SpinThread:
         for node in nodes:
             self.executor.add_node(node)
         self._stopping = threading.Event()
-        with _spun_lock:
-            _spun.update(nodes)
+        with _live_lock:
+            _live.add(self)
         self.error: BaseException | None = None  # what ended the spin, if not a stop or a shutdown
         self._thread = threading.Thread(target=self._run, name=f"sugar-spin-{name}", daemon=True)
         self._thread.start()
@@ -73,9 +75,8 @@ class SpinThread:
         finally:
             # in this thread, after the last spin_once: nothing waits on the executor's guard condition
             self.executor.shutdown(timeout_sec=0)
-            with _spun_lock:
-                for node in self.nodes:
-                    _spun.discard(node)
+            with _live_lock:
+                _live.discard(self)
 
     @property
     def alive(self) -> bool:
