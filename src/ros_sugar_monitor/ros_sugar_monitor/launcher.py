@@ -89,6 +89,7 @@ from ros_sugar.core.action import Action
 from ros_sugar.core.base_component import RECOVERIES_QOS, BaseComponent
 from ros_sugar.core.config import Backoff
 from ros_sugar.core.event import Event
+from ros_sugar.core.fastdds import disable_intraprocess_delivery
 from ros_sugar.core.recovery_record import RECOVERIES_TOPIC, EpisodeRecord
 from ros_sugar.core.spin_thread import SpinThread
 from ros_sugar.core.status import INSTANCE_ENV
@@ -229,6 +230,8 @@ class Launcher:
             raise InvalidRecipe(str(exc)) from exc
         self.namespace = namespace.strip("/")
         self.config_file = config_file
+        # before any participant of this process: the threaded mode puts several in it (fastdds.py: why)
+        disable_intraprocess_delivery()
         self.activation_timeout = float(activation_timeout or DEFAULT_ACTIVATION_TIMEOUT)
         self._packages: list[_Package] = []
         self._pairs: list[tuple[Event, list[Action]]] = []

@@ -39,11 +39,16 @@ def _claim_domain() -> tuple[int, IO[str]]:
 
 @pytest.fixture(scope="session", autouse=True)
 def ros_domain() -> Iterator[int]:
-    """This session's own ROS_DOMAIN_ID, with discovery limited to localhost (children inherit it)."""
+    """This session's own ROS_DOMAIN_ID, with discovery limited to localhost, and Fast DDS's intra-process
+    delivery off (`ros_sugar.core.fastdds`); children inherit them."""
+    from ros_sugar.core.fastdds import PROFILE_ENV, disable_intraprocess_delivery
+
     domain, lock = _claim_domain()
-    saved = {k: os.environ.get(k) for k in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE")}
+    saved = {k: os.environ.get(k) for k in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE", *PROFILE_ENV)}
     os.environ["ROS_DOMAIN_ID"] = str(domain)
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    # a session makes a participant per test in one process: no intra-process delivery (a deadlock)
+    disable_intraprocess_delivery()
     try:
         yield domain
     finally:
