@@ -1,4 +1,5 @@
-"""Soak of the shutdown paths (not a `make bench` figure): ``scripts/env.sh python bench/spin_soak.py [SECONDS]``.
+"""Soak of the shutdown paths (not a `make bench` figure):
+``scripts/env.sh python bench/spin_soak.py [SECONDS] [--intraprocess]``.
 
 For SECONDS (default 60) per part, with 1 kHz publishers spun in three other contexts meanwhile:
   1. contexts and nodes (publisher, subscription, 1 kHz timer, service, client) made, spun, stopped
@@ -6,6 +7,8 @@ For SECONDS (default 60) per part, with 1 kHz publishers spun in three other con
   2. a threaded Launcher (two components and its Monitor) started and stopped;
   3. a Monitor whose action outlives its time-out, torn down while the action still runs, the action
      then returning onto the destroyed node.
+Fast DDS's intra-process delivery is off, as the Launcher and the test fixtures set it
+(`ros_sugar.core.fastdds`); ``--intraprocess`` keeps Fast DDS's default, for a before/after count.
 On a tree without `ros_sugar.core.spin_thread` (before it), the spins are torn down as they were then
 (rclpy's ``executor.shutdown(2)``, ``join(5)``, destroy), for a before/after count.
 Each cycle is bounded (CYCLE s): one that overruns is a hang, and the process dumps every thread's stack
@@ -148,8 +151,16 @@ def _monitor(i: int) -> None:
 
 
 def main() -> int:
-    seconds = float(sys.argv[1]) if len(sys.argv) > 1 else 60.0
+    args = [a for a in sys.argv[1:] if not a.startswith("--")]
+    seconds = float(args[0]) if args else 60.0
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    if "--intraprocess" not in sys.argv:
+        try:
+            from ros_sugar.core.fastdds import disable_intraprocess_delivery
+        except ImportError:  # a tree before it
+            pass
+        else:
+            disable_intraprocess_delivery()
     from rclpy.utilities import try_shutdown
 
     SpinThread = _spin_thread()
