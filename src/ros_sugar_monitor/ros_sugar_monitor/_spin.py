@@ -4,11 +4,13 @@ from __future__ import annotations
 
 import logging
 import os
+import signal
 import sys
 import threading
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
+from types import FrameType
 
 import rclpy
 from rclpy.context import Context
@@ -69,6 +71,7 @@ def spin_node(make_node: Callable[[Context], Node], args: Sequence[str] | None =
     within SHUTDOWN_TIMEOUT even if a callback (a service awaiting a hung action) is pending.
     """
     context = Context()
+    interrupted = _interruptions()  # before rclpy's handlers, which chain to it
     rclpy.init(args=list(sys.argv if args is None else args), context=context,
                signal_handler_options=SignalHandlerOptions.ALL)
     executor = SingleThreadedExecutor(context=context)
@@ -86,13 +89,27 @@ def spin_node(make_node: Callable[[Context], Node], args: Sequence[str] | None =
         print(f"{Path(sys.argv[0]).name}: error: {exc}", file=sys.stderr)
         code = 1
     except Exception:
-        if context.ok():
+        if context.ok() and not interrupted.is_set():
             raise
-        # a signal shut the context down while the node was being built: a clean stop
+        # a signal shut the context down while the node was being built, or its KeyboardInterrupt came inside
+        # rclpy's C++ (pybind11 then raises "Unable to convert call argument" instead): a clean stop
     finally:
         executor.shutdown(timeout_sec=0)  # the spin ended in this thread: no callback is in progress
         _tear_down(node, context)
     return _leave(code)
+
+
+def _interruptions() -> threading.Event:
+    """Set once SIGINT arrived; SIGINT still raises KeyboardInterrupt, as Python's default handler does."""
+    interrupted = threading.Event()
+
+    def on_sigint(signum: int, frame: FrameType | None) -> None:
+        interrupted.set()
+        raise KeyboardInterrupt
+
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGINT, on_sigint)
+    return interrupted
 
 
 def _tear_down(node: Node | None, context: Context) -> None:
