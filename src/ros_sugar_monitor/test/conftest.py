@@ -1,6 +1,8 @@
 """Shared Sugar fixtures: private ROS domain, Context per test, supervised child processes, a probe node."""
 
+import os
 from collections.abc import Iterator
+from pathlib import Path
 
 import pytest
 from rclpy.context import Context
@@ -18,3 +20,10 @@ def probe(ros_context: Context) -> Iterator[Node]:
     with Spinning(ros_context, node):
         yield node
     node.destroy_node()
+
+
+@pytest.fixture
+def importable_here(monkeypatch: pytest.MonkeyPatch) -> None:
+    """This directory on the PYTHONPATH of the processes a test starts: its recipes and components import."""
+    here = str(Path(__file__).resolve().parent)
+    monkeypatch.setenv("PYTHONPATH", f"{here}{os.pathsep}{os.environ.get('PYTHONPATH', '')}")

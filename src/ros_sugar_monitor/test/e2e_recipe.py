@@ -10,13 +10,13 @@ when it stops the robot and answers ``recorded``/``pid``/``stops`` through execu
 
 from __future__ import annotations
 
-import os
 import threading
 import time
 from typing import Any
 
 import jsonl_notes
 from geometry_msgs.msg import Twist
+from probed_component import Probed
 
 from ros_sugar import actions
 from ros_sugar.core import Action, Event
@@ -61,22 +61,15 @@ class Battery(BaseComponent):
         self.health_status.set_healthy()
 
 
-class Navigator(BaseComponent):
+class Navigator(Probed):
     """The seed's Navigator: its own `stop` stops the robot (a Twist of zeros), not the lifecycle."""
 
     def __init__(self, name: str, **kwargs: Any) -> None:
         kwargs.setdefault("outputs", [cmd_topic])
         super().__init__(name, **kwargs)
         self.stopped = 0
-        self.activations = 0
         self._slow_deactivate, self._slow_deactivate_on = threading.Event(), False  # never set: a timed wait
         self.values: list[list[Any]] = []  # [tag, value, monotonic time of the call]
-        self._hang_steps = threading.Event()
-
-    def _execution_step(self) -> None:
-        if self._hang_steps.is_set():
-            self._hang_steps.clear()  # one step hangs; the ones after a restart do not
-            _FOREVER.wait()
 
     @component_action
     def stop(self) -> bool:
@@ -100,10 +93,6 @@ class Navigator(BaseComponent):
     def stops(self) -> bool:
         return self.stopped  # type: ignore[return-value]
 
-    def on_activate(self, state: Any) -> Any:
-        self.activations += 1
-        return super().on_activate(state)
-
     def on_deactivate(self, state: Any) -> Any:
         self._slow_deactivate.wait(0.3 if self._slow_deactivate_on else 0.0)  # a transition that takes a while
         return super().on_deactivate(state)
@@ -114,20 +103,6 @@ class Navigator(BaseComponent):
         self._slow_deactivate_on = True
         return True
 
-    @component_action
-    def activated(self) -> bool:
-        """How many times this instance was activated (a lifecycle restart adds one)."""
-        return self.activations  # type: ignore[return-value]
-
-    @component_action
-    def pid(self) -> bool:
-        return os.getpid()  # type: ignore[return-value]
-
-    @component_action
-    def hang_next_step(self) -> bool:
-        """The next `_execution_step` blocks for ever (a hung step)."""
-        self._hang_steps.set()
-        return True
 
 
 def build(*, multiprocessing: bool, config: BaseComponentConfig | None = None,

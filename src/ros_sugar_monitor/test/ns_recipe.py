@@ -9,15 +9,13 @@ policy's restart (and, multi-process, respawn). `note` appends one JSON line per
 
 from __future__ import annotations
 
-import os
-import threading
 from typing import Any
 
 import jsonl_notes
+from probed_component import Probed
 
 from ros_sugar import actions
 from ros_sugar.core import Action, Event
-from ros_sugar.core.base_component import BaseComponent
 from ros_sugar.core.config import Backoff, BaseComponentConfig
 from ros_sugar.io import Topic
 from ros_sugar.utils import component_action
@@ -29,7 +27,6 @@ trigger = Topic(name="trigger", msg_type="std_msgs/msg/Int32", data_timeout=None
 CONFIG = BaseComponentConfig(step_timeout=0.3, heartbeat_timeout=1.0)
 POLICY = RestartPolicy(start_grace=10.0, failure_timeout=0.5, lifecycle_deadline=2.0, respawn_deadline=15.0,
                        max_retries=3, backoff=Backoff(initial=0.2, factor=1.0, max_delay=0.2), stable_after=5.0)
-_FOREVER = threading.Event()  # never set
 
 
 def note(value: int) -> bool:
@@ -41,21 +38,10 @@ def note(value: int) -> bool:
 notes = jsonl_notes.read
 
 
-class Worker(BaseComponent):
+class Worker(Probed):
     def __init__(self, name: str, **kwargs: Any) -> None:
         super().__init__(name, **kwargs)
         self.tags: list[str] = []
-        self.activations = 0
-        self._hang = threading.Event()
-
-    def _execution_step(self) -> None:
-        if self._hang.is_set():
-            self._hang.clear()  # one step hangs; the ones of a new process do not
-            _FOREVER.wait()
-
-    def on_activate(self, state: Any) -> Any:
-        self.activations += 1
-        return super().on_activate(state)
 
     @component_action
     def record(self, tag: str) -> bool:
@@ -65,19 +51,6 @@ class Worker(BaseComponent):
     @component_action
     def recorded(self) -> bool:
         return self.tags  # type: ignore[return-value]  # any JSON value is an answer
-
-    @component_action
-    def activated(self) -> bool:
-        return self.activations  # type: ignore[return-value]
-
-    @component_action
-    def pid(self) -> bool:
-        return os.getpid()  # type: ignore[return-value]
-
-    @component_action
-    def hang_next_step(self) -> bool:
-        self._hang.set()
-        return True
 
 
 def build(namespace: str, *, multiprocessing: bool, **launcher_kwargs: Any) -> tuple[Launcher, Worker]:

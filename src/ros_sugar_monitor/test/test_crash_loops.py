@@ -59,9 +59,8 @@ def _instance_id(pid: int) -> str:
 
 
 @pytest.fixture
-def faulty(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> Path:
+def faulty(monkeypatch: pytest.MonkeyPatch, tmp_path: Path, importable_here: None) -> Path:
     """The faulty components importable here and in the component processes; a marker file path for them."""
-    monkeypatch.setenv("PYTHONPATH", f"{_HERE}{os.pathsep}{os.environ.get('PYTHONPATH', '')}")
     monkeypatch.setenv("SUGAR_TEST_MARKER", str(tmp_path / "starts"))
     monkeypatch.syspath_prepend(str(_HERE))
     return tmp_path / "starts"

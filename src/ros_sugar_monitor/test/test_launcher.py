@@ -221,10 +221,10 @@ def test_process_level_actions_stay_in_their_launchers_namespace(ros_context: Co
 
 def test_a_respawn_that_does_not_come_up_is_a_crash_then_given_up(launcher: Launcher, probe: Node, tmp_path: Path,
                                                                   monkeypatch: pytest.MonkeyPatch,
-                                                                  caplog: pytest.LogCaptureFixture) -> None:
+                                                                  caplog: pytest.LogCaptureFixture,
+                                                                  importable_here: None) -> None:
     """A respawned process whose activation fails is not left INACTIVE: it is killed and counted as a crash,
     respawned within the budget, then given up (logged)."""
-    monkeypatch.setenv("PYTHONPATH", f"{_HERE}{os.pathsep}{os.environ.get('PYTHONPATH', '')}")
     monkeypatch.setenv("SUGAR_TEST_MARKER", str(tmp_path / "activated"))
     sys.path.insert(0, str(_HERE))
     import faulty_components

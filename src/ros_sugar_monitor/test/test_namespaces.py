@@ -34,9 +34,8 @@ _HERE = Path(__file__).resolve().parent
 
 
 @pytest.fixture
-def notes(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
+def notes(tmp_path: Path, monkeypatch: pytest.MonkeyPatch, importable_here: None) -> Path:
     """This directory on the children's PYTHONPATH (ns_recipe), and the file `note` writes."""
-    monkeypatch.setenv("PYTHONPATH", f"{_HERE}{os.pathsep}{os.environ.get('PYTHONPATH', '')}")
     path = tmp_path / "notes.jsonl"
     monkeypatch.setenv(ns_recipe.NOTES_ENV, str(path))
     return path

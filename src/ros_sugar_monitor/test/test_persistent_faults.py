@@ -3,7 +3,6 @@ through the Launcher in both modes, watched on sugar/recoveries (issue 15, item 
 
 from __future__ import annotations
 
-import os
 from collections.abc import Callable, Iterator
 from pathlib import Path
 
@@ -33,12 +32,6 @@ def records(ros_context: Context) -> Iterator[Recorder]:
     node.destroy_node()
 
 
-@pytest.fixture
-def importable(monkeypatch: pytest.MonkeyPatch) -> None:
-    """Component processes import faulty_components from this directory."""
-    monkeypatch.setenv("PYTHONPATH", f"{_HERE}{os.pathsep}{os.environ.get('PYTHONPATH', '')}")
-
-
 def _closed(recorder: Recorder, name: str) -> list[RecoveryEpisode]:
     return [m for m in recorder.snapshot() if m.component == name and m.source == "fallbacks" and m.closed]
 
@@ -55,7 +48,7 @@ def _run(component: BaseComponent, multiprocessing: bool, until: Callable[[], ob
 
 @pytest.mark.parametrize("multiprocessing", [False, True], ids=["threaded", "multiprocess"])
 def test_a_persistent_fault_restarts_three_times_then_shuts_down_then_gives_up(
-        multiprocessing: bool, records: Recorder, importable: None) -> None:
+        multiprocessing: bool, records: Recorder, importable_here: None) -> None:
     """The step raises on every run: exactly 3 restarts, then shutdown, then the give-up, in one episode
     (before, a restart returned True, re-armed the chain, and restarted every 20 ms for ever)."""
     component = AlwaysBroken("broken", config=CONFIG)
@@ -77,7 +70,7 @@ def test_a_persistent_fault_restarts_three_times_then_shuts_down_then_gives_up(
 
 @pytest.mark.parametrize("multiprocessing", [False, True], ids=["threaded", "multiprocess"])
 def test_a_fault_one_restart_fixes_is_one_restart_then_recovered(
-        multiprocessing: bool, records: Recorder, importable: None) -> None:
+        multiprocessing: bool, records: Recorder, importable_here: None) -> None:
     """The step raises until the first restart: one restart, verified through the window, the episode
     closed as recovered (the chain re-armed for the next one)."""
     component = FixedByRestart("fixable", config=CONFIG)

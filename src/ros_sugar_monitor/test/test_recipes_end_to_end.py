@@ -35,9 +35,8 @@ FAST = Backoff(initial=0.2, factor=2.0, max_delay=1.0)
 
 
 @pytest.fixture
-def recipe_env(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
+def recipe_env(tmp_path: Path, monkeypatch: pytest.MonkeyPatch, importable_here: None) -> Path:
     """This directory on the children's PYTHONPATH (e2e_recipe), and the file `alarm` writes."""
-    monkeypatch.setenv("PYTHONPATH", f"{_HERE}{os.pathsep}{os.environ.get('PYTHONPATH', '')}")
     alarms = tmp_path / "alarms.jsonl"
     monkeypatch.setenv(e2e_recipe.ALARMS_ENV, str(alarms))
     return alarms

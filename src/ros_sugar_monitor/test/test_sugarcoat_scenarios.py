@@ -4,7 +4,6 @@ or on the instance; the Monitor's EventTraces; the worker's status topic)."""
 
 from __future__ import annotations
 
-import os
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any, cast
@@ -36,9 +35,8 @@ class Probe(GraphProbe):
 
 
 @pytest.fixture
-def probe(ros_context: Context, monkeypatch: pytest.MonkeyPatch) -> Iterator[Probe]:
+def probe(ros_context: Context, importable_here: None) -> Iterator[Probe]:
     """The observer; this directory on the children's PYTHONPATH (sugarcoat_recipe)."""
-    monkeypatch.setenv("PYTHONPATH", f"{_HERE}{os.pathsep}{os.environ.get('PYTHONPATH', '')}")
     node = Node("sugarcoat_probe", context=ros_context)
     probe = Probe(node)
     with Spinning(ros_context, node):
