@@ -113,7 +113,7 @@ from ._monitor_watch import MonitorWatch
 from ._process_episodes import ProcessEpisodes
 from ._process_giveup import GiveupHook
 from .health import RestartPolicy
-from .monitor import STARTED_TOPIC, Monitor
+from .monitor import STARTED_QOS, STARTED_TOPIC, Monitor
 from .processes import ManagedProcess, ProcessSupervisor, Respawn, RespawnPolicy, RespawnState, resolve_executable
 from .recipe_params import (
     CHILD_ENV,
@@ -558,7 +558,7 @@ class Launcher:
         self._node = Node("sugar_launcher", context=context)
         self._node.create_subscription(String, RESPAWN_TOPIC, self._on_respawn_request, 10)
         self._node.create_subscription(String, SHUTDOWN_TOPIC, self._on_shutdown_request, 10)
-        self._started_pub = self._node.create_publisher(String, STARTED_TOPIC, 10)
+        self._started_pub = self._node.create_publisher(String, STARTED_TOPIC, STARTED_QOS)
         self._recoveries_pub = self._node.create_publisher(RecoveryEpisode, RECOVERIES_TOPIC, RECOVERIES_QOS)
         if self.multiprocessing:  # best effort: matches the Monitor's heartbeat whatever its reliability
             self._node.create_subscription(ComponentStatus, f"{MONITOR_NODE}/status", self._on_monitor_status,

@@ -94,8 +94,8 @@ from .recipe_params import misspelled_parameters
 from .recording import CHUNK_SECONDS, Recorder, check_chunk_seconds, record_path
 from .recovery_tally import RecoveryTally
 
-__all__ = ["EVENTS_QOS", "EVENTS_TOPIC", "HEARTBEAT_RATE", "RECOVERIES_TOPIC", "RESPAWN_TOPIC", "STARTED_TOPIC",
-           "Monitor"]
+__all__ = ["EVENTS_QOS", "EVENTS_TOPIC", "HEARTBEAT_RATE", "RECOVERIES_TOPIC", "RESPAWN_TOPIC", "STARTED_QOS",
+           "STARTED_TOPIC", "Monitor"]
 
 EVENTS_TOPIC = "sugar/events"  # relative: /sugar/events, /<namespace>/sugar/events in a namespace
 EVENTS_DEPTH = 100
@@ -104,6 +104,10 @@ EVENTS_DEPTH = 100
 EVENTS_QOS = QoSProfile(depth=EVENTS_DEPTH, durability=DurabilityPolicy.TRANSIENT_LOCAL,
                         reliability=ReliabilityPolicy.RELIABLE)
 STARTED_TOPIC = "sugar/started"  # relative, like the requests to the Launcher: /<namespace>/sugar/started
+# durable: a Monitor respawned while a component is respawned still gets the announcement of the new process
+# (its subscription may match after it was sent); the announcements come in order, so the latest one counts
+STARTED_QOS = QoSProfile(depth=100, durability=DurabilityPolicy.TRANSIENT_LOCAL,
+                         reliability=ReliabilityPolicy.RELIABLE)
 DIAGNOSTICS_TOPIC = "/diagnostics"
 DIAGNOSTICS_PERIOD = 1.0  # seconds
 ACTION_QUEUE = 256  # fired actions waiting for a worker; past it they are dropped (counted, traced, told)
@@ -312,7 +316,8 @@ class Monitor(Node):
         from std_msgs.msg import String
 
         self.create_subscription(RecoveryEpisode, RECOVERIES_TOPIC, self._on_recovery, 100)
-        self.create_subscription(String, STARTED_TOPIC, self._on_started, 10)  # the last: the Launcher waits on it
+        # the last: the Launcher waits on it
+        self.create_subscription(String, STARTED_TOPIC, self._on_started, STARTED_QOS)
         self.create_timer(DIAGNOSTICS_PERIOD, self._on_diagnostics_tick)
         self.create_timer(1.0 / HEARTBEAT_RATE, self._on_heartbeat_tick)
         self._polling.attach(self, on_firing=self._fired, timeout=self.action_timeout,

@@ -246,7 +246,7 @@ def test_a_component_the_launcher_says_it_started_gets_the_start_grace_again(ros
     from std_msgs.msg import String
 
     from ros_sugar_monitor.health import Health, RestartPolicy
-    from ros_sugar_monitor.monitor import STARTED_TOPIC
+    from ros_sugar_monitor.monitor import STARTED_QOS, STARTED_TOPIC
     from ros_sugar_msgs.msg import ComponentStatus
 
     monitor = Monitor(components={"ghost": 0.3},
@@ -260,7 +260,7 @@ def test_a_component_the_launcher_says_it_started_gets_the_start_grace_again(ros
         wait_for(lambda: status.get_subscription_count() > 0, WAIT, what="the monitor on /ghost/status")
         status.publish(ComponentStatus(status=ComponentStatus.STATUS_HEALTHY))
         wait_for(lambda: health() is Health.SILENT, WAIT, what="the ghost heard, then silent")
-        pub = source.create_publisher(String, STARTED_TOPIC, 10)
+        pub = source.create_publisher(String, STARTED_TOPIC, STARTED_QOS)
         wait_for(lambda: pub.get_subscription_count() > 0, WAIT, what="the monitor on /sugar/started")
         pub.publish(String(data="someone_else"))
         pub.publish(String(data="ghost"))
@@ -369,7 +369,7 @@ def test_a_healthy_status_of_a_foreign_instance_does_not_keep_a_silent_component
     from std_msgs.msg import String
 
     from ros_sugar_monitor.health import Health, RestartPolicy
-    from ros_sugar_monitor.monitor import STARTED_TOPIC
+    from ros_sugar_monitor.monitor import STARTED_QOS, STARTED_TOPIC
     from ros_sugar_msgs.msg import ComponentStatus
 
     monitor = Monitor(components={"ghost": 0.5},
@@ -378,7 +378,7 @@ def test_a_healthy_status_of_a_foreign_instance_does_not_keep_a_silent_component
     try:
         with _running(ros_context, monitor, source):
             status = source.create_publisher(ComponentStatus, "/ghost/status", 10)
-            started = source.create_publisher(String, STARTED_TOPIC, 10)
+            started = source.create_publisher(String, STARTED_TOPIC, STARTED_QOS)
             stale = spoofer.create_publisher(ComponentStatus, "/ghost/status", 10)
             wait_for(lambda: status.get_subscription_count() and started.get_subscription_count(), WAIT,
                      what="the monitor's subscriptions")
@@ -521,3 +521,21 @@ def test_a_tool_that_joins_late_still_gets_the_recent_firings(ros_context: Conte
         source.create_subscription(EventTrace, "/sugar/events", late.append, EVENTS_QOS)
         wait_for(lambda: len(late) == 2, WAIT, what="the late subscriber to get both")
     assert [json.loads(t.values_json) for t in late] == [{"/level_late.data": 1.0}, {"/level_late.data": 2.0}]
+
+
+def test_a_monitor_made_after_an_announcement_still_counts_that_instance(ros_context: Context,
+                                                                        source: Node) -> None:
+    """sugar/started is durable: announcements sent before a (respawned) Monitor's subscription matched reach it,
+    in order, so it counts the latest process (it ignored the new one, judged the component silent, and had a
+    healthy process respawned: seen in the ten-kill-9s test)."""
+    from std_msgs.msg import String
+
+    from ros_sugar_monitor.monitor import STARTED_QOS, STARTED_TOPIC
+
+    started = source.create_publisher(String, STARTED_TOPIC, STARTED_QOS)
+    started.publish(String(data="late_one late-1"))
+    started.publish(String(data="late_one late-2"))  # the latest process
+    monitor = Monitor(components={"late_one": 1.0})
+    with _running(ros_context, monitor, source):
+        wait_for(lambda: monitor._health.expected_instance("late_one") == "late-2", WAIT,
+                 what="the announcement sent before the monitor existed")
