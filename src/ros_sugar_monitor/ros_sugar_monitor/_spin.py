@@ -100,12 +100,13 @@ def spin_node(make_node: Callable[[Context], Node], args: Sequence[str] | None =
 
 
 def _interruptions() -> threading.Event:
-    """Set once SIGINT arrived; SIGINT still raises KeyboardInterrupt, as Python's default handler does."""
+    """Set once SIGINT arrived. rclpy's handler (which chains to this one) shuts the context down, as for
+    SIGTERM; no KeyboardInterrupt is raised, since one raised wherever the main thread happens to be (inside
+    rclpy's C++, half-way through an rclpy Task) left tracebacks at exit."""
     interrupted = threading.Event()
 
     def on_sigint(signum: int, frame: FrameType | None) -> None:
         interrupted.set()
-        raise KeyboardInterrupt
 
     if threading.current_thread() is threading.main_thread():
         signal.signal(signal.SIGINT, on_sigint)
