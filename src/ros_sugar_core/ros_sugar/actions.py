@@ -24,7 +24,6 @@ published to a listening Launcher, and fails, saying so, when nothing listens.
 from __future__ import annotations
 
 import math
-import threading
 import time
 from collections.abc import Callable, Mapping
 from types import MappingProxyType
@@ -34,6 +33,7 @@ from ._shown import shown
 from .core.action import Action, ActionContext, Builtin
 from .core.condition_builder import MsgConditionBuilder
 from .core.recipe_id import recipe_of, tagged
+from .core.service_call import call_once, silence
 from .errors import InvalidAction, InvalidState, ServiceTimeout, UnknownServiceType
 from .io.fields import Kind
 from .io.msg_json import dict_to_message, message_to_dict
@@ -83,38 +83,17 @@ def _srv_type(srv_type: Any, where: str) -> tuple[str, Any]:
         raise InvalidAction(f"{where}: {exc}") from exc
 
 
-def _client(context: ActionContext, srv_type: Any, srv_name: str) -> Any:
-    key = ("client", srv_name)
-    if key not in context.resources:
-        context.resources[key] = context.node.create_client(srv_type, srv_name)
-    return context.resources[key]
-
-
-def service_client(context: ActionContext, srv_type: Any, srv_name: str) -> Any:
-    """The context's client of `srv_name`, made once (`call_service` uses it): make it early, so that
-    it has discovered the service before the first call."""
-    return _client(context, srv_type, srv_name)
-
-
 def call_service(context: ActionContext, srv_type: Any, srv_name: str, request: Any) -> Any:
     """Call `srv_name` once and wait for the answer, ``context.timeout`` in all (the node must be spinning
-    elsewhere). The graph's word that the service is there is waited for half of that at most, then the
-    request goes anyway: after a kill -9, rmw_fastrtps can say "not available" for ~20 s while the live
-    server has matched (a dead server's endpoints, unevenly counted, linger until their lease ends)."""
+    elsewhere; `ros_sugar.core.service_call`: the graph is waited for half of that at most); ServiceTimeout
+    naming the service without an answer."""
     if context.node is None:
         raise InvalidAction(f"calling '{srv_name}' needs a node in the action context")
-    client = _client(context, srv_type, srv_name)
-    deadline = time.monotonic() + context.timeout
-    seen = client.service_is_ready() or client.wait_for_service(timeout_sec=context.timeout / 2)
-    done = threading.Event()
-    future = client.call_async(request)
-    future.add_done_callback(lambda _f: done.set())
-    if not done.wait(max(0.0, deadline - time.monotonic())):
-        client.remove_pending_request(future)
-        raise ServiceTimeout(f"service '{client.service_name}' "  # resolved: /<namespace>/<name>/...
-                             + ("did not answer" if seen else "not available: no answer")
-                             + f" within {context.timeout}s")
-    return future.result()
+    client = context.client(srv_type, srv_name)
+    response = call_once(client, request, time.monotonic() + context.timeout)
+    if response is None:
+        raise ServiceTimeout(silence(client, context.timeout))
+    return response
 
 
 # --- log ------------------------------------------------------------------------------------------
@@ -172,48 +151,25 @@ def publish_message(*, topic: Topic, msg: Any) -> Action:
 
 
 # --- lifecycle ------------------------------------------------------------------------------------
-def _remote_state(context: ActionContext, name: str) -> str:
-    from lifecycle_msgs.srv import GetState
+def _remote(context: ActionContext, name: str, verb: str) -> bool:
+    """`verb` on the lifecycle node `name` in another process, through its lifecycle_msgs services
+    (`LifecycleClient`: the lost-answer check included), ``context.timeout`` in all."""
+    if context.node is None:
+        raise InvalidAction(f"the lifecycle of '{name}' needs a node in the action context")
+    from .core.lifecycle_client import LifecycleClient
 
-    return str(call_service(context, GetState, f"{name}/get_state", GetState.Request()).current_state.label)
-
-
-def _remote_transition(context: ActionContext, name: str, label: str) -> bool:
-    from lifecycle_msgs.srv import ChangeState
-
-    request = ChangeState.Request()
-    request.transition.label = label
-    return bool(call_service(context, ChangeState, f"{name}/change_state", request).success)
-
-
-def _remote_start(context: ActionContext, name: str) -> bool:
-    state = _remote_state(context, name)
-    if state == "unconfigured" and not _remote_transition(context, name, "configure"):
-        return False
-    if _remote_state(context, name) == "inactive" and not _remote_transition(context, name, "activate"):
-        return False
-    return _remote_state(context, name) == "active"
-
-
-def _remote_stop(context: ActionContext, name: str) -> bool:
-    if _remote_state(context, name) == "active" and not _remote_transition(context, name, "deactivate"):
-        return False
-    return _remote_state(context, name) == "inactive"
-
-
-def _remote_restart(context: ActionContext, name: str) -> bool:
-    return (_remote_stop(context, name) and _remote_transition(context, name, "cleanup")
-            and _remote_start(context, name))
-
-
-def _remote_shutdown(context: ActionContext, name: str) -> bool:
-    """The lifecycle "shutdown" transition, from whichever primary state the node is in."""
-    if _remote_state(context, name) != "finalized" and not _remote_transition(context, name, "shutdown"):
-        return False
-    return _remote_state(context, name) == "finalized"
-
-
-_REMOTE = {"start": _remote_start, "stop": _remote_stop, "restart": _remote_restart, "shutdown": _remote_shutdown}
+    key = ("lifecycle", name)
+    if key not in context.resources:
+        context.resources[key] = LifecycleClient(context.node, name)
+    client: LifecycleClient = context.resources[key]
+    deadline = time.monotonic() + context.timeout
+    if client.state(deadline) is None:
+        raise ServiceTimeout(client.silence(context.timeout))
+    if verb == "start":
+        return client.bring_to("active", deadline)
+    if verb == "stop":
+        return client.deactivate(deadline)
+    return client.restart(deadline) if verb == "restart" else client.shut_down(deadline)
 
 
 def _lifecycle(verb: str) -> Callable[..., bool]:
@@ -221,7 +177,7 @@ def _lifecycle(verb: str) -> Callable[..., bool]:
         local = _local(component, context)
         if local is not None:  # the lifecycle itself: never a same-named method of the subclass
             return bool(local.drive_lifecycle(verb))
-        return _REMOTE[verb](context, _component_name(component))
+        return _remote(context, _component_name(component), verb)
 
     return run
 
@@ -323,7 +279,7 @@ def update_parameter(*, component: Any, param_name: str, new_value: Any) -> Acti
 # --- send_srv_request -------------------------------------------------------------------------------
 def _prepare_srv(context: ActionContext, *, srv_name: str, srv_type: str, srv_request_msg: dict[str, Any]) -> None:
     if context.node is not None:
-        _client(context, import_srv_type(srv_type), srv_name)
+        context.client(import_srv_type(srv_type), srv_name)
 
 
 def _send_srv(context: ActionContext, *, srv_name: str, srv_type: str, srv_request_msg: dict[str, Any]) -> bool:
@@ -459,5 +415,5 @@ BUILTINS: Mapping[str, Builtin] = MappingProxyType({b.name: b for b in (
 )})
 
 __all__ = ["BUILTINS", "RESPAWN_TOPIC", "SHUTDOWN_TOPIC", "broadcast_status", "call_service", "log", "publish_message",
-           "request_launcher", "request_publisher", "respawn", "restart", "send_srv_request", "service_client",
+           "request_launcher", "request_publisher", "respawn", "restart", "send_srv_request",
            "shutdown", "shutdown_all", "start", "stop", "update_parameter"]

@@ -29,6 +29,7 @@ from rclpy.signals import SignalHandlerOptions
 from rclpy.utilities import try_shutdown
 
 from ros_sugar.core.recovery_record import RECOVERIES_TOPIC
+from ros_sugar.core.service_call import call_once
 from ros_sugar.core.spin_thread import SpinThread
 from ros_sugar_monitor.monitor import EVENTS_TOPIC
 from ros_sugar_msgs.msg import ComponentStatus, EventTrace, RecoveryEpisode
@@ -288,14 +289,8 @@ class Probe:
             try:
                 left = deadline - time.monotonic()
                 if client.wait_for_service(timeout_sec=max(0.0, min(_MATCH, left))):
-                    future = client.call_async(request)
-                    done = threading.Event()
-                    future.add_done_callback(lambda _f, done=done: done.set())
-                    if not done.wait(max(0.0, deadline - time.monotonic())):
-                        client.remove_pending_request(future)
-                        return f"no answer from {service} in {timeout:g} s"
-                    result = future.result()
-                    return result if result is not None else f"no answer from {service}"
+                    result = call_once(client, request, deadline, graph_wait=0.0)
+                    return result if result is not None else f"no answer from {service} in {timeout:g} s"
                 if left <= _MATCH:
                     return f"{service} not available in {timeout:g} s"
             finally:

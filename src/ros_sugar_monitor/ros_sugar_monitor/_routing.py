@@ -24,7 +24,6 @@ from typing import Any
 
 import attrs
 
-from ros_sugar.actions import service_client
 from ros_sugar.core import Action, ActionContext, Event, MsgConditionBuilder
 from ros_sugar.core.action import MissingActionArgument
 from ros_sugar.core.action_runner import Pending
@@ -69,7 +68,7 @@ def _call_remote(action: Action, component: str, context: ActionContext) -> Pend
         raise InvalidAction(f"action '{action.label}': arguments cannot be sent as JSON: {exc}") from exc
     if context.node is None:
         raise InvalidAction(f"action '{action.label}': calling component '{component}' needs a node")
-    client = service_client(context, ExecuteMethod, f"{component}/execute_method")
+    client = context.client(ExecuteMethod, f"{component}/execute_method")
     future = client.call_async(ExecuteMethod.Request(name=action.name, kwargs_json=text))
     pending = Pending(cancel=lambda: client.remove_pending_request(future))
 

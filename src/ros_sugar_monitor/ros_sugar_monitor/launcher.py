@@ -108,7 +108,7 @@ from ros_sugar.io.names import topic_name_error
 from ros_sugar.limits import MAX_SECONDS, finite_real
 from ros_sugar_msgs.msg import ComponentStatus, RecoveryEpisode
 
-from ._lifecycle_client import LifecycleClient
+from ros_sugar.core.lifecycle_client import LifecycleClient
 from ._monitor_watch import MonitorWatch
 from ._process_episodes import ProcessEpisodes
 from ._process_giveup import GiveupHook
@@ -1015,7 +1015,7 @@ class Launcher:
         deadline = time.monotonic() + WIND_DOWN_TIMEOUT
         def remote(entry: _Process) -> None:
             assert entry.lifecycle is not None
-            if not entry.lifecycle.wind_down(deadline):
+            if not entry.lifecycle.shut_down(deadline):
                 _log.warning("launcher: component '%s' did not shut down cleanly (lifecycle)", entry.name)
 
         def local(component: BaseComponent) -> None:

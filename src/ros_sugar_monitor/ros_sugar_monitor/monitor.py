@@ -278,7 +278,7 @@ class Monitor(Node):
                 if r.service is not None:
                     from ros_sugar_msgs.srv import ExecuteMethod
 
-                    builtins.service_client(self.action_context, ExecuteMethod, r.service)
+                    self.action_context.client(ExecuteMethod, r.service)
         self._trace_pub = self.create_publisher(EventTrace, EVENTS_TOPIC, EVENTS_QOS)
         self._events_topic = self._trace_pub.topic_name  # resolved, in the namespace
         namespace = self.get_namespace().strip("/")

@@ -18,7 +18,7 @@ from rclpy.node import Node
 from rclpy.task import Future
 
 from ros_sugar.testing import Spinning
-from ros_sugar_monitor._lifecycle_client import LifecycleClient
+from ros_sugar.core.lifecycle_client import LifecycleClient
 
 GOAL = {"configure": "inactive", "activate": "active"}
 

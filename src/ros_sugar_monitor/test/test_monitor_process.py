@@ -61,7 +61,7 @@ def _call(node: Node, component: str, method: str) -> Any:
 
 def _activate(node: Node, component: str) -> None:
     """Configure and activate `component` over its lifecycle services, as the Launcher does."""
-    from ros_sugar_monitor._lifecycle_client import LifecycleClient
+    from ros_sugar.core.lifecycle_client import LifecycleClient
 
     client = LifecycleClient(node, f"/{component}")
     try:

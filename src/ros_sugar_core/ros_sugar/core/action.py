@@ -47,6 +47,14 @@ class ActionContext:
     timeout: float = 5.0
     resources: dict[Any, Any] = attrs.field(factory=dict)
 
+    def client(self, srv_type: Any, srv_name: str) -> Any:
+        """The node's client of `srv_name`, made once and kept in `resources` (made early, in `prepare`, it
+        has discovered the service before the first call)."""
+        key = ("client", srv_name)
+        if key not in self.resources:
+            self.resources[key] = self.node.create_client(srv_type, srv_name)
+        return self.resources[key]
+
     @property
     def logger(self) -> Any:
         if self.node is not None:

@@ -1,23 +1,16 @@
-"""Service calls from a test's node (spun on another thread), with deadlines.
-
-The graph's word that a service is there can be wrong for a while: after a kill -9 the dead
-server's endpoints linger, and rmw_fastrtps then says "not available" (a dead server's request
-reader and reply writer counted unevenly) for up to ~20 s, while the live server has matched and
-would answer. So the graph is not a gate here: a call with ``retry=True`` (for queries: get_state,
-a getter) is sent, and sent again every `ATTEMPT` seconds (or at once when the graph starts to show
-the service) until an answer comes; a request that changes something (a transition) is sent once,
-after waiting for the graph at most `ATTEMPT` seconds: ``retry=False``.
-"""
+"""Service calls from a test's node (spun on another thread), with deadlines (`ros_sugar.core.service_call`:
+why the graph is not a gate). A call with ``retry=True`` (for queries: get_state, a getter) is sent again
+every `ATTEMPT` seconds until an answer comes; a request that changes something (a transition) is sent
+once, after waiting for the graph at most `ATTEMPT` seconds: ``retry=False``."""
 
 from __future__ import annotations
 
-import functools
 import time
 from typing import Any
 
 from rclpy.node import Node
 
-from .waiting import wait_for
+from ros_sugar.core.service_call import call_once, call_until_answered
 
 __all__ = ["ATTEMPT", "ServiceCaller", "call_service"]
 
@@ -37,39 +30,18 @@ class ServiceCaller:
         client = self._clients.get(name)
         if client is None:
             client = self._clients[name] = self.node.create_client(srv_type, name)
-        if not retry:
-            if not client.service_is_ready():
-                client.wait_for_service(timeout_sec=min(ATTEMPT, timeout / 2))
-            future = client.call_async(request)
-            try:
-                wait_for(future.done, max(0.1, deadline - time.monotonic()), what=f"an answer of {name}")
-            except TimeoutError:
-                client.remove_pending_request(future)
-                raise
-            return future.result()
-        while True:
-            seen = client.service_is_ready()
-            future = client.call_async(request)
-            try:
-                wait_for(functools.partial(_answered_or_seen, future, seen, client),
-                         max(0.1, min(ATTEMPT, deadline - time.monotonic())), what=f"an answer of {name}")
-            except TimeoutError:
-                pass
-            if future.done():
-                return future.result()
-            client.remove_pending_request(future)
-            if time.monotonic() >= deadline:
-                raise TimeoutError(f"{name}: no answer within {timeout:g} s")
+        if retry:
+            response = call_until_answered(client, request, deadline, attempt=ATTEMPT)
+        else:
+            response = call_once(client, request, deadline, graph_wait=min(ATTEMPT, timeout / 2))
+        if response is None:
+            raise TimeoutError(f"{name}: no answer within {timeout:g} s")
+        return response
 
     def close(self) -> None:
         for client in self._clients.values():
             self.node.destroy_client(client)
         self._clients.clear()
-
-
-def _answered_or_seen(future: Any, seen: bool, client: Any) -> bool:
-    """The answer is in, or the graph shows the service that it did not show when the request went."""
-    return bool(future.done() or (not seen and client.service_is_ready()))
 
 
 def call_service(node: Node, srv_type: Any, name: str, request: Any, timeout: float = 20.0, *,
