@@ -10,29 +10,16 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
-import attrs
-
 from ros_sugar import _json as J
-from ros_sugar.core import Action, Backoff, Event
+from ros_sugar.core import Action, Event
 from ros_sugar.core.action import allowlist
-from ros_sugar.errors import InvalidConfig, SerializationError, SugarError
+from ros_sugar.errors import SerializationError, SugarError
 
-from .health import RestartPolicy
+from .monitor_options import PARAMETERS as OPTIONS
+from .monitor_options import MonitorOptions
+from .monitor_options import json_parameter as _json
 
-PARAMETERS = ("events", "actions", "allowed_functions", "components", "health_policy", "record",
-              "record_chunk_seconds")
-_POLICY_FIELDS = tuple(a.name for a in attrs.fields(RestartPolicy))
-_BACKOFF_FIELDS = tuple(a.name for a in attrs.fields(Backoff))
-
-
-def _json(values: Mapping[str, Any], name: str, default: Any) -> Any:
-    text = values.get(name)
-    if text is None or text == "":
-        return default
-    if not isinstance(text, str):
-        raise SerializationError(f"parameter '{name}' must be a string holding JSON, got "
-                                 f"{type(text).__name__} {text!r:.60}")
-    return J.loads(text, name)
+PARAMETERS = ("events", "actions", "allowed_functions", "components", *OPTIONS)
 
 
 def _events(data: Any, allowed: frozenset[str]) -> list[Event]:
@@ -66,34 +53,6 @@ def _components(data: Any) -> dict[str, float]:
     return out
 
 
-def _policy(data: Any) -> RestartPolicy | None:
-    if data is None:
-        return None
-    fields = dict(J.record(data, "health_policy", _POLICY_FIELDS))
-    try:
-        if "backoff" in fields:
-            fields["backoff"] = Backoff(**J.record(fields["backoff"], "health_policy.backoff", _BACKOFF_FIELDS))
-        return RestartPolicy(**fields)
-    except InvalidConfig as exc:
-        raise SerializationError(f"health_policy: {exc}") from exc
-
-
-def _record(data: Any) -> str | None:
-    if data is not None and not isinstance(data, str):
-        raise SerializationError(f"record: expected a JSON string (the path of an .mcap file), "
-                                 f"got {type(data).__name__}")
-    return data
-
-
-def _chunk_seconds(data: Any) -> float:
-    from .recording import CHUNK_SECONDS, check_chunk_seconds
-
-    try:
-        return check_chunk_seconds(CHUNK_SECONDS if data is None else data, "parameter")
-    except InvalidConfig as exc:
-        raise SerializationError(str(exc).removeprefix("parameter: ")) from exc
-
-
 def monitor_arguments(values: Mapping[str, Any]) -> dict[str, Any]:
     """Keyword arguments of `Monitor` from the parameter values (name -> string), checked."""
     try:
@@ -108,7 +67,5 @@ def monitor_arguments(values: Mapping[str, Any]) -> dict[str, Any]:
         "events_actions": {e: by_id.get(e.id, []) for e in events},
         "components": _components(_json(values, "components", {})),
         "allowed_functions": tuple(sorted(allowed)),
-        "health_policy": _policy(_json(values, "health_policy", None)),
-        "record": _record(_json(values, "record", None)),
-        "record_chunk_seconds": _chunk_seconds(_json(values, "record_chunk_seconds", None)),
+        "options": MonitorOptions.from_params(values),
     }

@@ -62,8 +62,10 @@ import json
 import threading
 import time
 from collections.abc import Callable, Mapping, Sequence
+from pathlib import Path
 from typing import Any
 
+import rclpy.logging
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
@@ -85,13 +87,13 @@ from ros_sugar.io.msg_types import is_message_class, type_name
 from ._backpressure import DropTally, FiringLog
 from ._log import HotLogger
 from ._monitor_params import PARAMETERS, monitor_arguments
-from ._parameter_reader import parameter_reader
+from ._parameter_reader import misspelled_parameters, parameter_reader
 from ._routing import Route, route
 from .event_polling import EventPolling
 from .health import Health, HealthWatch, Restart, RestartKind, RestartPolicy, Verdict
 from .health_episodes import HealthEpisodes
-from .recipe_params import misspelled_parameters
-from .recording import CHUNK_SECONDS, Recorder, check_chunk_seconds, record_path
+from .monitor_options import SEVERITIES, MonitorOptions
+from .recording import CHUNK_SECONDS, Recorder
 from .recovery_tally import RecoveryTally
 
 __all__ = ["EVENTS_QOS", "EVENTS_TOPIC", "HEARTBEAT_RATE", "RECOVERIES_TOPIC", "RESPAWN_TOPIC", "STARTED_QOS",
@@ -182,9 +184,19 @@ class Monitor(Node):
         record: str | None = None,
         recipe_id: str | None = None,
         record_chunk_seconds: float = CHUNK_SECONDS,
+        options: MonitorOptions | None = None,
     ) -> None:
         if not isinstance(node_name, str) or not node_name:
             raise InvalidConfig(f"monitor name must be a non-empty string, got {node_name!r}")
+        if options is None:
+            options = MonitorOptions.checked(f"monitor '{node_name}'", health_policy=health_policy,
+                                             action_timeout=action_timeout, record=record,
+                                             record_chunk_seconds=record_chunk_seconds)
+        elif not isinstance(options, MonitorOptions) or (health_policy, action_timeout, record,
+                                                         record_chunk_seconds) != (None, 5.0, None, CHUNK_SECONDS):
+            raise InvalidConfig(f"monitor '{node_name}': options must be a MonitorOptions, given instead of "
+                                f"health_policy, action_timeout, record and record_chunk_seconds; got {options!r:.80}")
+        self.options = options
         self.monitor_name = node_name
         events_actions = dict(events_actions or {})
         instances = dict(component_instances or {})
@@ -198,16 +210,12 @@ class Monitor(Node):
         self._routes: dict[str, tuple[Route, ...]] = {
             event.id: tuple(route(event, action, instances) for action in acts) for event, acts in recipe.items()}
         self._components = dict(components or {})
-        if health_policy is not None and not isinstance(health_policy, RestartPolicy):
-            raise InvalidConfig(f"monitor '{node_name}': health_policy must be a RestartPolicy, got {health_policy!r}")
-        self._policy = health_policy or RestartPolicy()
+        self._policy = options.health_policy or RestartPolicy()
         HealthWatch(self._components, started_at=0.0, policy=self._policy)  # validates now
         self._instances = instances
-        if isinstance(action_timeout, bool) or not isinstance(action_timeout, (int, float)) or action_timeout <= 0:
-            raise InvalidConfig(f"monitor '{node_name}': action_timeout must be seconds > 0, got {action_timeout!r}")
-        self.action_timeout = float(action_timeout)
-        self.record = None if record is None else record_path(record, f"monitor '{node_name}'")
-        self.record_chunk_seconds = check_chunk_seconds(record_chunk_seconds, f"monitor '{node_name}'")
+        self.action_timeout = options.action_timeout
+        self.record = None if options.record is None else Path(options.record)
+        self.record_chunk_seconds = options.record_chunk_seconds
         self._recorder: Recorder | None = None
         self._node_started = False
         self._parameter_values: dict[str, str] = {}
@@ -252,6 +260,8 @@ class Monitor(Node):
         self._node_started = True
         self.monitor_name = self.get_name()
         logger = self.get_logger()
+        if self.options.log_level is not None:  # its own logger only: the components in its process keep theirs
+            rclpy.logging.set_logger_level(logger.name, SEVERITIES[self.options.log_level])
         self._hot_log = HotLogger(logger)  # the lines of each firing: rclpy's logger costs 0.2 ms a line
         self._alive = True
         self._publish_lock = threading.Lock()

@@ -250,13 +250,15 @@ class ManagedProcess:
         except ProcessLookupError:
             pass
 
-    def stop(self, sig: int = signal.SIGINT, timeout: float = 10.0, kill_timeout: float = 5.0) -> int:
+    def stop(self, sig: int = signal.SIGINT, timeout: float = 10.0, kill_timeout: float = 5.0, *,
+             term_timeout: float = 0.0) -> int:
         """Stop the child and everything in its process group; return the child's exit code.
 
         `sig` goes to the whole group (also when the child had already exited, for what it left
         behind), SIGKILL at once to a stopped child (`frozen`: it would handle nothing else); whatever
-        is still alive after `timeout` seconds gets SIGKILL. Then the child and
-        the group's adopted members are reaped. Calling it again returns the same code.
+        is still alive after `timeout` seconds gets SIGTERM and `term_timeout` seconds more if
+        `term_timeout` > 0, then SIGKILL. Then the child and the group's adopted members are reaped.
+        Calling it again returns the same code.
         """
         with self._lock:
             if self._reaped is not None:
@@ -268,7 +270,14 @@ class ManagedProcess:
                 if self._alive():
                     if sig not in self._sent:  # a second SIGINT would interrupt the child's own clean-up
                         self.send_signal(sig)
-                    if not _wait_until(lambda: not self._alive(), deadline):
+                    gone = _wait_until(lambda: not self._alive(), deadline)
+                    if not gone and term_timeout > 0 and sig not in (signal.SIGTERM, signal.SIGKILL):
+                        _log.warning("process '%s' (pid %d): still running %.1f s after %s: SIGTERM", self.name,
+                                     self.pid, timeout, signal.Signals(sig).name)
+                        self.send_signal(signal.SIGTERM)
+                        sig, timeout = signal.SIGTERM, term_timeout
+                        gone = _wait_until(lambda: not self._alive(), time.monotonic() + term_timeout)
+                    if not gone:
                         _log.warning("process '%s' (pid %d): group still alive %.1f s after %s: SIGKILL",
                                      self.name, self.pid, timeout, signal.Signals(sig).name)
                         self.send_signal(signal.SIGKILL)
@@ -330,19 +339,27 @@ class ProcessSupervisor:
         return self.start([resolve_executable(package, executable), *args], name=name or executable, echo=echo,
                           log_path=log_path, env=env)
 
-    def stop_all(self, sig: int = signal.SIGINT, timeout: float = 10.0) -> None:
-        """Stop every child (most recent first, all signalled before any is waited for) and reap them."""
+    def stop_all(self, sig: int = signal.SIGINT, timeout: float = 10.0, *, term_timeout: float = 0.0) -> None:
+        """Stop every child and reap them: all signalled at once (a frozen one SIGKILL), then each stopped
+        by `ManagedProcess.stop` in parallel (SIGTERM after `timeout` if `term_timeout`, then SIGKILL)."""
         with self._lock:
             procs, self.processes = list(reversed(self.processes)), []
         for proc in procs:
             if proc.returncode is None:
-                proc.send_signal(sig)
-        for proc in procs:
+                proc.send_signal(signal.SIGKILL if proc.frozen() else sig)
+
+        def stop(proc: ManagedProcess) -> None:
             try:
-                proc.stop(sig, timeout)
+                proc.stop(sig, timeout, term_timeout=term_timeout)
             finally:
                 if proc._owns_log:
                     proc.log_path.unlink(missing_ok=True)
+
+        threads = [threading.Thread(target=stop, args=(p,), name=f"sugar-stop-{p.name}") for p in procs]
+        for t in threads:
+            t.start()
+        for t in threads:
+            t.join()
 
     def __enter__(self) -> ProcessSupervisor:
         return self

@@ -23,7 +23,6 @@ so that rcl reads it back as a string, whatever the JSON holds.
 from __future__ import annotations
 
 import ast
-import difflib
 import json
 import os
 import sys
@@ -40,10 +39,10 @@ from ros_sugar.core.event import Event
 from ros_sugar.errors import SugarError
 
 from ._routing import as_kwargs
-from .health import RestartPolicy
+from .monitor_options import MonitorOptions
 
 __all__ = ["MONITOR_NODE", "ChildOfRecipe", "InvalidRecipe", "ProcessParams", "RecipeParams", "class_ref",
-           "guard_against_child_bringup", "misspelled_parameters", "normalize_events_actions", "params_file_text",
+           "guard_against_child_bringup", "normalize_events_actions", "params_file_text",
            "recipe_params", "write_params_file"]
 
 MONITOR_NODE = "monitor"
@@ -310,7 +309,7 @@ def check_actions(pairs: Sequence[tuple[Event, list[Action]]], names: Mapping[st
 
 
 def recipe_params(components: Sequence[BaseComponent], events_actions: Sequence[tuple[Event, list[Action]]],
-                  *, health_policy: RestartPolicy | None = None) -> RecipeParams:
+                  *, options: MonitorOptions | None = None) -> RecipeParams:
     """The parameters of every process of a recipe, or `InvalidRecipe` before anything starts."""
     check_components(components)
     pairs = merge_events_actions(events_actions)
@@ -337,8 +336,7 @@ def recipe_params(components: Sequence[BaseComponent], events_actions: Sequence[
         "components": _json({c.component_name: {"heartbeat_timeout": c.config.heartbeat_timeout}
                              for c in components}, "monitor components"),
     }
-    if health_policy is not None:
-        monitor["health_policy"] = _json(attrs.asdict(health_policy), "monitor health_policy")
+    monitor.update((options or MonitorOptions()).to_params())
     return RecipeParams(ProcessParams(MONITOR_NODE, monitor, tuple(python_path)),
                         tuple(_component_params(c) for c in components))
 
@@ -372,18 +370,3 @@ def write_params_file(path: str | os.PathLike[str], node: str, params: Mapping[s
     target = Path(path)
     target.write_text(params_file_text(node, params, namespace), encoding="utf-8")
     return target
-
-
-def misspelled_parameters(given: Iterable[str], known: Sequence[str]) -> list[str]:
-    """One line for each of the `given` parameter names that looks like a misspelling of a `known` one
-    (``fallbaks`` for ``fallbacks``): it would be ignored, and the process run without what it meant.
-
-    A warning, not a refusal: a params file given to every process (the Launcher's ``config_file``)
-    also carries the parameters a component declares for itself, which the executables cannot know.
-    """
-    lines = []
-    for name in sorted(set(given) - set(known)):
-        close = difflib.get_close_matches(name, known, n=1, cutoff=0.8)
-        if close:
-            lines.append(f"parameter '{name}' is not one this node reads (did you mean '{close[0]}'?); it is ignored")
-    return lines

@@ -66,22 +66,23 @@ def record_path(value: Any, where: str) -> Path:
     """`value` as the path of a recording to write (InvalidConfig, in one line naming the path and why, if it
     cannot be): a str or path in an existing directory this process can create files in. The check
     creates and removes a hidden probe file there: it leaves nothing."""
+    where = f"{where}: " if where else ""
     if not isinstance(value, (str, os.PathLike)) or not str(value):
-        raise InvalidConfig(f"{where}: record must be the path of an .mcap file to write, got {value!r:.80}")
+        raise InvalidConfig(f"{where}record must be the path of an .mcap file to write, got {value!r:.80}")
     path = Path(value).expanduser().absolute()
     if path.is_dir():
-        raise InvalidConfig(f"{where}: record {str(value)!r} is a directory, not a file to write")
+        raise InvalidConfig(f"{where}record {str(value)!r} is a directory, not a file to write")
     if not path.parent.is_dir():
         above = next((p for p in path.parents if p.exists()), None)
         if above is not None and not above.is_dir():
-            raise InvalidConfig(f"{where}: record {str(value)!r} cannot be written: {str(above)!r} is a file, "
+            raise InvalidConfig(f"{where}record {str(value)!r} cannot be written: {str(above)!r} is a file, "
                                 "not a directory")
-        raise InvalidConfig(f"{where}: record {str(value)!r}: directory {str(path.parent)!r} does not exist")
+        raise InvalidConfig(f"{where}record {str(value)!r}: directory {str(path.parent)!r} does not exist")
     probe = path.parent / f".{path.name}.sugar-check-{os.getpid()}-{threading.get_ident()}"
     try:
         os.close(os.open(probe, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600))
     except OSError as exc:
-        raise InvalidConfig(f"{where}: record {str(value)!r} cannot be written: directory {str(path.parent)!r}: "
+        raise InvalidConfig(f"{where}record {str(value)!r} cannot be written: directory {str(path.parent)!r}: "
                             f"{exc.strerror}") from exc
     os.unlink(probe)
     return path
@@ -89,9 +90,10 @@ def record_path(value: Any, where: str) -> Path:
 
 def check_chunk_seconds(value: Any, where: str) -> float:
     """`value` as seconds a chunk stays open: a finite number > 0 and <= MAX_CHUNK_SECONDS (InvalidConfig if not)."""
+    where = f"{where}: " if where else ""
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) \
             or not 0 < value <= MAX_CHUNK_SECONDS:
-        raise InvalidConfig(f"{where}: record_chunk_seconds must be seconds > 0 and <= {MAX_CHUNK_SECONDS:g}, "
+        raise InvalidConfig(f"{where}record_chunk_seconds must be seconds > 0 and <= {MAX_CHUNK_SECONDS:g}, "
                             f"got {value!r:.60}")
     return float(value)
 

@@ -36,7 +36,7 @@ def _launcher(events_actions: dict[Event, object], *, outputs: list[Topic] | Non
 
 
 def _codes(launcher: Launcher, code: str) -> list[Finding]:
-    return [f for f in findings(launcher) if f.code == code]
+    return [f for f in findings(launcher.recipe) if f.code == code]
 
 
 def test_refusals_come_from_bringup_s_own_check() -> None:
@@ -229,8 +229,8 @@ def test_a_polled_event_is_described_and_left_to_its_function() -> None:
 
     polled = Event(note, check_rate=2.0, name="polled")
     launcher = _launcher({polled: Action(note), Event(LEVEL.msg.data < 5.0, name="low"): Action(note)})
-    assert [f for f in findings(launcher) if f.event == "polled"] == []
-    assert describe(launcher)["events"][0]["condition"] == "polled: test_cli_check:note() at 2 Hz"
+    assert [f for f in findings(launcher.recipe) if f.event == "polled"] == []
+    assert describe(launcher.recipe)["events"][0]["condition"] == "polled: test_cli_check:note() at 2 Hz"
 
 
 def test_topics_an_action_reads_are_listed_under_its_event() -> None:
@@ -245,7 +245,7 @@ def test_topics_an_action_reads_are_listed_under_its_event() -> None:
     event = Event(LEVEL.msg.data < 5.0, name="low")
     launcher = _launcher({event: [Action(note, args=(odom.msg.pose.pose.position.x,)),
                                   Action(note, args=(LEVEL.msg.data,))]})
-    data = {"recipe": "r.py", "loaded": True, "launcher": "recipe()", **describe(launcher), "findings": [],
+    data = {"recipe": "r.py", "loaded": True, "launcher": "recipe()", **describe(launcher.recipe), "findings": [],
             "errors": 0, "warnings": 0}
     (described,) = data["events"]
     assert described["action_topics"] == [{"name": "/odom", "type": "nav_msgs/msg/Odometry", "data_timeout": 0.5}]

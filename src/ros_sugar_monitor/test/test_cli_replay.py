@@ -190,14 +190,14 @@ def test_a_record_path_that_cannot_be_written_is_refused(tmp_path: Path) -> None
         Launcher(record=tmp_path / "missing" / "run.mcap")
     with pytest.raises(InvalidConfig, match=r"monitor 'm': record .* is a directory"):
         Monitor("m", record=str(tmp_path))
-    with pytest.raises(SerializationError, match="record: expected a JSON string"):
+    with pytest.raises(SerializationError, match="record must be the path of an .mcap file to write, got 5"):
         monitor_arguments({"record": "5"})
     assert list(tmp_path.iterdir()) == []
     launcher = Launcher(record=tmp_path / "run.mcap")
     launcher.add_pkg(components=[BaseComponent("nav")], multiprocessing=True)
     recipe = launcher.check()
     assert recipe is not None and json.loads(recipe.monitor.params["record"]) == str(tmp_path / "run.mcap")
-    assert monitor_arguments(recipe.monitor.params)["record"] == str(tmp_path / "run.mcap")
+    assert monitor_arguments(recipe.monitor.params)["options"].record == str(tmp_path / "run.mcap")
     assert list(tmp_path.iterdir()) == []  # checking writes nothing
 
 

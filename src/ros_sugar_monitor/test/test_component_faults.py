@@ -18,9 +18,9 @@ from rclpy.node import Node
 from std_msgs.msg import Header
 
 from ros_sugar.core import Action, ComponentFallbacks, Fallback
+from ros_sugar.core.lifecycle_client import LifecycleClient
 from ros_sugar.io import Topic
 from ros_sugar.testing import Recorder, Spinning, call_service, wait_for
-from ros_sugar.core.lifecycle_client import LifecycleClient
 from ros_sugar_monitor.processes import ManagedProcess, ProcessSupervisor
 from ros_sugar_msgs.msg import ComponentStatus
 from ros_sugar_msgs.srv import ExecuteMethod

@@ -29,6 +29,7 @@ from ros_sugar.testing import Recorder, Spinning, call_service, wait_for
 from ros_sugar_monitor import Launcher
 from ros_sugar_monitor.processes import ProcessSupervisor, group_members
 from ros_sugar_monitor.recipe_params import InvalidRecipe
+from ros_sugar_monitor.run_threaded import ThreadedRun
 from ros_sugar_monitor.testing import group_alive, interrupt_and_expect_a_clean_exit
 from ros_sugar_msgs.msg import EventTrace
 
@@ -258,7 +259,8 @@ def test_the_monitors_log_level_is_the_recipes_to_set_in_both_modes() -> None:
     launcher.add_pkg(components=[BaseComponent("quiet_worker")], multiprocessing=False)
     try:
         launcher.start()
-        monitor = launcher._monitor_node
+        assert isinstance(launcher.run, ThreadedRun)
+        monitor = launcher.run.monitor_node
         assert monitor is not None
         assert monitor.get_logger().get_effective_level() == LoggingSeverity.WARN
         worker = launcher.components[0]

@@ -13,7 +13,7 @@ from rclpy.node import Node
 
 from ros_sugar.core import spin_thread
 from ros_sugar.core.base_component import BaseComponent
-from ros_sugar_monitor import launcher as launcher_module
+from ros_sugar_monitor import run_common as launcher_module
 from ros_sugar_monitor.launcher import Launcher
 
 WAIT = 10.0

@@ -17,8 +17,8 @@ from rclpy.context import Context
 from rclpy.node import Node
 from rclpy.task import Future
 
-from ros_sugar.testing import Spinning
 from ros_sugar.core.lifecycle_client import LifecycleClient
+from ros_sugar.testing import Spinning
 
 GOAL = {"configure": "inactive", "activate": "active"}
 

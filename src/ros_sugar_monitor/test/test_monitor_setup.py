@@ -50,7 +50,8 @@ def test_parameters_load_events_actions_components_and_policy() -> None:
     assert (e1.id, e1.name, [a.label for a in a1]) == (low.id, "low", ["test_monitor_setup:notify", "log"])
     assert (e2.id, a2) == (quiet.id, [])
     assert args["components"] == {"nav": 0.5}
-    assert args["health_policy"].max_retries == 1 and args["health_policy"].backoff.initial == 0.5
+    policy = args["options"].health_policy
+    assert policy is not None and policy.max_retries == 1 and policy.backoff.initial == 0.5
     monitor = Monitor("m", **args)
     assert monitor.routes(e1)[0].action.kwargs["value"].topic.name == "/level"  # converted for the one topic
 

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 
-import ros_sugar_monitor.launcher as launcher_module
+import ros_sugar_monitor.run_processes as launcher_module
 from ros_sugar.core.base_component import BaseComponent
 from ros_sugar.core.config import Backoff
 from ros_sugar.testing import wait_for

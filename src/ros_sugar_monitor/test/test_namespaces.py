@@ -28,6 +28,7 @@ from ros_sugar_monitor import Launcher, Monitor
 from ros_sugar_monitor.cli import _parser
 from ros_sugar_monitor.cli.live import EventsView, StatusView
 from ros_sugar_monitor.recipe_params import InvalidRecipe
+from ros_sugar_monitor.run_threaded import ThreadedRun
 from ros_sugar_msgs.msg import EventTrace, RecoveryEpisode
 
 _HERE = Path(__file__).resolve().parent
@@ -215,8 +216,8 @@ def test_two_recipes_with_the_same_names_in_one_namespace_ignore_each_other_and_
         # requests of second's nodes (run here, not by the trigger: both Monitors read /robot1/trigger) are
         # tagged with second's recipe id: first's Launcher ignores them, and says so. A respawn by second's
         # Monitor: first's worker is not replaced
-        assert isinstance(second._monitor_node, Monitor)
-        assert actions.respawn(component="worker").execute(second._monitor_node.action_context) is True
+        assert isinstance(second.run, ThreadedRun) and isinstance(second.run.monitor_node, Monitor)
+        assert actions.respawn(component="worker").execute(second.run.monitor_node.action_context) is True
         wait_for(lambda: f"a respawn request ('worker') of recipe {second.recipe_id}" in caplog.text, WAIT,
                  what="first's Launcher: second's respawn request ignored")
         assert first.process("worker") is new

@@ -19,10 +19,10 @@ from ros_sugar.core.base_component import BaseComponent
 from ros_sugar.core.config import BaseComponentConfig
 from ros_sugar.core.fallbacks import ComponentFallbacks as CF
 from ros_sugar.io import Topic
+from ros_sugar_monitor._parameter_reader import misspelled_parameters
 from ros_sugar_monitor.recipe_params import (
     InvalidRecipe,
     class_ref,
-    misspelled_parameters,
     normalize_events_actions,
     recipe_params,
     unguarded_bringup,

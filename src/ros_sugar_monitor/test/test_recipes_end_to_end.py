@@ -21,13 +21,14 @@ from e2e_probe import WAIT, GraphProbe
 from geometry_msgs.msg import Twist
 from rclpy.context import Context
 from rclpy.node import Node
-from std_msgs.msg import Float32, Int32, String
+from std_msgs.msg import Float32, Int32
 
 from ros_sugar.core.config import Backoff, BaseComponentConfig
 from ros_sugar.testing import Recorder, Spinning, wait_for
 from ros_sugar_monitor import Launcher
 from ros_sugar_monitor.health import RestartPolicy
 from ros_sugar_monitor.processes import ProcessSupervisor
+from ros_sugar_monitor.run_threaded import ThreadedRun
 from ros_sugar_monitor.testing import child_pids, group_alive, interrupt_and_expect_a_clean_exit
 
 _HERE = Path(__file__).resolve().parent
@@ -293,11 +294,13 @@ def test_process_level_actions_reach_the_launcher(multiprocessing: bool, recipe_
             assert launcher.process("navigator").pid == second_pid
         else:
             # the event's restart ends first: a flood while it runs would be refused whole
-            wait_for(lambda: probe.call("navigator", "activated") == 2 and "navigator" not in launcher._restarting,
+            run = launcher.run
+            assert isinstance(run, ThreadedRun)
+            wait_for(lambda: probe.call("navigator", "activated") == 2 and "navigator" not in run.restarting,
                      WAIT, what="the event's lifecycle restart done")
             assert probe.call("navigator", "slow_transitions") is True
             for _ in range(20):  # a flood, faster than a (0.3 s) restart: one restart runs, the rest are not queued
-                launcher._on_respawn_request(String(data="navigator"))
+                run.respawn_requested("navigator")
             wait_for(lambda: probe.call("navigator", "activated") >= 3, WAIT, what="two lifecycle restarts")
             assert probe.call("navigator", "pid") == first_pid == os.getpid()
         assert probe.call("navigator", "activated") == (1 if multiprocessing else 3)

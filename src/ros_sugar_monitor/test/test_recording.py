@@ -367,8 +367,8 @@ def test_a_chunk_time_that_is_not_seconds_is_refused_naming_it(tmp_path: Path, v
     launcher = Launcher(record=tmp_path / "run.mcap", record_chunk_seconds=0.25)
     launcher.add_pkg(components=[BaseComponent("rec_cs_nav")], multiprocessing=True)
     recipe = launcher.check()
-    assert recipe is not None and monitor_arguments(recipe.monitor.params)["record_chunk_seconds"] == 0.25
-    assert monitor_arguments({})["record_chunk_seconds"] == 1.0
+    assert recipe is not None and monitor_arguments(recipe.monitor.params)["options"].record_chunk_seconds == 0.25
+    assert monitor_arguments({})["options"].record_chunk_seconds == 1.0
     level = Topic(name="/rec/level", msg_type=Float32)
     recorder = Recorder(tmp_path / "run.mcap", {level.name: Float32}, chunk_seconds=0.25)
     recorder.close()

@@ -185,4 +185,4 @@ def test_an_on_giveup_that_is_neither_an_action_nor_callable_is_refused() -> Non
     launcher = Launcher()
     with pytest.raises(InvalidRecipe, match=r"^Launcher.on_process_fail: on_giveup must be an Action or a callable"):
         launcher.on_process_fail(max_retries=1, on_giveup="shutdown")
-    assert launcher._policy.max_retries == 3 and launcher._giveup is None
+    assert launcher.recipe.process_policy.max_retries == 3 and launcher.recipe.giveup is None

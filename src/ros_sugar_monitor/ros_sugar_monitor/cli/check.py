@@ -17,8 +17,8 @@ def report(target: str) -> dict[str, Any]:
         found = [Finding("error", "refused", str(exc))]
         return {"recipe": target, "loaded": False, "components": [], "events": [],
                 "findings": [f.to_dict() for f in found], "errors": 1, "warnings": 0}
-    found = findings(loaded.launcher)
-    return {"recipe": target, "loaded": True, "launcher": loaded.where, **describe(loaded.launcher),
+    found = findings(loaded.launcher.recipe)
+    return {"recipe": target, "loaded": True, "launcher": loaded.where, **describe(loaded.launcher.recipe),
             "findings": [f.to_dict() for f in found],
             "errors": sum(f.level == "error" for f in found), "warnings": sum(f.level == "warning" for f in found)}
 

@@ -38,7 +38,7 @@ from ros_sugar.core.operators import ConditionLogicOp
 from ros_sugar.errors import SugarError
 from ros_sugar.io.topic import Topic
 
-from ..launcher import Launcher
+from ..recipe import Recipe
 from ..recipe_params import MONITOR_NODE
 from .satisfiability import Verdict, always_true, can_be_true, jointly_possible
 
@@ -90,13 +90,13 @@ def _arg(value: Any) -> str:
     return text if len(text) <= 40 else text[:37] + "..."
 
 
-def describe(launcher: Launcher) -> dict[str, Any]:
+def describe(recipe: Recipe) -> dict[str, Any]:
     """Components and events (topics, options, actions) of the recipe, as JSON-ready data."""
     return {
-        "mode": "multi-process" if launcher.multiprocessing else "threaded",
+        "mode": "multi-process" if recipe.multiprocessing else "threaded",
         "components": [{"name": c.component_name, "class": f"{type(c).__module__}:{type(c).__qualname__}",
                         "inputs": [t.name for t in c.inputs], "outputs": [t.name for t in c.outputs]}
-                       for c in launcher.components],
+                       for c in recipe.components],
         "events": [{"name": e.name, "condition": _condition_text(e),
                     "topics": [_topic(t) for t in e.topics.values()],
                     "action_topics": [] if e.is_generic else [  # (a polled event's actions get its check's data)
@@ -104,7 +104,7 @@ def describe(launcher: Launcher) -> dict[str, Any]:
                                             if n not in e.topics}.values()],
                     "options": {k: v for k, v in e.options().items() if v},
                     "actions": [action_text(a) for a in acts]}
-                   for e, acts in launcher.events_actions],
+                   for e, acts in recipe.events_actions],
     }
 
 
@@ -125,14 +125,14 @@ def _event_of(message: str) -> str | None:
     return match.group(1) if match else None
 
 
-def _refusals(launcher: Launcher) -> Iterator[Finding]:
+def _refusals(recipe: Recipe) -> Iterator[Finding]:
     try:
-        recipe = launcher.check()
-        if recipe is not None:  # what the monitor process does with its parameters
+        params = recipe.check()
+        if params is not None:  # what the monitor process does with its parameters
             from .._monitor_params import monitor_arguments
             from ..monitor import Monitor
 
-            Monitor(MONITOR_NODE, **monitor_arguments(recipe.monitor.params))
+            Monitor(MONITOR_NODE, **monitor_arguments(params.monitor.params))
     except SugarError as exc:
         text = str(exc)
         yield Finding("error", "refused", f"bringup refuses it: {text}", _event_of(text))
@@ -245,11 +245,11 @@ def _rarely_knowable(event: Event) -> Iterator[Finding]:
             return
 
 
-def findings(launcher: Launcher) -> list[Finding]:
+def findings(recipe: Recipe) -> list[Finding]:
     """Every finding of the recipe (see the module doc), errors first."""
-    pairs = launcher.events_actions
-    outputs = {c.component_name: {t.name for t in c.outputs} for c in launcher.components}
-    found = list(_refusals(launcher))
+    pairs = recipe.events_actions
+    outputs = {c.component_name: {t.name for t in c.outputs} for c in recipe.components}
+    found = list(_refusals(recipe))
     for event, actions in pairs:
         if not event.is_generic:  # a polled event has a function, not a condition to reason about
             found += _truth(event)

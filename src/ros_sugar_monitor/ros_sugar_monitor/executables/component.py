@@ -23,9 +23,8 @@ from ros_sugar.core.fallbacks import ComponentFallbacks
 from ros_sugar.errors import InvalidConfig, SerializationError
 from ros_sugar.io import Topic
 
-from .._parameter_reader import parameter_reader
+from .._parameter_reader import misspelled_parameters, parameter_reader
 from .._spin import spin_node
-from ..recipe_params import misspelled_parameters
 from ._command_line import run
 
 _CLASS_PARAM = "component_class"
