@@ -190,7 +190,7 @@ def test_a_record_path_that_cannot_be_written_is_refused(tmp_path: Path) -> None
         Launcher(record=tmp_path / "missing" / "run.mcap")
     with pytest.raises(InvalidConfig, match=r"monitor 'm': record .* is a directory"):
         Monitor("m", record=str(tmp_path))
-    with pytest.raises(SerializationError, match="record must be the path of an .mcap file to write, got 5"):
+    with pytest.raises(SerializationError, match=r"record must be the path of an \.mcap file to write, got 5"):
         monitor_arguments({"record": "5"})
     assert list(tmp_path.iterdir()) == []
     launcher = Launcher(record=tmp_path / "run.mcap")

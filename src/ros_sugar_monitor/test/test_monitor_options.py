@@ -53,7 +53,7 @@ def test_options_and_their_separate_keywords_are_not_mixed() -> None:
     with pytest.raises(InvalidConfig, match="options must be a MonitorOptions"):
         Monitor("m", options=MonitorOptions(), action_timeout=1.0)
     with pytest.raises(InvalidRecipe, match="monitor must be a MonitorOptions"):
-        Launcher(monitor={"action_timeout": 1.0})  # type: ignore[arg-type]
+        Launcher(monitor={"action_timeout": 1.0})
 
 
 @pytest.mark.parametrize("multiprocessing", [False, True], ids=["threaded", "multi_process"])
