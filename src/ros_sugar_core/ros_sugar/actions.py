@@ -1,8 +1,9 @@
 """Built-in actions: ``actions.log(msg=...)``, ``actions.stop(component=navigator)``, ...
 
 Each function validates its arguments and returns an `Action` that serializes by name with
-JSON arguments; `BUILTINS`, the static table at the end, maps each name to its run function
-and to that same constructor, which JSON loading calls. A built-in runs with an
+JSON arguments; `BUILTINS`, the table at the end, maps each name to its run function and to
+that same constructor, and registers them in `ros_sugar.core.builtin_registry`, where JSON
+loading finds them (importing ``ros_sugar`` imports this module). A built-in runs with an
 `ActionContext` whose node does the ROS I/O. Lifecycle actions (`start`, `stop`, `restart`,
 `shutdown`) drive the lifecycle itself, whatever methods a component's class defines: a
 component in the same process and context through ``drive_lifecycle``, any other through its
@@ -27,11 +28,12 @@ import math
 import threading
 import time
 from collections.abc import Callable, Mapping
-from types import MappingProxyType
 from typing import Any
 
 from ._shown import shown
-from .core.action import Action, ActionContext, Builtin
+from .core import builtin_registry
+from .core.action import Action, ActionContext
+from .core.builtin_registry import Builtin
 from .core.condition_builder import MsgConditionBuilder
 from .core.recipe_id import recipe_of, tagged
 from .errors import InvalidAction, InvalidState, ServiceTimeout, UnknownServiceType
@@ -443,8 +445,8 @@ def shutdown_all(*, reason: str = "a shutdown_all action") -> Action:
     return Action.builtin_action(BUILTINS["shutdown_all"], reason=reason)
 
 
-# --- the static table: name -> run, its validating constructor (used by JSON loading), prepare ------------
-BUILTINS: Mapping[str, Builtin] = MappingProxyType({b.name: b for b in (
+# --- the table: name -> run, its validating constructor (used by JSON loading), prepare; registered -------
+BUILTINS: Mapping[str, Builtin] = builtin_registry.register((
     Builtin("log", _log, log),
     Builtin("publish_message", _publish, publish_message, _prepare_publish),
     Builtin("start", _lifecycle("start"), start),
@@ -456,7 +458,7 @@ BUILTINS: Mapping[str, Builtin] = MappingProxyType({b.name: b for b in (
     Builtin("broadcast_status", _broadcast, broadcast_status),
     Builtin("respawn", _respawn, respawn, _prepare_request(RESPAWN_TOPIC)),
     Builtin("shutdown_all", _shutdown_all, shutdown_all, _prepare_request(SHUTDOWN_TOPIC)),
-)})
+))
 
 __all__ = ["BUILTINS", "RESPAWN_TOPIC", "SHUTDOWN_TOPIC", "broadcast_status", "call_service", "log", "publish_message",
            "request_launcher", "request_publisher", "respawn", "restart", "send_srv_request", "service_client",

@@ -18,8 +18,8 @@ from std_msgs.msg import String as RosString
 from std_msgs.msg import String as StringMsg
 
 from ros_sugar import actions
-from ros_sugar.core import Action, ActionContext, ComponentFallbacks, Fallback
-from ros_sugar.core.action import MissingActionArgument
+from ros_sugar.core import Action, ActionContext, ComponentFallbacks, Fallback, builtin_registry
+from ros_sugar.core.action import ActionKind, Builtin, MissingActionArgument
 from ros_sugar.errors import InvalidAction, SerializationError, SugarError
 from ros_sugar.io import Topic
 from ros_sugar.io.supported_types import Float32, Odometry, String
@@ -371,8 +371,9 @@ def test_update_parameter_takes_bytes_and_topic_fields_in_python() -> None:
         actions.update_parameter(component="nav", param_name="pose", new_value=odom.msg.pose)
 
 
-def test_builtins_are_a_static_table_kept_with_the_builtins() -> None:
-    """ros_sugar.actions.BUILTINS maps each name to run and its constructor; core.action keeps no registry."""
+def test_builtins_are_registered_where_they_are_defined() -> None:
+    """ros_sugar.actions.BUILTINS maps each name to run and its constructor, read-only, and registers each in the
+    core's registry, where JSON loading finds it; core.action keeps no table of its own."""
     import ros_sugar.core.action as action_module
 
     assert set(actions.BUILTINS) == {"log", "publish_message", "start", "stop", "restart", "shutdown",
@@ -382,7 +383,43 @@ def test_builtins_are_a_static_table_kept_with_the_builtins() -> None:
     with pytest.raises(TypeError):
         actions.BUILTINS["evil"] = actions.BUILTINS["log"]  # type: ignore[index]
     assert not hasattr(action_module, "BUILTINS") and not hasattr(action_module, "register_builtin")
+    assert all(builtin_registry.lookup(name) is b for name, b in actions.BUILTINS.items())
+    with pytest.raises(TypeError):
+        builtin_registry.REGISTERED["evil"] = actions.BUILTINS["log"]  # type: ignore[index]
 
+
+def test_a_builtin_registered_in_the_core_loads_from_json_and_a_taken_name_is_refused() -> None:
+    """JSON loading finds any registered built-in by name (none of it is in action_json); a second built-in
+    under a taken name is refused, naming it; registering the same one again is harmless."""
+    seen: list[str] = []
+
+    def echo(*, text: str) -> Action:
+        return Action.builtin_action(extra["test_echo"], text=text)
+
+    extra = builtin_registry.register([Builtin("test_echo", lambda _c, *, text: seen.append(text), echo)])
+    try:
+        loaded = Action.from_dict({"schema": "ros_sugar/action", "version": 1, "kind": "builtin",
+                                   "name": "test_echo", "args": [], "kwargs": {"text": "hi"}})
+        loaded.execute()
+        assert seen == ["hi"] and loaded.kind is ActionKind.BUILTIN
+        builtin_registry.register(extra.values())
+        with pytest.raises(InvalidAction, match="'log' is registered already"):
+            builtin_registry.register([Builtin("log", lambda _c: None, echo)])
+        assert builtin_registry.lookup("log") is actions.BUILTINS["log"]
+    finally:
+        builtin_registry._REGISTERED.pop("test_echo")
+
+
+def test_an_action_s_kind_is_an_enum_member_written_as_its_string() -> None:
+    """Each constructor gives an ActionKind member (a str enum), JSON writes the plain string, and loading gives
+    the member back."""
+    cases = [(Action(notify), ActionKind.FUNCTION), (actions.log(msg="x"), ActionKind.BUILTIN),
+             (Action.component_method("navigator", "stop"), ActionKind.COMPONENT)]
+    for action, kind in cases:
+        assert action.kind is kind and action.kind == kind.value
+        data = action.to_dict()
+        assert type(json.loads(json.dumps(data))["kind"]) is str and data["kind"] == kind.value
+        assert Action.from_dict(data, allowed_functions=[Action(notify).name]).kind is kind
 
 def test_shutdown_builtin_round_trips() -> None:
     """actions.shutdown serializes by name and loads back equal."""

@@ -17,7 +17,8 @@ sensor link fails for good. What the recipe says:
 - a hung step (over ``step_timeout``) is reported, and the Monitor's health policy restarts it;
 - a crashed process is respawned and brought to ACTIVE again (``on_process_fail``).
 
-`main()` runs it and checks it from outside (ros_sugar_examples.harness): a timeline, a summary
+Its figures (the zone, the camera's restarts, ...) are in ros_sugar_examples.scenario, which the checks
+read too. `main()` runs it and checks it from outside (ros_sugar_examples.harness): a timeline, a summary
 table, ``demo-output/timeline.json`` and ``demo-output/timeline.png``; exit 0 when the robot behaved
 as written, 1 otherwise, 128 + the signal on SIGINT/SIGTERM (everything shut down first).
 """
@@ -34,12 +35,9 @@ from ros_sugar_monitor import Launcher
 from ros_sugar_monitor.health import RestartPolicy
 
 from .components import BatterySimulator, CameraDriver, LidarDriver, Navigator, Odometry
+from .scenario import CAMERA_GIVEUP, CAMERA_RESTARTS, CAMERA_VERIFY_FOR, LIDAR_VERIFY_FOR, ZONE
 
-ZONE = (3.0, 5.0)  # metres along x
-LIDAR_VERIFY_FOR = 1.0  # seconds: the scan filter's reset holds this long (well before the hung step)
-CAMERA_RESTARTS = 3  # the camera's fallbacks: restarts before its shutdown
-CAMERA_VERIFY_FOR = 1.0  # seconds: a camera restart is a recovery once the camera stayed healthy this long
-CAMERA_GIVEUP = "camera given up: driving on without it"
+__all__ = ["CAMERA_GIVEUP", "CAMERA_RESTARTS", "CAMERA_VERIFY_FOR", "LIDAR_VERIFY_FOR", "ZONE", "main", "recipe"]
 
 
 def recipe(*, multiprocessing: bool = True) -> Launcher:

@@ -33,9 +33,9 @@ from std_msgs.msg import Float32
 from ros_sugar_monitor import Launcher
 
 from .components import CRASH_EXIT_CODE, BatterySimulator, Navigator
-from .demo import CAMERA_GIVEUP, CAMERA_RESTARTS, ZONE
 from .probe import Episode, Firing, Probe
 from .report import InvalidOutput, output_dir, write_json, write_plot
+from .scenario import CAMERA_GIVEUP, CAMERA_RESTARTS, ZONE
 
 GOAL = (10.0, 0.0)  # the mission: a goal the battery does not let the robot reach
 LOW, CRITICAL = 15.0, 10.0  # the recipe's battery thresholds

@@ -26,7 +26,7 @@ import attrs
 
 from ros_sugar.actions import service_client
 from ros_sugar.core import Action, ActionContext, Event, MsgConditionBuilder
-from ros_sugar.core.action import MissingActionArgument
+from ros_sugar.core.action import ActionKind, MissingActionArgument
 from ros_sugar.core.action_runner import Pending
 from ros_sugar.errors import InvalidAction, SugarError
 from ros_sugar.io.msg_json import to_json_value
@@ -103,7 +103,7 @@ def route(event: Event, action: Action, component_instances: Mapping[str, Any]) 
     """Where `action` of `event` runs (see the module doc); InvalidAction, naming both, if it cannot."""
     where = f"event '{event.name}': action '{action.label}'"
     try:
-        if action.kind == "component":
+        if action.kind is ActionKind.COMPONENT:
             assert action.component is not None
             local = component_instances.get(action.component)
             if local is not None:

@@ -34,7 +34,7 @@ from typing import Any
 import attrs
 
 from ros_sugar import _json as J
-from ros_sugar.core.action import Action
+from ros_sugar.core.action import Action, ActionKind
 from ros_sugar.core.base_component import BaseComponent
 from ros_sugar.core.event import Event
 from ros_sugar.errors import SugarError
@@ -192,7 +192,8 @@ def by_path(action: Action, where: str) -> tuple[Action, tuple[str, ...]]:
     """A function action of the recipe run as ``__main__``, as the Monitor imports it: by the recipe's path
     (as a component class defined there), with the directories it needs on PYTHONPATH; others as they are."""
     function = action.method
-    if action.kind != "function" or action.imported_by_name or getattr(function, "__module__", None) != "__main__":
+    if action.kind is not ActionKind.FUNCTION or action.imported_by_name \
+            or getattr(function, "__module__", None) != "__main__":
         return action, ()
     qualname = getattr(function, "__qualname__", "")
     if not qualname or "<" in qualname or "." in qualname:
@@ -236,7 +237,7 @@ def _action_dict(action: Action, where: str) -> dict[str, Any]:
     """The action's JSON; a component method's positional arguments bound to their names here, where the
     method is known (the Monitor that loads the reference cannot name them)."""
     try:
-        if action.kind == "component":
+        if action.kind is ActionKind.COMPONENT:
             action = as_kwargs(action)
         return action.to_dict()
     except SugarError as exc:
@@ -244,7 +245,7 @@ def _action_dict(action: Action, where: str) -> dict[str, Any]:
 
 
 def _functions(actions: Iterable[Action]) -> list[str]:
-    return sorted({a.name for a in actions if a.kind == "function"})
+    return sorted({a.name for a in actions if a.kind is ActionKind.FUNCTION})
 
 
 def _component_params(component: BaseComponent) -> ProcessParams:
@@ -252,7 +253,7 @@ def _component_params(component: BaseComponent) -> ProcessParams:
     ref, python_path = class_ref(type(component), name)
     fallbacks = component.fallbacks
     for action in fallbacks.actions():
-        if action.kind == "component" and action.component != name:
+        if action.kind is ActionKind.COMPONENT and action.component != name:
             raise InvalidRecipe(f"component '{name}': fallback action '{action.label}' is a method of component "
                                 f"'{action.component}'; a fallback runs in its own component: use a method of "
                                 f"'{name}' (or an event action)")
@@ -294,16 +295,16 @@ def check_actions(pairs: Sequence[tuple[Event, list[Action]]], names: Mapping[st
     known = ", ".join(sorted(names)) or "none"
     for event, actions in pairs:
         for action in actions:
-            if action.kind == "component" and action.component not in names:
+            if action.kind is ActionKind.COMPONENT and action.component not in names:
                 raise InvalidRecipe(f"event '{event.name}': action '{action.label}' is a method of component "
                                     f"'{action.component}', which is not added to the launcher; components: {known}")
-            if action.kind == "component" and action.component is not None \
+            if action.kind is ActionKind.COMPONENT and action.component is not None \
                     and find_component_action(type(names[action.component]), action.name) is None:
                 raise InvalidRecipe(f"event '{event.name}': action '{action.label}': component '{action.component}' "
                                     f"has no @component_action '{action.name}' (decorate the method with "
                                     "@component_action to make it an action)")
             target = action.kwargs.get("component")
-            if action.kind == "builtin" and action.name == "respawn" and target not in names:
+            if action.kind is ActionKind.BUILTIN and action.name == "respawn" and target not in names:
                 raise InvalidRecipe(f"event '{event.name}': action 'respawn' names component {target!r}, which is "
                                     f"not added to the launcher (only its processes can be respawned); components: "
                                     f"{known}")

@@ -11,7 +11,10 @@ import pytest
 from ros_sugar import actions
 from ros_sugar.core import Action, Event
 from ros_sugar.core.base_component import BaseComponent
+from ros_sugar.core.condition import Condition
+from ros_sugar.core.operators import OPERATORS, Operator, RefShape
 from ros_sugar.io import Topic
+from ros_sugar.io.fields import Kind
 from ros_sugar_monitor import Launcher
 from ros_sugar_monitor.cli.check import report
 from ros_sugar_monitor.cli.findings import Finding, findings
@@ -67,6 +70,23 @@ def test_never_true_and_always_true() -> None:
                           any_msg: Action(note)})
     assert {(f.event, f.level) for f in _codes(launcher, "never-true")} == {("never", "error"), ("same", "error")}
     assert [(f.event, f.level) for f in _codes(launcher, "always-true")] == [("always", "warning")]
+
+
+def test_an_operator_without_interval_semantics_is_reported(monkeypatch: pytest.MonkeyPatch) -> None:
+    """An operator added to the table without Semantics: each event using it gets a finding naming the operator
+    (its leaves are free booleans to the checker, which still finds what holds for any value of them)."""
+    monkeypatch.setitem(OPERATORS, "near", Operator("near", "near", frozenset({Kind.FLOAT}), RefShape.VALUE,
+                                                    lambda v, r: abs(v - r) < 0.5))
+    near = Condition.leaf(LEVEL, ("data",), "near", 3.0)
+    odd = Event(near, name="odd")
+    never = Event(near & (LEVEL.msg.data < 1.0) & (LEVEL.msg.data > 2.0), name="odd_never")
+    plain = Event(LEVEL.msg.data < 5.0, name="plain")
+    launcher = _launcher({odd: Action(note), never: Action(note), plain: Action(note)})
+    found = _codes(launcher, "unreasoned-operator")
+    assert [(f.event, f.level) for f in found] == [("odd", "warning"), ("odd_never", "warning")]
+    assert all("operator 'near' has no interval semantics" in f.reason for f in found)
+    assert [f.event for f in _codes(launcher, "never-true")] == ["odd_never"]
+    assert _codes(launcher, "always-true") == []
 
 
 def test_self_trigger() -> None:

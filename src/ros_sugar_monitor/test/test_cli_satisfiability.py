@@ -11,8 +11,15 @@ from hypothesis import strategies as st
 from std_msgs.msg import Float64, Int32, String, UInt8
 
 from ros_sugar.core.condition import Condition
+from ros_sugar.core.operators import OPERATORS
 from ros_sugar.io import Topic
-from ros_sugar_monitor.cli.satisfiability import Verdict, always_true, can_be_true, jointly_possible
+from ros_sugar_monitor.cli.satisfiability import (
+    Verdict,
+    always_true,
+    can_be_true,
+    jointly_possible,
+    unreasoned_operators,
+)
 
 A = Topic(name="/a", msg_type="std_msgs/msg/Int32")
 B = Topic(name="/b", msg_type="std_msgs/msg/Int32")
@@ -160,3 +167,10 @@ def test_a_float_reference_on_an_integer_field_cuts_between_integers() -> None:
     verdict = can_be_true((U8.msg.data > -0.5) & (U8.msg.data > 0) & (U8.msg.data < 1))[0]
     assert verdict is Verdict.NEVER
     assert can_be_true((U8.msg.data < 255.5) & (U8.msg.data > 254) & (U8.msg.data < 255))[0] is Verdict.NEVER
+
+
+def test_every_operator_of_the_table_has_interval_semantics() -> None:
+    """What the checker reasons with comes from each operator; none of the table's is left to sugar check's warning."""
+    assert [name for name, op in OPERATORS.items() if op.semantics is None] == []
+    assert {n for n, op in OPERATORS.items() if op.negates} == {"not_contains", "not_contains_any", "not_contains_all"}
+    assert unreasoned_operators((x < 5) & ARR.msg.data.contains(1) & A) == []

@@ -7,21 +7,32 @@ the same validation as ``topic.msg.field < value``. Unknown and duplicate keys a
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from .. import _json as J
 from .._shown import shown
 from ..errors import SerializationError, SugarError
 from ..io.topic import Topic
 from ..limits import MAX_DEPTH
-from .condition import Condition, ref_as_json
 from .operators import ConditionLogicOp
+
+if TYPE_CHECKING:  # `Condition` passes itself in (`Condition.from_dict`): it is the module above this one
+    from .condition import Condition
 
 SCHEMA = "ros_sugar/condition"
 VERSION = 1
 _LOGICS = {op.value: op for op in ConditionLogicOp if op is not ConditionLogicOp.NONE}
 _LEAF_KEYS = ("topic", "path", "op", "ref")
 _NODE_KEYS = ("logic", "conditions")
+
+
+def ref_as_json(ref: Any) -> Any:
+    """A normalised reference in its JSON form: tuples as lists, a byte (``b"\\x01"``) as its int 0..255."""
+    if isinstance(ref, tuple):
+        return [ref_as_json(r) for r in ref]
+    if isinstance(ref, bytes):  # normalize_value makes every octet bytes of length 1
+        return ref[0]
+    return ref
 
 
 def tree_to_dict(cond: Condition) -> dict[str, Any]:
@@ -40,7 +51,7 @@ def to_dict(cond: Condition) -> dict[str, Any]:
     return {"schema": SCHEMA, "version": VERSION, "topics": topics, "tree": tree_to_dict(cond)}
 
 
-def _tree_from_dict(node: Any, topics: dict[str, Topic], where: str, depth: int) -> Condition:
+def _tree_from_dict(cls: type[Condition], node: Any, topics: dict[str, Topic], where: str, depth: int) -> Condition:
     if depth > MAX_DEPTH:
         raise SerializationError(f"{where}: condition tree deeper than {MAX_DEPTH} levels")
     node = J.mapping(node, where)
@@ -51,10 +62,10 @@ def _tree_from_dict(node: Any, topics: dict[str, Topic], where: str, depth: int)
         if logic is None:
             raise SerializationError(f"{where}.logic: unknown logic {shown(logic_name)}; expected {', '.join(_LOGICS)}")
         subs = J.field(node, "conditions", list, where)
-        children = tuple(_tree_from_dict(c, topics, f"{where}.conditions[{i}]", depth + 1)
+        children = tuple(_tree_from_dict(cls, c, topics, f"{where}.conditions[{i}]", depth + 1)
                          for i, c in enumerate(subs))
         try:
-            return Condition.compose(logic, children)
+            return cls.compose(logic, children)
         except SugarError as exc:
             raise SerializationError(f"{where}: {exc}") from exc
     node = J.record(node, where, _LEAF_KEYS)
@@ -67,14 +78,14 @@ def _tree_from_dict(node: Any, topics: dict[str, Topic], where: str, depth: int)
             raise SerializationError(f"{where}.path[{i}]: expected a field name or an int, got {shown(step)}")
     op = J.field(node, "op", str, where)
     try:
-        return Condition.leaf(topics[topic_name], tuple(path), op, node.get("ref"))
+        return cls.leaf(topics[topic_name], tuple(path), op, node.get("ref"))
     except SugarError as exc:
         raise SerializationError(f"{where}: {exc}") from exc
 
 
-def from_dict(data: Any, where: str = "condition") -> Condition:
+def from_dict(cls: type[Condition], data: Any, where: str = "condition") -> Condition:
     data = J.record(data, where, (*J.HEADER, "topics", "tree"))
     J.schema(data, SCHEMA, VERSION, where)
     raw_topics = J.mapping(J.field(data, "topics", dict, where), f"{where}.topics")
     topics = {name: Topic.from_dict(t, f"{where}.topics[{shown(name)}]", name=name) for name, t in raw_topics.items()}
-    return _tree_from_dict(J.field(data, "tree", dict, where), topics, f"{where}.tree", 1)
+    return _tree_from_dict(cls, J.field(data, "tree", dict, where), topics, f"{where}.tree", 1)

@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import asyncio
 import inspect
-import re
 import typing
 from collections.abc import Callable, Collection, Mapping
 from typing import Any
@@ -21,18 +20,20 @@ import attrs
 
 from .. import _json as J
 from .._shown import shown
-from ..errors import InvalidAction, InvalidType
+from ..errors import InvalidAction
 from ..io.fields import Kind, field_names
 from ..io.msg_types import is_message_class
 from ..io.names import node_name_error
 from ..io.topic import Topic
 from ..limits import MAX_DEPTH, nesting_depth
+from . import action_json
+from .action_ref import IDENTIFIER, ActionKind, allowlist, function_ref, is_component
+from .builtin_registry import Builtin
 from .condition_builder import MsgConditionBuilder
 from .msg_conversion import converted_field
 
-_IDENTIFIER = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")  # matched with fullmatch (`$` takes a trailing "\n")
-_FUNCTION_REF = re.compile(r"[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z_][A-Za-z0-9_]*)*:[A-Za-z_][A-Za-z0-9_.]*")
-
+__all__ = ["Action", "ActionContext", "ActionKind", "Builtin", "MissingActionArgument", "allowlist", "function_ref",
+           "is_component"]
 
 @attrs.define
 class ActionContext:
@@ -56,52 +57,8 @@ class ActionContext:
         return logging.getLogger("ros_sugar.actions")
 
 
-@attrs.frozen
-class Builtin:
-    """A built-in action of `ros_sugar.actions`.
-
-    `build(**kwargs)` is its public, validating constructor (``actions.log``), which JSON
-    loading calls too; `run(context, **kwargs)` does the work; `prepare(context, **kwargs)`
-    creates resources before the first run.
-    """
-
-    name: str
-    run: Callable[..., Any]
-    build: Callable[..., Action]
-    prepare: Callable[..., None] | None = None
-
-
 class MissingActionArgument(InvalidAction):
     """An argument read from a topic that has no data yet."""
-
-
-def is_component(obj: Any) -> bool:
-    return bool(getattr(obj, "_is_sugar_component", False))
-
-
-def allowlist(allowed_functions: Any) -> frozenset[str]:
-    """The allowlist as a set of exact ``module:function`` names; anything else is an InvalidType."""
-    if not isinstance(allowed_functions, (list, tuple, set, frozenset)):
-        raise InvalidType(f"allowed_functions must be a list, tuple or set of 'module:function' names, "
-                          f"got {type(allowed_functions).__name__} {shown(allowed_functions)}")
-    for ref in allowed_functions:
-        if not isinstance(ref, str) or not _FUNCTION_REF.fullmatch(ref):
-            raise InvalidType(f"allowed_functions: {shown(ref)} is not a 'module:function' name")
-    return frozenset(allowed_functions)
-
-
-def function_ref(fn: Callable[..., Any]) -> tuple[str, str | None]:
-    """(`module:qualname`, reason it cannot be imported by that name, or None)."""
-    module = getattr(fn, "__module__", None) or "?"
-    qualname = getattr(fn, "__qualname__", getattr(fn, "__name__", repr(fn)))
-    ref = f"{module}:{qualname}"
-    if "<lambda>" in qualname:
-        return ref, "it is a lambda"
-    if "<locals>" in qualname:
-        return ref, "it is a closure or a function defined inside a function"
-    if module in ("__main__", "?"):
-        return ref, f"it is defined in module {module!r}, which another process cannot import"
-    return ref, None
 
 
 class Action:
@@ -134,11 +91,11 @@ class Action:
         self.imported_by_name = False
         owner = getattr(method, "__self__", None)
         if inspect.ismethod(method) and is_component(owner):
-            self.kind = "component"
+            self.kind: ActionKind = ActionKind.COMPONENT
             self.component: str | None = owner.component_name  # type: ignore[union-attr]
             self.name = method.__name__
         else:
-            self.kind = "function"
+            self.kind = ActionKind.FUNCTION
             self.component = None
             self.name = function_ref(method)[0]
 
@@ -147,7 +104,7 @@ class Action:
     def builtin_action(cls, builtin: Builtin, **kwargs: Any) -> Action:
         """`builtin` (of `ros_sugar.actions`) with its keyword arguments, as its constructor validated them."""
         action = cls(builtin.run, kwargs=kwargs)
-        action.kind, action.name, action.builtin = "builtin", builtin.name, builtin
+        action.kind, action.name, action.builtin = ActionKind.BUILTIN, builtin.name, builtin
         component = kwargs.get("component")
         action.component = component if isinstance(component, str) else getattr(component, "component_name", None)
         return action
@@ -160,11 +117,11 @@ class Action:
         if problem is not None:
             raise InvalidAction(f"a component method reference needs a component name (a ROS node name), "
                                 f"got {shown(component)}: {problem}")
-        if not isinstance(method, str) or not _IDENTIFIER.fullmatch(method):
+        if not isinstance(method, str) or not IDENTIFIER.fullmatch(method):
             raise InvalidAction(f"a component method reference needs a method name (an identifier), "
                                 f"got {shown(method)}")
         action = cls(_unbound, args, kwargs)
-        action.method, action.kind, action.component, action.name = None, "component", component, method
+        action.method, action.kind, action.component, action.name = None, ActionKind.COMPONENT, component, method
         return action
 
     @classmethod
@@ -183,14 +140,14 @@ class Action:
     @property
     def label(self) -> str:
         """``navigator.stop``, ``my_pkg.recovery:notify`` or ``log``."""
-        return f"{self.component}.{self.name}" if self.kind == "component" else self.name
+        return f"{self.component}.{self.name}" if self.kind is ActionKind.COMPONENT else self.name
 
     def __repr__(self) -> str:
         return f"Action({self.label})"
 
     def bind(self, component: Any) -> Action:
         """This component-method reference bound to the local `component` instance."""
-        if self.kind != "component" or component.component_name != self.component:
+        if self.kind is not ActionKind.COMPONENT or component.component_name != self.component:
             raise InvalidAction(f"action '{self.label}' cannot be bound to component '{component.component_name}'")
         from ..utils.component_action import find_component_action
 
@@ -274,8 +231,6 @@ class Action:
 
     # --- JSON (schema ``ros_sugar/action``: see `ros_sugar.core.action_json`) --------------------
     def to_dict(self) -> dict[str, Any]:
-        from . import action_json
-
         return action_json.to_dict(self)
 
     def to_json(self) -> str:
@@ -284,9 +239,7 @@ class Action:
     @classmethod
     def from_dict(cls, data: Any, *, allowed_functions: Collection[str] = (), where: str = "action") -> Action:
         """An Action from its JSON object. Functions load only if their ``module:function`` is allowed."""
-        from . import action_json
-
-        return action_json.from_dict(data, allowed_functions=allowed_functions, where=where)
+        return action_json.from_dict(cls, data, allowed_functions=allowed_functions, where=where)
 
     @classmethod
     def from_json(cls, text: str | bytes, *, allowed_functions: Collection[str] = ()) -> Action:

@@ -1,10 +1,11 @@
 """JSON form of actions (schema ``ros_sugar/action``, version 1). See docs/json-schema.md.
 
 An action travels as a reference, never as code: a component and a method name, a built-in's
-name (rebuilt through its own validating constructor, from the static table of
-`ros_sugar.actions`), or a ``module:function`` that loads only if it is in the allowlist the
-Launcher wrote at start-up. Arguments are JSON values, or one of the reference forms
-``{"$field": ...}``, ``{"$topic": ...}``, ``{"$component": ...}``, ``{"$msg": ..., "fields": ...}``.
+name (rebuilt through its own validating constructor, found in the registry
+`ros_sugar.core.builtin_registry` that `ros_sugar.actions` fills), or a ``module:function``
+that loads only if it is in the allowlist the Launcher wrote at start-up. Arguments are JSON
+values, or one of the reference forms ``{"$field": ...}``, ``{"$topic": ...}``,
+``{"$component": ...}``, ``{"$msg": ..., "fields": ...}``.
 """
 
 from __future__ import annotations
@@ -12,36 +13,39 @@ from __future__ import annotations
 import importlib
 import inspect
 from collections.abc import Callable
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from .. import _json as J
 from .._shown import shown
-from ..actions import BUILTINS
 from ..errors import InvalidAction, SerializationError, SugarError
 from ..io.msg_json import from_json_value, to_json_value
 from ..io.msg_types import import_msg_type, is_message_class, type_name
 from ..io.topic import Topic
 from ..limits import MAX_DEPTH
-from .action import Action, allowlist, function_ref, is_component
+from . import builtin_registry
+from .action_ref import ActionKind, allowlist, function_ref, is_component
 from .condition_builder import MsgConditionBuilder
 from .msg_conversion import ConvertedField, built
+
+if TYPE_CHECKING:
+    from .action import Action
 
 SCHEMA = "ros_sugar/action"
 VERSION = 1
 _KEYS = {
-    "component": (*J.HEADER, "kind", "component", "method", "args", "kwargs"),
-    "builtin": (*J.HEADER, "kind", "name", "args", "kwargs"),
-    "function": (*J.HEADER, "kind", "function", "args", "kwargs"),
+    ActionKind.COMPONENT: (*J.HEADER, "kind", "component", "method", "args", "kwargs"),
+    ActionKind.BUILTIN: (*J.HEADER, "kind", "name", "args", "kwargs"),
+    ActionKind.FUNCTION: (*J.HEADER, "kind", "function", "args", "kwargs"),
 }
 
 
 # --- writing ----------------------------------------------------------------------------------------
 def to_dict(action: Action) -> dict[str, Any]:
     where = f"action '{action.label}'"
-    data: dict[str, Any] = {"schema": SCHEMA, "version": VERSION, "kind": action.kind}
-    if action.kind == "component":
+    data: dict[str, Any] = {"schema": SCHEMA, "version": VERSION, "kind": action.kind.value}
+    if action.kind is ActionKind.COMPONENT:
         data.update(component=action.component, method=action.name)
-    elif action.kind == "builtin":
+    elif action.kind is ActionKind.BUILTIN:
         data["name"] = action.name
     else:
         assert action.method is not None
@@ -77,29 +81,31 @@ def _encode(value: Any, where: str) -> Any:
 
 
 # --- reading ----------------------------------------------------------------------------------------
-def from_dict(data: Any, *, allowed_functions: Any = (), where: str = "action") -> Action:
-    """An Action from its JSON object; every field is checked and named on error."""
+def from_dict(action_class: type[Action], data: Any, *, allowed_functions: Any = (), where: str = "action") -> Action:
+    """An `action_class` (`Action`, passed in: it is the module above) from its JSON object; every field is
+    checked and named on error."""
     allowed = allowlist(allowed_functions)
     data = J.mapping(data, where)
-    kind = J.field(data, "kind", str, where)
-    if kind not in _KEYS:
-        raise SerializationError(f"{where}.kind: unknown kind {shown(kind)}; expected component, function or builtin")
+    name = J.field(data, "kind", str, where)
+    if name not in _KEYS:
+        raise SerializationError(f"{where}.kind: unknown kind {shown(name)}; expected component, function or builtin")
+    kind = ActionKind(name)
     data = J.record(data, where, _KEYS[kind])
     J.schema(data, SCHEMA, VERSION, where)
     args = tuple(_decode(a, f"{where}.args[{i}]", 0) for i, a in enumerate(J.field(data, "args", list, where, [])))
     raw_kwargs = J.mapping(J.field(data, "kwargs", dict, where, {}), f"{where}.kwargs")
     kwargs = {k: _decode(v, f"{where}.kwargs.{k}", 0) for k, v in raw_kwargs.items()}
     try:
-        if kind == "component":
-            return Action.component_method(J.field(data, "component", str, where),
+        if kind is ActionKind.COMPONENT:
+            return action_class.component_method(J.field(data, "component", str, where),
                                            J.field(data, "method", str, where), args, kwargs)
-        if kind == "builtin":
+        if kind is ActionKind.BUILTIN:
             return _builtin(J.field(data, "name", str, where), args, kwargs, where)
         ref = J.field(data, "function", str, where)
         if ref not in allowed:
             raise SerializationError(f"{where}.function: {shown(ref)} is not in the allowlist of functions "
                                      "written at start-up")
-        return Action.imported(ref, _import_function(ref, f"{where}.function"), args, kwargs)
+        return action_class.imported(ref, _import_function(ref, f"{where}.function"), args, kwargs)
     except SerializationError:
         raise
     except SugarError as exc:
@@ -107,10 +113,10 @@ def from_dict(data: Any, *, allowed_functions: Any = (), where: str = "action") 
 
 
 def _builtin(name: str, args: tuple[Any, ...], kwargs: dict[str, Any], where: str) -> Action:
-    builtin = BUILTINS.get(name)
+    builtin = builtin_registry.lookup(name)
     if builtin is None:
         raise SerializationError(f"{where}.name: unknown built-in action {shown(name)}; built-ins are: "
-                                 f"{', '.join(sorted(BUILTINS))}")
+                                 f"{', '.join(sorted(builtin_registry.REGISTERED))}")
     if args:
         raise SerializationError(f"{where}.args: built-in '{name}' takes keyword arguments only")
     params = inspect.signature(builtin.build).parameters

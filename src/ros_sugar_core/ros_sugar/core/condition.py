@@ -20,7 +20,9 @@ from ..errors import InvalidCondition, InvalidType
 from ..io.fields import MISSING, FieldType, PathStep, child, field_label, safe_reader
 from ..io.topic import Topic
 from ..limits import MAX_DEPTH
+from . import _condition_json
 from ._compiler import compile_condition
+from ._condition_json import ref_as_json
 from ._references import normalize_ref
 from .operators import OPERATORS, ConditionLogicOp, Operator, RefShape, implementation
 from .topic_cache import TopicCache
@@ -292,8 +294,6 @@ class Condition:
     # --- JSON -----------------------------------------------------------------------------
     def to_dict(self) -> dict[str, Any]:
         """The versioned JSON object of this condition (schema ``ros_sugar/condition``)."""
-        from . import _condition_json
-
         return _condition_json.to_dict(self)
 
     def to_json(self) -> str:
@@ -301,22 +301,11 @@ class Condition:
 
     @classmethod
     def from_dict(cls, data: Any, where: str = "condition") -> Condition:
-        from . import _condition_json
-
-        return _condition_json.from_dict(data, where)
+        return _condition_json.from_dict(cls, data, where)
 
     @classmethod
     def from_json(cls, text: str | bytes) -> Condition:
         return cls.from_dict(J.loads(text, "condition"))
-
-
-def ref_as_json(ref: Any) -> Any:
-    """A normalised reference in its JSON form: tuples as lists, a byte (``b"\\x01"``) as its int 0..255."""
-    if isinstance(ref, tuple):
-        return [ref_as_json(r) for r in ref]
-    if isinstance(ref, bytes):  # normalize_value makes every octet bytes of length 1
-        return ref[0]
-    return ref
 
 
 def is_stale(topic: Topic, received: Mapping[str, float] | None, now: float) -> bool:

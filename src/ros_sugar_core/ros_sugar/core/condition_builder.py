@@ -10,7 +10,7 @@ from typing import Any
 
 from ..errors import InvalidPathStep, InvalidType, UnknownField
 from ..io.fields import FieldType, Kind, PathStep, child, field_label, read_path
-from ..io.topic import Topic
+from ..io.topic import Topic, plug_conditions
 from .condition import Condition
 
 
@@ -129,3 +129,14 @@ class MsgConditionBuilder:
 
     def is_false(self) -> Condition:
         return self._leaf("is_false")
+
+
+def _root(topic: Topic) -> MsgConditionBuilder:
+    return MsgConditionBuilder(topic, (), topic.field_type)
+
+
+def _on_any(topic: Topic) -> Condition:
+    return Condition.leaf(topic, (), "any")
+
+
+plug_conditions(msg=_root, any=_on_any)  # topic.msg and topic.any() (io cannot import this layer above it)

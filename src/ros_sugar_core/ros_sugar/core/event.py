@@ -22,7 +22,7 @@ from .._shown import shown
 from ..errors import InvalidEventOption, InvalidType, SerializationError, SugarError
 from ..io.topic import Topic
 from ..limits import MAX_SECONDS, finite_real
-from .action import Action, ActionContext, MissingActionArgument
+from .action import Action, ActionContext, ActionKind, MissingActionArgument
 from .condition import Condition
 from .condition_builder import MsgConditionBuilder
 from .event_trigger import EventTrigger
@@ -234,8 +234,8 @@ class InvalidCheck(SugarError, TypeError):
 def _check(source: Action | Callable[..., Any], check_rate: Any, name: str | None) -> tuple[Action, float]:
     action = source if isinstance(source, Action) else Action(source)
     label = name or action.label
-    if action.kind != "function":
-        what = "a built-in" if action.kind == "builtin" else "a component method"
+    if action.kind is not ActionKind.FUNCTION:
+        what = "a built-in" if action.kind is ActionKind.BUILTIN else "a component method"
         raise InvalidEventOption(f"event '{label}': its check runs in the Monitor and must be a function or "
                                  f"coroutine returning a bool, not {what} ('{action.label}')")
     rate = 1.0 if check_rate is None else finite_real(check_rate)

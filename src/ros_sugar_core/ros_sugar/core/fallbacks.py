@@ -47,7 +47,7 @@ from .. import _json as J
 from .._shown import shown
 from ..errors import InvalidAction, InvalidState, SerializationError
 from ..limits import MAX_SECONDS, finite_real
-from .action import Action, allowlist
+from .action import Action, ActionKind, allowlist
 from .config import Backoff, RecoveryPolicy
 from .recovery_record import EpisodeRecord
 from .status import StatusLevel
@@ -413,7 +413,7 @@ def bind_fallbacks(fallbacks: ComponentFallbacks, component: Any) -> ComponentFa
     def bound(fb: Fallback | None) -> Fallback | None:
         if fb is None:
             return None
-        actions = [a.bind(component) if a.kind == "component" and a.method is None
+        actions = [a.bind(component) if a.kind is ActionKind.COMPONENT and a.method is None
                    and a.component == component.component_name else a for a in fb.action]
         return attrs.evolve(fb, action=actions)
 

@@ -1,8 +1,9 @@
 """The fixed table of condition operators: the only operators a condition, or its JSON, can name.
 
 Each operator says which field kinds it applies to, what reference it takes, how it evaluates
-(`func`, the reference implementation) and, where Python has one, the inline expression the
-condition compiler emits (`expr`, with ``{v}`` the field value and ``{r}`` the reference).
+(`func`, the reference implementation), where Python has one, the inline expression the
+condition compiler emits (`expr`, with ``{v}`` the field value and ``{r}`` the reference), and
+its `Semantics`, what ``sugar check`` reasons with (an operator without them is reported there).
 """
 
 from __future__ import annotations
@@ -41,6 +42,21 @@ class RefShape(enum.Enum):
     ELEMENTS = "elements"  # a collection of elements (or substrings)
 
 
+class Semantics(enum.Enum):
+    """How a leaf's truth depends on its field's value: the interval semantics ``sugar check`` reasons with.
+
+    ORDER and EQUALITY leaves are decided by the value alone, through `Operator.func`: the checker cuts
+    the field's domain at the references into intervals (or the points and "any other value") and
+    tries one value of each. An OPAQUE leaf is a free boolean per reference (`Operator.negates` names
+    the operator it is the negation of); a PRESENCE leaf is TRUE whenever its topic has fresh data.
+    """
+
+    ORDER = "order"  # TRUE on an interval of an ordered domain bounded by the reference: <, <=, >, >=
+    EQUALITY = "equality"  # TRUE on the reference value(s) or off them: ==, !=, is_in, not_in, is_true, is_false
+    OPAQUE = "opaque"  # not decided by the value as a point of a domain: contains* on sequences and strings
+    PRESENCE = "presence"  # reads no field: TRUE on fresh data (any)
+
+
 def _seq_equal(value: Sequence[Any], ref: Sequence[Any]) -> bool:
     return len(value) == len(ref) and all(a == b for a, b in zip(value, ref))
 
@@ -66,6 +82,8 @@ class Operator:
     ref: RefShape
     func: Callable[[Any, Any], bool]
     expr: str | None = None
+    semantics: Semantics | None = None  # None: `sugar check` cannot reason about it, and says so
+    negates: str | None = None  # the operator this one is the negation of (an OPAQUE one's `not_` form)
 
     def prepare(self, ref: Any) -> Any:
         """The run-time form of a (validated) reference: a frozenset for collections."""
@@ -81,28 +99,32 @@ _CONTAINERS = frozenset({Kind.SEQUENCE, Kind.STRING})
 
 
 def _table() -> dict[str, Operator]:
+    order, equality, opaque = Semantics.ORDER, Semantics.EQUALITY, Semantics.OPAQUE
     ops = [
-        Operator("eq", "==", _SCALAR | {Kind.SEQUENCE}, RefShape.VALUE, operator.eq, "{v} == {r}"),
-        Operator("ne", "!=", _SCALAR | {Kind.SEQUENCE}, RefShape.VALUE, operator.ne, "{v} != {r}"),
-        Operator("lt", "<", _ORDERED, RefShape.VALUE, operator.lt, "{v} < {r}"),
-        Operator("le", "<=", _ORDERED, RefShape.VALUE, operator.le, "{v} <= {r}"),
-        Operator("gt", ">", _ORDERED, RefShape.VALUE, operator.gt, "{v} > {r}"),
-        Operator("ge", ">=", _ORDERED, RefShape.VALUE, operator.ge, "{v} >= {r}"),
-        Operator("is_in", "is_in", _SCALAR, RefShape.CHOICES, lambda v, r: v in r, "{v} in {r}"),
-        Operator("not_in", "not_in", _SCALAR, RefShape.CHOICES, lambda v, r: v not in r, "{v} not in {r}"),
-        Operator("contains", "contains", _CONTAINERS, RefShape.ELEMENT, lambda v, r: r in v, "{r} in {v}"),
+        Operator("eq", "==", _SCALAR | {Kind.SEQUENCE}, RefShape.VALUE, operator.eq, "{v} == {r}", equality),
+        Operator("ne", "!=", _SCALAR | {Kind.SEQUENCE}, RefShape.VALUE, operator.ne, "{v} != {r}", equality),
+        Operator("lt", "<", _ORDERED, RefShape.VALUE, operator.lt, "{v} < {r}", order),
+        Operator("le", "<=", _ORDERED, RefShape.VALUE, operator.le, "{v} <= {r}", order),
+        Operator("gt", ">", _ORDERED, RefShape.VALUE, operator.gt, "{v} > {r}", order),
+        Operator("ge", ">=", _ORDERED, RefShape.VALUE, operator.ge, "{v} >= {r}", order),
+        Operator("is_in", "is_in", _SCALAR, RefShape.CHOICES, lambda v, r: v in r, "{v} in {r}", equality),
+        Operator("not_in", "not_in", _SCALAR, RefShape.CHOICES, lambda v, r: v not in r, "{v} not in {r}", equality),
+        Operator("contains", "contains", _CONTAINERS, RefShape.ELEMENT, lambda v, r: r in v, "{r} in {v}", opaque),
         Operator("not_contains", "not_contains", _CONTAINERS, RefShape.ELEMENT, lambda v, r: r not in v,
-                 "{r} not in {v}"),
-        Operator("contains_any", "contains_any", _CONTAINERS, RefShape.ELEMENTS, _contains_any),
-        Operator("contains_all", "contains_all", _CONTAINERS, RefShape.ELEMENTS, _contains_all),
+                 "{r} not in {v}", opaque, negates="contains"),
+        Operator("contains_any", "contains_any", _CONTAINERS, RefShape.ELEMENTS, _contains_any, semantics=opaque),
+        Operator("contains_all", "contains_all", _CONTAINERS, RefShape.ELEMENTS, _contains_all, semantics=opaque),
         Operator("not_contains_any", "not_contains_any", _CONTAINERS, RefShape.ELEMENTS,
-                 lambda v, r: not _contains_any(v, r)),
+                 lambda v, r: not _contains_any(v, r), semantics=opaque, negates="contains_any"),
         Operator("not_contains_all", "not_contains_all", _CONTAINERS, RefShape.ELEMENTS,
-                 lambda v, r: not _contains_all(v, r)),
-        Operator("is_true", "is_true", frozenset({Kind.BOOL}), RefShape.NONE, lambda v, _r: bool(v), "bool({v})"),
-        Operator("is_false", "is_false", frozenset({Kind.BOOL}), RefShape.NONE, lambda v, _r: not v, "not {v}"),
+                 lambda v, r: not _contains_all(v, r), semantics=opaque, negates="contains_all"),
+        Operator("is_true", "is_true", frozenset({Kind.BOOL}), RefShape.NONE, lambda v, _r: bool(v), "bool({v})",
+                 equality),
+        Operator("is_false", "is_false", frozenset({Kind.BOOL}), RefShape.NONE, lambda v, _r: not v, "not {v}",
+                 equality),
         # OnAny: fresh data present on the topic; reads no field
-        Operator("any", "any", frozenset({Kind.MESSAGE}), RefShape.NONE, lambda _v, _r: True, "True"),
+        Operator("any", "any", frozenset({Kind.MESSAGE}), RefShape.NONE, lambda _v, _r: True, "True",
+                 Semantics.PRESENCE),
     ]
     return {op.name: op for op in ops}
 

@@ -1,4 +1,7 @@
-"""Resolve interface types safely: a ROS class, a supported-type wrapper, ``pkg/msg/Type`` or ``pkg/srv/Type``.
+"""Import interface types safely by name, ``pkg/msg/Type`` or ``pkg/srv/Type``.
+
+(`ros_sugar.io.supported_types.resolve_msg_type` takes every spelling of a message type: a ROS class,
+a supported-type wrapper, a wrapper's name or ``pkg/msg/Type``.)
 
 A name is looked up in the ament index first (resource ``rosidl_interfaces``, which every
 interface package registers with the list of its types); only a registered package that
@@ -90,34 +93,3 @@ def import_msg_type(name: Any) -> type:
 def import_srv_type(name: Any) -> type:
     """The service class named ``pkg/srv/Type``."""
     return import_interface(name, "srv")
-
-
-def resolve_msg_type(msg_type: Any) -> type:
-    """A message class from a class, a `SupportedType` wrapper or a ``pkg/msg/Type`` string."""
-    if is_message_class(msg_type):
-        assert isinstance(msg_type, type)
-        return msg_type
-    ros_type = getattr(msg_type, "ros_type", None)
-    if isinstance(msg_type, type) and callable(ros_type):
-        resolved = ros_type()
-        if is_message_class(resolved):
-            return resolved  # type: ignore[no-any-return]
-    if isinstance(msg_type, str):
-        return import_msg_type(supported_type_name(msg_type) if msg_type.isidentifier() else msg_type)
-    raise UnknownMessageType(
-        f"unknown message type {shown(msg_type)}: expected a ROS message class, a ros_sugar.io.supported_types "
-        "wrapper, the name of one (\"Float32\") or a 'pkg/msg/Type' string"
-    )
-
-
-def supported_type_name(name: str) -> str:
-    """``pkg/msg/Type`` of a bare `ros_sugar.io.supported_types` name (Sugarcoat's ``msg_type="Float32"``)."""
-    from . import supported_types  # its wrappers import this module
-
-    wrapper = getattr(supported_types, name, None) if name in supported_types.__all__ else None
-    if not isinstance(wrapper, type) or not issubclass(wrapper, supported_types.SupportedType) \
-            or wrapper is supported_types.SupportedType:
-        accepted = ", ".join(n for n in supported_types.__all__ if n != "SupportedType")
-        raise UnknownMessageType(f"unknown message type {shown(name)}: a bare name is one of "
-                                 f"ros_sugar.io.supported_types ({accepted}); any other type is written 'pkg/msg/Type'")
-    return wrapper.ros_type_name

@@ -1,13 +1,16 @@
 """Wrappers for the common message types: ``Topic(name=..., msg_type=Float32)``.
 
 Each wrapper names its ROS type; the ROS module is imported only when the type is used.
+`resolve_msg_type` takes any of the spellings of a message type, a wrapper's bare name among them.
 """
 
 from __future__ import annotations
 
-from typing import ClassVar
+from typing import Any, ClassVar
 
-from .msg_types import import_msg_type
+from .._shown import shown
+from ..errors import UnknownMessageType
+from .msg_types import import_msg_type, is_message_class
 
 
 class SupportedType:
@@ -84,3 +87,31 @@ __all__ = [
     "TwistStamped",
     "UInt8",
 ]
+
+
+def resolve_msg_type(msg_type: Any) -> type:
+    """A message class from a class, a `SupportedType` wrapper or a ``pkg/msg/Type`` string."""
+    if is_message_class(msg_type):
+        assert isinstance(msg_type, type)
+        return msg_type
+    ros_type = getattr(msg_type, "ros_type", None)
+    if isinstance(msg_type, type) and callable(ros_type):
+        resolved = ros_type()
+        if is_message_class(resolved):
+            return resolved  # type: ignore[no-any-return]
+    if isinstance(msg_type, str):
+        return import_msg_type(supported_type_name(msg_type) if msg_type.isidentifier() else msg_type)
+    raise UnknownMessageType(
+        f"unknown message type {shown(msg_type)}: expected a ROS message class, a ros_sugar.io.supported_types "
+        "wrapper, the name of one (\"Float32\") or a 'pkg/msg/Type' string"
+    )
+
+
+def supported_type_name(name: str) -> str:
+    """``pkg/msg/Type`` of a bare `ros_sugar.io.supported_types` name (Sugarcoat's ``msg_type="Float32"``)."""
+    wrapper = globals().get(name) if name in __all__ else None
+    if not isinstance(wrapper, type) or not issubclass(wrapper, SupportedType) or wrapper is SupportedType:
+        accepted = ", ".join(n for n in __all__ if n != "SupportedType")
+        raise UnknownMessageType(f"unknown message type {shown(name)}: a bare name is one of "
+                                 f"ros_sugar.io.supported_types ({accepted}); any other type is written 'pkg/msg/Type'")
+    return wrapper.ros_type_name

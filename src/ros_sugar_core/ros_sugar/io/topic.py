@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Any, TypeVar
 
 import attrs
 
@@ -11,9 +12,10 @@ from .._shown import shown
 from ..errors import InvalidTopic, SerializationError, SugarError
 from ..limits import finite_real
 from .fields import FieldType, message_field_type
-from .msg_types import resolve_msg_type, type_name
+from .msg_types import type_name
 from .names import topic_name_error
 from .qos import QoSConfig
+from .supported_types import resolve_msg_type
 
 if TYPE_CHECKING:
     from ..core.condition import Condition
@@ -42,6 +44,33 @@ def _check_timeout(inst: Any, _attribute: Any, value: Any) -> None:
                            f"or None (never stale), got {shown(value)}")
 
 
+@attrs.define
+class _Conditions:
+    """The condition language's two constructors on a topic. It is `ros_sugar.core`, which builds on this
+    module, so this module does not import it: `ros_sugar.core.condition_builder` plugs them in
+    (`plug_conditions`) when imported, and importing ``ros_sugar`` imports it."""
+
+    msg: Callable[[Topic], MsgConditionBuilder] | None = None  # the root of the message: topic.msg
+    any: Callable[[Topic], Condition] | None = None  # the OnAny leaf: topic.any()
+
+
+_CONDITIONS = _Conditions()
+
+
+def plug_conditions(*, msg: Callable[[Topic], MsgConditionBuilder], any: Callable[[Topic], Condition]) -> None:
+    """Where ``topic.msg`` and ``topic.any()`` get their builder and leaf (called by `ros_sugar.core`)."""
+    _CONDITIONS.msg, _CONDITIONS.any = msg, any
+
+
+_T = TypeVar("_T")
+
+
+def _plugged(constructor: Callable[[Topic], _T] | None) -> Callable[[Topic], _T]:
+    if constructor is None:  # importing any module of ros_sugar plugs them: not seen unless that is undone
+        raise InvalidTopic("conditions on topics need ros_sugar.core: import ros_sugar")
+    return constructor
+
+
 @attrs.frozen
 class Topic:
     """A topic: `name`, message type, QoS, and `data_timeout`, the age after which its data is stale.
@@ -58,9 +87,7 @@ class Topic:
     @property
     def msg(self) -> MsgConditionBuilder:
         """The root of this topic's message: ``topic.msg.data < 10`` builds a Condition."""
-        from ..core.condition_builder import MsgConditionBuilder  # core builds on io: imported late
-
-        return MsgConditionBuilder(self, (), self.field_type)
+        return _plugged(_CONDITIONS.msg)(self)
 
     def any(self) -> Condition:
         """OnAny as a condition leaf: TRUE while this topic has fresh data (UNKNOWN when it has none, or stale).
@@ -68,9 +95,7 @@ class Topic:
         A Topic composes with conditions as this leaf: ``status_topic & (topic.msg.data == 1)``,
         ``topic_a | topic_b``, ``~topic`` (FALSE while fresh, UNKNOWN otherwise: never TRUE).
         """
-        from ..core.condition import Condition  # core builds on io: imported late
-
-        return Condition.leaf(self, (), "any")
+        return _plugged(_CONDITIONS.any)(self)
 
     def __and__(self, other: Any) -> Condition:
         composed: Condition = self.any() & other

@@ -18,7 +18,9 @@ Warnings:
   fine for sensors and other systems' topics);
 - ``hold-vs-timeout``: ``hold_for`` or ``keep_event_delay`` longer than a topic's ``data_timeout``;
 - ``rarely-knowable``: an AND that needs two or more topics with a ``data_timeout`` fresh at
-  once, the shortest of them under `RARELY_KNOWABLE_TIMEOUT` seconds.
+  once, the shortest of them under `RARELY_KNOWABLE_TIMEOUT` seconds;
+- ``unreasoned-operator``: a condition uses an operator that has no interval semantics
+  (`ros_sugar.core.operators.Semantics`): its leaves are reasoned about as free booleans only.
 """
 
 from __future__ import annotations
@@ -30,17 +32,17 @@ from typing import Any
 
 import attrs
 
-from ros_sugar.core.action import Action
+from ros_sugar.core.action import Action, ActionKind
 from ros_sugar.core.base_component import BaseComponent
 from ros_sugar.core.condition import Condition
 from ros_sugar.core.event import Event
-from ros_sugar.core.operators import ConditionLogicOp
+from ros_sugar.core.operators import ConditionLogicOp, Semantics
 from ros_sugar.errors import SugarError
 from ros_sugar.io.topic import Topic
 
 from ..launcher import Launcher
 from ..recipe_params import MONITOR_NODE
-from .satisfiability import Verdict, always_true, can_be_true, jointly_possible
+from .satisfiability import Verdict, always_true, can_be_true, jointly_possible, unreasoned_operators
 
 __all__ = ["RARELY_KNOWABLE_TIMEOUT", "Finding", "describe", "findings"]
 
@@ -73,9 +75,9 @@ def action_text(action: Action) -> str:
     component = _lifecycle_target(action)
     if component is not None:
         return f"{action.name} {component} (lifecycle)"
-    if action.kind == "component":
+    if action.kind is ActionKind.COMPONENT:
         return f"{action.label} (method, runs in component '{action.component}')"
-    if action.kind == "builtin":
+    if action.kind is ActionKind.BUILTIN:
         args = ", ".join(f"{k}={_arg(v)}" for k, v in action.kwargs.items() if v is not None)
         return f"{action.name}({args}) (built-in, runs in the Monitor)"
     return f"{action.label} (function, runs in the Monitor)"
@@ -139,7 +141,7 @@ def _refusals(launcher: Launcher) -> Iterator[Finding]:
 
 
 def _only_on_any(condition: Condition) -> bool:
-    return all(leaf.op.name == "any" for leaf in condition.leaves())
+    return all(leaf.op.semantics is Semantics.PRESENCE for leaf in condition.leaves())
 
 
 def _truth(event: Event) -> Iterator[Finding]:
@@ -151,13 +153,20 @@ def _truth(event: Event) -> Iterator[Finding]:
                       event.name)
 
 
+def _unreasoned(event: Event) -> Iterator[Finding]:
+    for name in unreasoned_operators(event.condition):
+        yield Finding("warning", "unreasoned-operator", f"operator '{name}' has no interval semantics "
+                      "(ros_sugar.core.operators.Semantics): sugar check takes each of its leaves as a free "
+                      "boolean, so it may miss that the condition can never be (or is always) true", event.name)
+
+
 def _lifecycle_target(action: Action) -> str | None:
     """The component a lifecycle action (the built-in, or a component's own un-overridden start/stop...) drives."""
     if action.name not in _LIFECYCLE:
         return None
-    if action.kind == "builtin":
+    if action.kind is ActionKind.BUILTIN:
         return action.component
-    if action.kind == "component" and action.method is not None:
+    if action.kind is ActionKind.COMPONENT and action.method is not None:
         owner = getattr(action.method, "__self__", None)
         if getattr(type(owner), action.name, None) is getattr(BaseComponent, action.name):
             return action.component
@@ -167,13 +176,13 @@ def _lifecycle_target(action: Action) -> str | None:
 def _self_trigger(event: Event, actions: list[Action], outputs: dict[str, set[str]]) -> Iterator[Finding]:
     read = set(event.topics)
     for action in actions:
-        if action.kind == "builtin" and action.name == "publish_message":
+        if action.kind is ActionKind.BUILTIN and action.name == "publish_message":
             topic = action.kwargs.get("topic")
             name = topic.name if isinstance(topic, Topic) else None
             if name in read:
                 yield Finding("warning", "self-trigger", f"action '{action.label}' publishes on '{name}', which the "
                               "event reads: a possible self-triggering loop", event.name)
-        elif action.kind == "component" and action.component is not None:
+        elif action.kind is ActionKind.COMPONENT and action.component is not None:
             for name in sorted(read & outputs.get(action.component, set())):
                 yield Finding("warning", "self-trigger", f"action '{action.label}' runs in component "
                               f"'{action.component}', which declares '{name}' (read by the event) as an output: "
@@ -253,6 +262,7 @@ def findings(launcher: Launcher) -> list[Finding]:
     for event, actions in pairs:
         if not event.is_generic:  # a polled event has a function, not a condition to reason about
             found += _truth(event)
+            found += _unreasoned(event)
             found += _rarely_knowable(event)
         found += _self_trigger(event, actions, outputs)
         found += _delays(event)

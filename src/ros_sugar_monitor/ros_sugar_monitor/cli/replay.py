@@ -40,7 +40,7 @@ from typing import Any
 
 import attrs
 
-from ros_sugar.core.action import Action, ActionContext
+from ros_sugar.core.action import Action, ActionContext, ActionKind
 from ros_sugar.core.dispatch import EventDispatcher, Firing
 from ros_sugar.core.event import Event
 from ros_sugar.errors import SugarError
@@ -279,7 +279,7 @@ def _run_actions(firing: Firing, actions: list[Action]) -> list[str]:
     results: list[str] = []
     context = ActionContext(topics=firing.data)
     for action in actions:
-        if action.kind != "function":
+        if action.kind is not ActionKind.FUNCTION:
             results.append(f"{action.label}: not run ({action.kind})")
             continue
         try:

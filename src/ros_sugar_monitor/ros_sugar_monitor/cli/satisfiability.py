@@ -18,6 +18,11 @@ combination of representatives is exact: a TRUE combination is a witness, none m
   are opaque: each distinct leaf is a free boolean, its ``not_*`` form its negation.
 - OnAny leaves (``Event(topic)``) are TRUE whenever their topic has fresh data.
 
+Which of these a leaf is, its operator says (`ros_sugar.core.operators.Semantics`), not its name.
+A leaf whose operator has no semantics is taken as a free boolean too, which keeps NEVER and ALWAYS
+sound (they hold for every value of a free boolean, so for the real leaf); `unreasoned_operators`
+names those operators, and ``sugar check`` reports them.
+
 Everything is evaluated with fresh data on every topic: in Kleene logic a condition that is TRUE
 with some data unknown is TRUE for every value of that data, so "never TRUE on fresh data" is
 never TRUE at all. The search stops at `MAX_COMBINATIONS` (then the answer is None: undecided).
@@ -35,15 +40,14 @@ import attrs
 import numpy
 
 from ros_sugar.core.condition import Condition
-from ros_sugar.core.operators import ConditionLogicOp, RefShape
+from ros_sugar.core.operators import ConditionLogicOp, RefShape, Semantics
 from ros_sugar.io.fields import FieldType, Kind, PathStep, field_label
 
-__all__ = ["MAX_COMBINATIONS", "Verdict", "always_true", "can_be_true", "jointly_possible", "variables_of"]
+__all__ = ["MAX_COMBINATIONS", "Verdict", "always_true", "can_be_true", "jointly_possible", "unreasoned_operators",
+           "variables_of"]
 
 MAX_COMBINATIONS = 200_000
-_ORDER = frozenset({"lt", "le", "gt", "ge"})
-_EQUALITY = frozenset({"eq", "ne", "is_in", "not_in"})
-_NEGATION = {"not_contains": "contains", "not_contains_any": "contains_any", "not_contains_all": "contains_all"}
+_VALUE = frozenset({Semantics.ORDER, Semantics.EQUALITY})
 
 
 class Verdict(enum.Enum):
@@ -71,12 +75,16 @@ def _variable(leaf: Condition) -> Variable:
 
 def _is_value_leaf(leaf: Condition) -> bool:
     """A leaf decided by its variable's value alone (an order or equality test on a value)."""
-    op = leaf.op
-    if op.name in _ORDER:
-        return True
-    if op.name in _EQUALITY:
-        return leaf.field.kind is not Kind.SEQUENCE or op.ref is RefShape.VALUE
-    return op.name in ("is_true", "is_false")
+    return leaf.op.semantics in _VALUE
+
+
+def _is_presence(leaf: Condition) -> bool:
+    return leaf.op.semantics is Semantics.PRESENCE
+
+
+def unreasoned_operators(condition: Condition) -> list[str]:
+    """The operators of `condition`'s leaves that have no `Semantics`: reasoned about as free booleans only."""
+    return sorted({leaf.op.name for leaf in condition.leaves() if leaf.op.semantics is None})
 
 
 def _constants(leaf: Condition) -> tuple[Any, ...]:
@@ -138,32 +146,22 @@ _OTHER = _Other()
 
 
 def _leaf_truth(leaf: Condition, value: Any) -> bool:
-    name = leaf.op.name
-    if name in ("is_true", "is_false"):
-        return bool(value) is (name == "is_true")
-    if name in ("is_in", "not_in"):
-        inside = any(value == c for c in leaf.ref)
-        return inside if name == "is_in" else not inside
-    if name == "eq":
-        return bool(value == leaf.ref) if value is not _OTHER else False
-    if name == "ne":
-        return not bool(value == leaf.ref) if value is not _OTHER else True
-    return bool(leaf.op.func(value, leaf.ref))
+    """The operator's own reference implementation on one representative (`_OTHER` equals no reference)."""
+    return bool(leaf.op.func(value, leaf.op.prepare(leaf.ref)))
 
 
 Assignment = Mapping[Any, Any]  # Variable -> value, opaque key -> bool
 
 
 def _opaque_key(leaf: Condition) -> tuple[tuple[Any, ...], bool]:
-    """(key, polarity): ``not_contains(x)`` is the negation of ``contains(x)``."""
-    op = leaf.op.name
-    base = _NEGATION.get(op, op)
-    return (str(_variable(leaf)), base, repr(leaf.ref)), base == op
+    """(key, polarity): ``not_contains(x)`` is the negation of ``contains(x)`` (its operator `negates` it)."""
+    base = leaf.op.negates or leaf.op.name
+    return (str(_variable(leaf)), base, repr(leaf.ref)), leaf.op.negates is None
 
 
 def _evaluate(condition: Condition, assignment: Assignment) -> bool:
     if condition.is_leaf:
-        if condition.op.name == "any":
+        if _is_presence(condition):
             return True
         if _is_value_leaf(condition):
             return _leaf_truth(condition, assignment[_variable(condition)])
@@ -182,7 +180,7 @@ def variables_of(conditions: Iterable[Condition]) -> dict[Any, list[Any]]:
     opaque: dict[Any, list[Any]] = {}
     for condition in conditions:
         for leaf in condition.leaves():
-            if leaf.op.name == "any":
+            if _is_presence(leaf):
                 continue
             if _is_value_leaf(leaf):
                 var = _variable(leaf)
