@@ -42,7 +42,7 @@ def test_a_bad_option_is_refused_the_same_way_wherever_it_is_given(values: dict[
         MonitorOptions(**values)  # type: ignore[arg-type]
     with pytest.raises(InvalidRecipe, match=f"^Launcher: {fragment}"):
         MonitorOptions.checked("Launcher", InvalidRecipe, **values)
-    if "health_policy" not in values:  # a JSON policy is decoded into a RestartPolicy: test_monitor_setup tests its refusals
+    if "health_policy" not in values:  # JSON is decoded into a RestartPolicy: test_monitor_setup tests that
         with pytest.raises(SerializationError, match=f"^monitor parameters: {fragment}"):
             MonitorOptions.from_params({k: json.dumps(v) for k, v in values.items()})
 
