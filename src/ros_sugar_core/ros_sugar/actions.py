@@ -12,7 +12,7 @@ A component's services are named relative to the acting node: ``<name>/change_st
 ``/<namespace>/<name>/change_state`` for a node in ``/<namespace>`` (the Monitor, the Launcher and the
 components of one recipe share its namespace), so a namespaced recipe acts on its own components.
 
-Process-level actions (`respawn`, `shutdown_all`) are requests to the `Launcher` (the seed's
+Process-level actions (`respawn`, `shutdown_all`) are requests to the `Launcher` (Sugarcoat's
 InternalEvent): a ``std_msgs/String`` on `RESPAWN_TOPIC` (a component's name) or `SHUTDOWN_TOPIC`
 (the reason), reliable, depth 10. Both names are relative: they resolve in the namespace of the node
 that publishes (the Monitor's, the Launcher's), so systems in different namespaces keep apart. A node

@@ -10,7 +10,11 @@ Layer rules (a module may import from the layers under it, never from one above)
    ``__init__`` does it), and JSON loading looks them up there.
 3. ``ros_sugar`` imports nothing from ``ros_sugar_monitor`` or ``ros_sugar_examples``.
 4. ``ros_sugar_monitor`` imports nothing from ``ros_sugar_examples``.
-5. ``ros_sugar_examples`` may import anything.
+5. Inside ``ros_sugar_monitor``, the Monitor's modules (``monitor``, ``_routing``, ``health``,
+   ``health_episodes``, ``event_polling``, ``recording``, ``monitor_options``, ``_monitor_params``)
+   import nothing of the Launcher's (``launcher``, ``recipe``, ``recipe_params``, ``run_common``,
+   ``run_threaded``, ``run_processes``, ``processes``): the Monitor runs without a Launcher.
+6. ``ros_sugar_examples`` may import anything.
 
 The graph is read from the sources with `ast`, nothing is imported: every ``import`` and
 ``from ... import`` counts, at module level or inside a function, except those under
@@ -42,6 +46,11 @@ LAYER_RULES = [
     *(("ros_sugar.core", above, 2) for above in ("ros_sugar.actions", "ros_sugar.testing")),
     *(("ros_sugar", above, 3) for above in ("ros_sugar_monitor", "ros_sugar_examples")),
     ("ros_sugar_monitor", "ros_sugar_examples", 4),
+    *((f"ros_sugar_monitor.{low}", f"ros_sugar_monitor.{high}", 5)
+      for low in ("monitor", "_routing", "health", "health_episodes", "event_polling", "recording",
+                  "monitor_options", "_monitor_params")
+      for high in ("launcher", "recipe", "recipe_params", "run_common", "run_threaded", "run_processes",
+                   "processes")),
 ]
 
 

@@ -58,7 +58,7 @@ def recipe(*, multiprocessing: bool = True) -> Launcher:
     lidar.fallbacks = ComponentFallbacks(on_algorithm_fail=Fallback(
         [Action(lidar.reset_algorithm), Action(lidar.restart)], max_retries=2, verify_for=LIDAR_VERIFY_FOR))
     camera = CameraDriver("camera", inputs=[go], config=steady)
-    camera.fallbacks = ComponentFallbacks(  # the seed's example, and what to do when it is spent
+    camera.fallbacks = ComponentFallbacks(  # Sugarcoat's example, and what to do when it is spent
         on_component_fail=Fallback([Action(camera.restart), Action(camera.shutdown)], max_retries=CAMERA_RESTARTS,
                                    verify_for=CAMERA_VERIFY_FOR),
         on_giveup=Fallback(actions.log(msg=CAMERA_GIVEUP)))

@@ -9,7 +9,7 @@
   bound to parameter names here when the method is known (a bound method of an instance),
   and refused when it is not (a reference loaded from JSON).
 - For an event over one topic, an action with one unfilled parameter gets it from that topic
-  (`Action.converted_for`, the seed's ``_setup_conversions``).
+  (`Action.converted_for`, Sugarcoat's ``_setup_conversions``).
 
 `Route.run` reads topic-filled arguments from the context it is given: the Monitor passes
 one whose ``topics`` is the firing's snapshot, so an action sees the data that made it fire.

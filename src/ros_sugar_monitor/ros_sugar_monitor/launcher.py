@@ -40,7 +40,7 @@ it, and counts that instance's heartbeats only; and a respawn request for a comp
 is still being brought up is ignored (logged).
 
 Process-level actions reach the Launcher as requests on topics its own node subscribes to, in both
-modes (the seed's InternalEvent; `ros_sugar.actions`): ``actions.respawn(component=)`` as above (in
+modes (Sugarcoat's InternalEvent; `ros_sugar.actions`): ``actions.respawn(component=)`` as above (in
 threaded mode, a lifecycle restart: there is no process to replace), ``actions.shutdown_all(reason=)``
 on ``sugar/shutdown``, which ends `wait()` and so `bringup()`, as SIGINT does.
 

@@ -211,7 +211,7 @@ class Action:
 
     # --- conversion ----------------------------------------------------------------------------
     def converted_for(self, topic: Topic) -> Action:
-        """This action with its one unfilled parameter fed from `topic` (the seed's _setup_conversions).
+        """This action with its one unfilled parameter fed from `topic` (Sugarcoat's _setup_conversions).
 
         A parameter annotated with the topic's message type gets the message; one annotated
         ``float``/``int``/``str``/``bool`` gets the message's only field of that kind. Anything

@@ -133,7 +133,7 @@ class BaseComponent(LifecycleNode):
             raise InvalidConfig(f"component '{self.component_name}': fallbacks must be ComponentFallbacks, "
                                 f"got {type(fallbacks).__name__}")
         fallbacks = fallbacks or ComponentFallbacks()
-        if fallbacks.on_any_fail is None:  # the seed's default: keep broadcasting the failure
+        if fallbacks.on_any_fail is None:  # Sugarcoat's default: keep broadcasting the failure
             fallbacks = attrs.evolve(fallbacks, on_any_fail=Fallback(Action(self.broadcast_status), max_retries=None))
         return fallbacks
 

@@ -5,7 +5,7 @@ of each topic and when it arrived) and one `EventTrigger` per event. The Monitor
 every message with `on_message(topic, msg, now)` and calls `on_tick(now)` when `wake_at()`
 says so; both return the `Firing` s, each with a snapshot of the data that made it fire.
 
-Semantics (ARCHITECTURE.md "Semantics"; `EventTrigger` for the options):
+Semantics (docs/design.md, "Events"; `EventTrigger` for the options):
 
 - A message is stored in the cache, then only the events that read its topic are evaluated
   (three-valued: missing or stale data is UNKNOWN, which never fires). A message on a topic
@@ -27,7 +27,7 @@ Semantics (ARCHITECTURE.md "Semantics"; `EventTrigger` for the options):
      ``on_change`` edge inside the delay is dropped, not deferred (`EventTrigger`).
 
   An event whose ``handle_once`` firing is spent asks for nothing until `reset`.
-- **A message fires an event once** (the seed's per-message ids, "avoid re-triggering events on
+- **A message fires an event once** (Sugarcoat's per-message ids, "avoid re-triggering events on
   stale data"). A firing of an event that reads two or more topics *consumes*, for that event,
   the message of each of its topics it fired on: until a newer message arrives on a consumed
   topic, the event reads that topic as UNKNOWN. So ``(a > 0) & (b > 0)`` with one ``/b``
@@ -73,7 +73,7 @@ class Firing:
     """One firing of `event` at time `now` (an occurrence: compared by identity).
 
     - ``data``: topic name -> the latest message of every topic held (those the events read, and
-      those actions read: the whole cache, as the seed's ``topics=`` is), as cached when it fired
+      those actions read: the whole cache, as Sugarcoat's ``topics=`` is), as cached when it fired
       (a read-only snapshot: a later message does not change it). A topic with no message yet is
       absent, and so is one the condition does not read whose message is older than its
       ``data_timeout`` (an argument read there then fails with the reason). Actions get their

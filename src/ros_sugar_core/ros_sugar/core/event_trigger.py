@@ -1,7 +1,7 @@
 """`EventTrigger`: when an event fires, given its condition's truth over time. Pure and clock-free.
 
 The Monitor feeds it ``update(now, truth)`` after each evaluation; it answers whether the
-event fires now. Semantics (ARCHITECTURE.md):
+event fires now. Semantics (docs/design.md):
 
 - ``hold_for``: the condition counts as true only once it has been TRUE without a break
   for that long (debounce); FALSE or UNKNOWN restarts the wait. `wake_at` tells when to

@@ -1,6 +1,6 @@
 """Fallbacks: how a component recovers, and `FallbackChain`, the pure state of a recovery.
 
-Resolution (the seed's, with its gaps fixed; `RecoveryPolicy` holds the numbers):
+Resolution (Sugarcoat's, with its gaps fixed; `RecoveryPolicy` holds the numbers):
 
 1. A failure at a level uses that level's fallback (``on_algorithm_fail``,
    ``on_component_fail``, ``on_system_fail``); a level without one, and a general
@@ -25,7 +25,7 @@ Resolution (the seed's, with its gaps fixed; `RecoveryPolicy` holds the numbers)
    ``episode_window`` seconds: the chain gives up at once (``on_giveup`` runs), and stays
    given up until the component has been healthy for ``stable_after``, or is restarted
    from outside (`rearm`). A component that its own fallback action left not ACTIVE (the
-   seed's ``shutdown``) can run no more chain actions: the chain gives up.
+   Sugarcoat's ``shutdown``) can run no more chain actions: the chain gives up.
 7. A change of failure level mid-episode moves to that level's fallback; each level keeps
    its place in the episode, so a level that flaps still spends its retries. At most one
    action runs at a time, even when the health flaps while one runs.

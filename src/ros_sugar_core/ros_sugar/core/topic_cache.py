@@ -1,4 +1,4 @@
-"""`TopicCache`: the latest message of each topic and when it arrived (the seed's blackboard)."""
+"""`TopicCache`: the latest message of each topic and when it arrived (Sugarcoat's blackboard)."""
 
 from __future__ import annotations
 
