@@ -1,64 +1,17 @@
 """`Launcher`: runs a recipe as a ROS 2 system, in this process (threaded) or one process per component.
 
 ``launcher.add_pkg(components=[...], events_actions={event: action | [actions]}, multiprocessing=...)``
-collects a recipe; `bringup()` starts it, blocks until SIGINT/SIGTERM, shuts it down in order and
-returns. `start()` / `stop()` are the two halves, for a caller (a test) that drives the wait itself.
+collects a recipe (`Recipe`); `bringup()` starts it, blocks until SIGINT/SIGTERM or a ``shutdown_all``
+action, shuts it down in order and returns. `start()` / `stop()` are the two halves, for a caller (a
+test) that drives the wait itself. `start()` checks the recipe first (`Recipe.check`: nothing starts if
+it is refused), then runs it as a `ThreadedRun` or a `ProcessRun`; docs/design.md ("Processes") tells
+both runs, the crash respawn, the Monitor's supervision and the ordered stop.
 
-Multi-process mode (``multiprocessing=True``, what the flagship uses): the recipe is checked and
-written as ``--params-file`` YAML files (`recipe_params`, docs/parameters.md) before anything
-starts; then the `monitor` executable and one `component` executable per component (or the
-``package_name``/``executable_entry_point`` given) are started under a `ProcessSupervisor`, their
-log lines echoed as ``[name] line``. Each component is brought to ACTIVE through its standard
-``lifecycle_msgs`` services (readiness: its services in the graph, then an answered get_state;
-``activation_timeout`` seconds for each). A component process that crashes is started again after
-the `RespawnPolicy` back-off, up to ``on_process_fail(max_retries)`` crashes in a row, then
-configured and activated again; one that crashes more often is given up (logged, a closed
-``sugar/recoveries`` record, the ``on_giveup`` hook run). A crash is any exit the Launcher did not ask
-for (exit code 0 too), also during the bring-up: a bring-up's waits end as soon as the process they
-are for has exited, and each bring-up thread acts on that process instance only. The Monitor
-process is supervised the same way (no lifecycle), and also by its heartbeat (``monitor/status``,
-`MonitorWatch`): silent for ``monitor_heartbeat_timeout`` it is killed (SIGKILL) and respawned;
-``on_monitor_fail="respawn"`` respawns it without a budget, ``"shutdown"`` within the
-``on_process_fail`` budget and then shuts the recipe down (a recipe never runs on without a Monitor).
-A ``std_msgs/String`` with a component's name on ``sugar/respawn`` (the Monitor's request for a hung
-component, or the ``respawn`` action) restarts that process at once; a frozen one (SIGSTOP: it
-handles no signal) gets SIGKILL at once, and is gone and reaped before the new one starts.
-A component class must be importable by its process: a class of a module (``pkg.mod:Class``), or
-one defined in the recipe file itself, which the process then imports *by path* (the file's
-directory on its ``PYTHONPATH``); such a recipe must guard its bring-up under
-``if __name__ == "__main__":``, and one that does not is refused before anything starts.
-
-Threaded mode: each component on a Context and single-threaded executor thread of its own in this
-process, brought up with `BaseComponent.drive_lifecycle`; the Monitor likewise, built from the
-recipe's objects as they are (lambdas and local functions work here), calling the components'
-methods on their instances.
-
-A component process the Launcher starts (at bring-up, after a crash) gets a fresh ``SUGAR_INSTANCE_ID``
-and is announced on ``sugar/started`` (``std_msgs/String``, ``"<name> <instance_id>"``), so that the
-Monitor gives the new process its start grace instead of judging it silent before discovery has found
-it, and counts that instance's heartbeats only; and a respawn request for a component whose new process
-is still being brought up is ignored (logged).
-
-Process-level actions reach the Launcher as requests on topics its own node subscribes to, in both
-modes (Sugarcoat's InternalEvent; `ros_sugar.actions`): ``actions.respawn(component=)`` as above (in
-threaded mode, a lifecycle restart: there is no process to replace), ``actions.shutdown_all(reason=)``
-on ``sugar/shutdown``, which ends `wait()` and so `bringup()`, as SIGINT does.
-
-Names and several recipes in one domain: ``Launcher(namespace="robot1")`` runs every node of the recipe
-(the components, the Monitor, its own ``sugar_launcher``) in ``/robot1``, and every name they use is
-relative, so it resolves there (services, status, request and trace topics; `ros_sugar_monitor.monitor`).
-Each run has a recipe id (`recipe_id`, `ros_sugar.core.recipe_id`), given to its processes
-(``SUGAR_RECIPE_ID``) and ending every instance id it makes: a request tagged by another recipe (one with
-the same names in the same namespace) is ignored, and logged as an ERROR once per kind and recipe, as is the
-heartbeat of another recipe's Monitor.
-
-Process-level episodes (crashes, respawns, give-ups) are published on ``sugar/recoveries`` as
-``RecoveryEpisode`` records of source ``"launcher"`` (`ProcessEpisodes`).
-
-Shutdown (both modes): each component is deactivated and shut down (lifecycle), then every
-process gets SIGINT (a frozen one SIGKILL), what is left after a deadline SIGTERM, then SIGKILL;
-everything is reaped. `bringup()` of a system that could not be brought up logs one line per cause
-and exits with code 1 (`SystemExit`), without a traceback.
+A component class must be importable by its process: a class of a module (``pkg.mod:Class``), or one
+defined in the recipe file itself, which the process then imports *by path*; such a recipe must guard
+its bring-up under ``if __name__ == "__main__":``, and one that does not is refused before anything
+starts. `bringup()` of a system that could not be brought up logs one line per cause and exits with
+code 1 (`SystemExit`), without a traceback.
 """
 
 # mypy: disallow-untyped-calls=False
