@@ -40,59 +40,45 @@ from __future__ import annotations
 
 import json
 import logging
-import math
 import threading
 import time
 import traceback
 from collections.abc import Callable
 from typing import Any
 
-import attrs
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
-from rclpy.task import Future
 
 from ros_sugar_msgs.msg import ComponentStatus, RecoveryEpisode
 from ros_sugar_msgs.srv import ExecuteMethod
 
-from .. import _json as J
 from .._shown import shown
-from ..errors import InvalidAction, InvalidConfig, InvalidState, SerializationError
-from ..io.msg_json import to_json_value
+from ..errors import InvalidConfig, InvalidState
 from ..io.names import node_name_error
 from ..io.topic import Topic
-from ..limits import MAX_DEPTH, nesting_depth
 from ..utils.component_action import component_action, describe_action, find_component_action
-from .action import Action, ActionContext
-from .action_runner import ActionRunner, Job, RunnerFull, Status
+from .action import ActionContext
+from .action_runner import ActionRunner
+from .component_calls import execute_method
+from .component_fallbacks import FallbackDriver
 from .config import BaseComponentConfig
 from .error_throttle import ErrorThrottle
-from .fallbacks import ComponentFallbacks, Fallback, FallbackChain, bind_fallbacks
+from .fallbacks import ComponentFallbacks, FallbackChain, bind_fallbacks
 from .recovery_record import RECOVERIES_DEPTH, RECOVERIES_TOPIC, EpisodeRecord
 from .spin_thread import is_spun
-from .status import HealthStatus, StatusLevel, StatusSnapshot, new_instance_id
+from .status import HealthStatus, StatusSnapshot, new_instance_id
 from .step_loop import StepLoop
 from .topic_cache import TopicCache
 
 RECOVERIES_QOS = QoSProfile(depth=RECOVERIES_DEPTH, durability=DurabilityPolicy.TRANSIENT_LOCAL,
                             reliability=ReliabilityPolicy.RELIABLE)  # sugar/recoveries: late readers get the last
 _log = logging.getLogger(__name__)
-_SETTERS = {"on_any_fail": "on_fail", "on_system_fail": "on_system_fail", "on_component_fail": "on_component_fail",
-            "on_algorithm_fail": "on_algorithm_fail", "on_giveup": "on_giveup"}  # fallbacks slot -> its setter
 DESTROY_WAIT = 1.0  # seconds destroy_node waits for a transition in progress (a hung one is left behind)
-MAX_KWARGS_JSON = 65536  # bytes of an execute_method request's kwargs_json
-LIFECYCLE_VERBS = ("start", "stop", "restart", "shutdown")
-_JOB_OUTCOMES = {Status.RAISED: "raised", Status.TIMEOUT: "timed_out"}  # a fallback attempt's, in its record
-_TRANSITION_CALLBACKS = ("configure", "cleanup", "shutdown", "activate", "deactivate", "error")
 
 
-class _Refused(Exception):
-    """An execute_method request refused before anything ran (the text is the answer)."""
-
-
-class BaseComponent(LifecycleNode):
+class BaseComponent(FallbackDriver):
     """Subclass it, override `_execution_step`, and report health with `self.health_status`."""
 
     _is_sugar_component = True
@@ -126,68 +112,6 @@ class BaseComponent(LifecycleNode):
         self._input_subscriptions: list[Any] = []
         self._node_started = False
         self._fallbacks = self._with_default(fallbacks)
-
-    # --- fallbacks ---------------------------------------------------------------------------
-    def _with_default(self, fallbacks: ComponentFallbacks | None) -> ComponentFallbacks:
-        if fallbacks is not None and not isinstance(fallbacks, ComponentFallbacks):
-            raise InvalidConfig(f"component '{self.component_name}': fallbacks must be ComponentFallbacks, "
-                                f"got {type(fallbacks).__name__}")
-        fallbacks = fallbacks or ComponentFallbacks()
-        if fallbacks.on_any_fail is None:  # Sugarcoat's default: keep broadcasting the failure
-            fallbacks = attrs.evolve(fallbacks, on_any_fail=Fallback(Action(self.broadcast_status), max_retries=None))
-        return fallbacks
-
-    @property
-    def fallbacks(self) -> ComponentFallbacks:
-        return self._fallbacks
-
-    @fallbacks.setter
-    def fallbacks(self, value: ComponentFallbacks | None) -> None:
-        if self._node_started:
-            raise InvalidConfig(f"component '{self.component_name}': fallbacks are read-only once the node started")
-        self._fallbacks = self._with_default(value)
-
-    def _set_fallback(self, slot: str, action: Action | list[Action] | None, max_retries: int | None,
-                      fallback: Action | list[Action] | None = None) -> None:
-        if fallback is not None:  # the spelling of Sugarcoat's downstream docs
-            if action is not None:
-                raise InvalidAction(f"component '{self.component_name}': {slot}: give action= or fallback=, not both")
-            _log.warning("component '%s': %s(fallback=...) is Sugarcoat's spelling; Sugar's is %s(action=...) "
-                         "(accepted)", self.component_name, _SETTERS[slot], _SETTERS[slot])
-            action = fallback
-        if action is None:
-            raise InvalidAction(f"component '{self.component_name}': {_SETTERS[slot]}() needs an action")
-        try:
-            fallback_ = Fallback(action, max_retries=max_retries)
-        except InvalidAction as exc:
-            raise InvalidAction(f"component '{self.component_name}': {slot}: {exc}") from exc
-        self.fallbacks = attrs.evolve(self._fallbacks, **{slot: fallback_})
-
-    def on_fail(self, action: Action | list[Action] | None = None, max_retries: int | None = None, *,
-                fallback: Action | list[Action] | None = None) -> None:
-        """Sugarcoat's setter of ``fallbacks.on_any_fail`` (the fallback of any failure level without its own).
-        ``fallback=`` is accepted for ``action=`` (the spelling of Sugarcoat's downstream docs), with a warning."""
-        self._set_fallback("on_any_fail", action, max_retries, fallback)
-
-    def on_system_fail(self, action: Action | list[Action] | None = None, max_retries: int | None = None, *,
-                       fallback: Action | list[Action] | None = None) -> None:
-        """Set ``fallbacks.on_system_fail`` (``fallback=``: as for `on_fail`)."""
-        self._set_fallback("on_system_fail", action, max_retries, fallback)
-
-    def on_component_fail(self, action: Action | list[Action] | None = None, max_retries: int | None = None, *,
-                          fallback: Action | list[Action] | None = None) -> None:
-        """Set ``fallbacks.on_component_fail`` (``fallback=``: as for `on_fail`)."""
-        self._set_fallback("on_component_fail", action, max_retries, fallback)
-
-    def on_algorithm_fail(self, action: Action | list[Action] | None = None, max_retries: int | None = None, *,
-                          fallback: Action | list[Action] | None = None) -> None:
-        """Set ``fallbacks.on_algorithm_fail`` (``fallback=``: as for `on_fail`)."""
-        self._set_fallback("on_algorithm_fail", action, max_retries, fallback)
-
-    def on_giveup(self, action: Action | list[Action] | None = None, max_retries: int | None = 1, *,
-                  fallback: Action | list[Action] | None = None) -> None:
-        """Set ``fallbacks.on_giveup``: what runs once every fallback of a failure is exhausted."""
-        self._set_fallback("on_giveup", action, max_retries, fallback)
 
     @property
     def status_topic(self) -> Topic:
@@ -271,6 +195,12 @@ class BaseComponent(LifecycleNode):
         """Fallback actions and execute_method calls still running past their deadline."""
         return sum(runner.hung for runner in self._runners())
 
+    def _transition_over(self) -> None:
+        self._hang_over("transition")
+
+    async def _on_execute_method(self, request: Any, response: Any) -> Any:
+        return await execute_method(self, request, response)
+
     # --- the loop (on its own thread) ------------------------------------------------------------
     def _execution_step(self) -> None:
         """One step of the component's work, at ``config.loop_rate`` while ACTIVE. Override it."""
@@ -333,82 +263,7 @@ class BaseComponent(LifecycleNode):
             if self._alive and self.context.ok():
                 self._recovery_pub.publish(record.to_msg(self.get_clock().now().to_msg()))
 
-    # --- fallback chain --------------------------------------------------------------------------
-    def _fallback_tick(self) -> None:
-        with self._chain_lock:
-            state = self.lifecycle_state
-            active = state == "active"
-            if not active and (self._chain.record is None or self._chain.record.closed):
-                return  # a stopped component stays stopped: no recovery runs
-            health = self.health_status.snapshot
-            level, detail = health.level, health.msg
-            if not active and level is StatusLevel.HEALTHY:  # left inactive by its own fallback action
-                level, detail = StatusLevel.FAILURE_COMPONENT_LEVEL, f"{state}, not active"
-            action = self._chain.due(level, time.monotonic(), detail=detail, can_act=active)
-            if action is None:
-                return
-            self._attempt += 1
-            attempt = self._attempt
-        self.get_logger().info(f"component '{self.component_name}': {self.health_status.level.name}, "
-                               f"running fallback '{action.label}'")
-        try:
-            job = self._fallback_runner.submit(lambda: self._run_fallback(action, attempt),
-                                               label=f"fallback {action.label}", timeout=self.config.action_timeout)
-        except RunnerFull as exc:
-            self.get_logger().error(f"component '{self.component_name}': {exc}")
-            self._fallback_done(attempt, False)
-            return
-        job.add_done_callback(lambda done: self._fallback_done(attempt, done.status is Status.SUCCEEDED
-                                                               and done.value is True, done))
-
-    def _run_fallback(self, action: Action, attempt: int) -> Any:
-        with self._chain_lock:
-            if attempt != self._attempt:
-                return False  # cancelled between the tick and this thread (an outside stop): not run
-        self._in_fallback.attempt = attempt
-        try:
-            return action.execute(self.action_context)
-        finally:
-            self._in_fallback.attempt = None
-
-    def _fallback_attempt(self) -> int | None:
-        """The fallback attempt this thread is running, if it runs one."""
-        return getattr(self._in_fallback, "attempt", None)
-
-    def _fallback_done(self, attempt: int, recovered: bool, job: Job | None = None) -> None:
-        if job is not None and job.status is Status.RAISED:
-            self.get_logger().error(f"component '{self.component_name}': fallback {job.describe()}")
-        with self._chain_lock:
-            if attempt != self._attempt:
-                return  # cancelled meanwhile (the component was stopped): the answer is moot
-            if job is not None and job.status is Status.TIMEOUT:
-                self._attempt += 1  # over: what its thread does if it ever returns (a restart...) is refused
-            if recovered:
-                self.health_status.set_healthy()
-            if recovered:
-                outcome, detail = "", ""
-            elif job is None:
-                outcome, detail = "failed", "the fallback runner was busy"
-            elif job.status is Status.SUCCEEDED:
-                outcome, detail = "failed", f"returned {shown(job.value)}"
-            else:
-                outcome, detail = _JOB_OUTCOMES.get(job.status, "failed"), job.describe()
-            self._chain.done(recovered, time.monotonic(), outcome=outcome, detail=detail)
-
-    def _cancel_recovery(self) -> None:
-        """Forget the recovery in progress, unless this transition is one of its own actions."""
-        if self._fallback_attempt() == self._attempt:
-            return
-        with self._chain_lock:
-            self._attempt += 1
-            self._chain.rearm(time.monotonic())
-
     # --- lifecycle -------------------------------------------------------------------------------
-    @property
-    def lifecycle_state(self) -> str:
-        """``unconfigured``, ``inactive``, ``active`` or ``finalized`` (or a transition's label)."""
-        return str(self._state_machine.current_state[1])
-
     def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
         for topic in self.inputs:
             self._input_subscriptions.append(self.create_subscription(
@@ -459,177 +314,6 @@ class BaseComponent(LifecycleNode):
         self._cancel_recovery()
         return TransitionCallbackReturn.SUCCESS
 
-    def _wrap_transition_callbacks(self) -> None:
-        """rclpy turns an exception in a transition callback into ERROR silently: log it and keep the reason.
-        A transition asked, by any way (``trigger_*`` too), from the thread of a fallback attempt that is over
-        fails at once: the late thread of a timed-out attempt cannot stop or restart the component under the
-        attempt that replaced it, nor cancel that one's episode."""
-        for transition in _TRANSITION_CALLBACKS:
-            state_id = next(k for k, cb in self._callbacks.items() if cb.__name__ == f"on_{transition}")
-            self._callbacks[state_id] = self._reported(transition, self._callbacks[state_id])
-
-    def _reported(self, transition: str, callback: Callable[[LifecycleState], TransitionCallbackReturn]
-                  ) -> Callable[[LifecycleState], TransitionCallbackReturn]:
-        def run(state: LifecycleState) -> TransitionCallbackReturn:
-            attempt = self._fallback_attempt()
-            if attempt is not None and attempt != self._attempt:  # a late thread of an attempt that is over
-                self.last_transition_error = (f"{transition} asked by a fallback attempt that is over (it timed "
-                                              "out, or the component was stopped since)")
-                self.get_logger().warning(f"component '{self.component_name}': {self.last_transition_error}: "
-                                          "refused")
-                return TransitionCallbackReturn.FAILURE
-            if transition != "configure" and transition != "activate":
-                self._enable_outputs(False, state)  # silent from the start of a deactivate (cleanup, shutdown)
-            self._transition_started = (transition, time.monotonic())
-            try:
-                result = callback(state)
-            except Exception as exc:
-                self.last_transition_error = f"on_{transition} raised {type(exc).__name__}: {shown(exc, str)}"
-                result = TransitionCallbackReturn.ERROR
-            else:
-                if result != TransitionCallbackReturn.SUCCESS:
-                    self.last_transition_error = f"on_{transition} returned {getattr(result, 'name', result)}"
-            finally:
-                self._transition_started = None
-                self._hang_over("transition")
-            if (result == TransitionCallbackReturn.SUCCESS and transition == "activate") \
-                    or (result != TransitionCallbackReturn.SUCCESS and state.label == "active"):
-                self._enable_outputs(True, state)  # ACTIVE (again: a deactivate that failed), whatever on_* call
-            if result != TransitionCallbackReturn.SUCCESS:
-                self.get_logger().error(f"component '{self.component_name}': transition '{transition}' from "
-                                        f"{state.label}: {self.last_transition_error}")
-            return result
-
-        return run
-
-    def _enable_outputs(self, enabled: bool, state: LifecycleState) -> None:
-        for pub in self.publishers_dict.values():
-            (pub.on_activate if enabled else pub.on_deactivate)(state)
-
-    def _serve_change_state_off_the_executor(self) -> None:
-        """rclpy runs ChangeState on the executor thread and raises on a transition invalid in the
-        current state (leaving the caller without an answer). Run each request on the lifecycle
-        runner, serialized with local transitions, and answer success=False on any error."""
-        service = self._service_change_state
-        handler = service.callback
-        service.callback_group = self._reentrant
-        self._reentrant.add_entity(service)
-
-        def transition(request: Any, response: Any) -> Any:
-            with self._transition_lock:
-                return handler(request, response)
-
-        async def serve(request: Any, response: Any) -> Any:
-            label = request.transition.label or str(request.transition.id)
-            try:
-                job = self._lifecycle_runner.submit(lambda: transition(request, response),
-                                                    label=f"transition {label}", timeout=math.inf)
-            except RunnerFull as exc:
-                self.get_logger().error(f"component '{self.component_name}': {exc}")
-                response.success = False
-                return response
-            await self._awaited(job)
-            if job.status is not Status.SUCCEEDED:
-                self.get_logger().error(f"component '{self.component_name}': {job.describe()} refused in state "
-                                        f"{self.lifecycle_state}")
-                response.success = False
-            return response
-
-        service.callback = serve  # type: ignore[assignment]  # rclpy awaits coroutine callbacks
-
-    async def _awaited(self, job: Job) -> None:
-        """Wait for `job` in a coroutine callback, leaving the executor free meanwhile."""
-        future = Future()
-        executor = self.executor
-
-        def told(_job: Job) -> None:
-            future.set_result(None)
-            if executor is not None:
-                executor.wake()
-
-        job.add_done_callback(told)
-        await future
-
-    def _transition(self, name: str) -> bool:
-        try:
-            result = getattr(self, f"trigger_{name}")()
-        except Exception as exc:
-            self.last_transition_error = f"{name} is not possible from {self.lifecycle_state} ({exc})"
-            self.get_logger().error(f"component '{self.component_name}': {self.last_transition_error}")
-            return False
-        return bool(result == TransitionCallbackReturn.SUCCESS)
-
-    def drive_lifecycle(self, verb: str) -> bool:
-        """Take the lifecycle to where `verb` (start, stop, restart, shutdown) says; True once there.
-
-        What the built-in lifecycle actions call, whatever methods a subclass defines under
-        those names. Serialized with every other transition: a second caller waits for the
-        first and then sees the state it left.
-        """
-        if verb not in LIFECYCLE_VERBS:
-            raise InvalidAction(f"component '{self.component_name}': unknown lifecycle verb {verb!r}; "
-                             f"expected one of {', '.join(LIFECYCLE_VERBS)}")
-        with self._transition_lock:
-            if not self._alive:
-                self.last_transition_error = "the node is destroyed"
-                return False
-            attempt = self._fallback_attempt()
-            if attempt is not None and attempt != self._attempt:
-                self.last_transition_error = ("the fallback attempt asking is over (it timed out, or the "
-                                              "component was stopped since)")
-                self.get_logger().warning(f"component '{self.component_name}': {verb} refused: "
-                                          f"{self.last_transition_error}")
-                return False
-            self.last_transition_error = ""
-            if verb != "shutdown" and self.lifecycle_state == "finalized":
-                self.last_transition_error = (f"{verb} is not possible: component '{self.component_name}' is "
-                                              "finalized (shut down); only a new process can start it again "
-                                              "(respawn)")
-                self.get_logger().error(self.last_transition_error)
-                return False
-            if verb == "start":
-                ok = self._start()
-            elif verb == "stop":
-                ok = self._stop()
-            elif verb == "restart":
-                ok = self._stop() and self._transition("cleanup") and self._start()
-            else:
-                ok = self.lifecycle_state == "finalized" or self._transition("shutdown")
-                ok = ok and self.lifecycle_state == "finalized"
-        return ok
-
-    def _start(self) -> bool:
-        if self.lifecycle_state == "unconfigured" and not self._transition("configure"):
-            return False
-        if self.lifecycle_state == "inactive" and not self._transition("activate"):
-            return False
-        return self.lifecycle_state == "active"
-
-    def _stop(self) -> bool:
-        if self.lifecycle_state == "active" and not self._transition("deactivate"):
-            return False
-        return self.lifecycle_state == "inactive"
-
-    def trigger_configure(self) -> Any:
-        with self._transition_lock:
-            return super().trigger_configure()
-
-    def trigger_cleanup(self) -> Any:
-        with self._transition_lock:
-            return super().trigger_cleanup()
-
-    def trigger_activate(self) -> Any:
-        with self._transition_lock:
-            return super().trigger_activate()
-
-    def trigger_deactivate(self) -> Any:
-        with self._transition_lock:
-            return super().trigger_deactivate()
-
-    def trigger_shutdown(self) -> Any:
-        with self._transition_lock:
-            return super().trigger_shutdown()
-
     # --- built-in component actions -----------------------------------------------------------
     @component_action
     def start(self) -> bool:
@@ -678,62 +362,3 @@ class BaseComponent(LifecycleNode):
         """The component's actions as a JSON list of OpenAI-style tool descriptions (for LLM agents)."""
         return json.dumps([describe_action(getattr(cls, name)) for name in cls.action_names()])
 
-    def _requested_call(self, request: Any) -> Callable[[], Any]:
-        """The call an ExecuteMethod request asks for; `_Refused` with the reason if it may not run."""
-        name = request.name
-        action = find_component_action(type(self), name)
-        if action is None:  # the name is the caller's: shown short (a 120 kB name is not echoed whole)
-            raise _Refused(f"{shown(name)} is not a @component_action of component '{self.component_name}'; "
-                           f"its actions are: {', '.join(self.action_names())}")
-        if action._action_active and self.lifecycle_state != "active":
-            raise _Refused(f"'{name}' needs component '{self.component_name}' active; it is {self.lifecycle_state}")
-        text = request.kwargs_json
-        if len(text.encode()) > MAX_KWARGS_JSON:
-            raise _Refused(f"'{name}': kwargs_json is {len(text.encode())} bytes; the limit is {MAX_KWARGS_JSON}")
-        try:
-            kwargs = J.loads(text, f"'{name}': kwargs_json") if text.strip() else {}
-        except SerializationError as exc:
-            raise _Refused(str(exc)) from exc
-        if not isinstance(kwargs, dict):
-            raise _Refused(f"'{name}': kwargs_json must be a JSON object, got {text[:60]}")
-        if nesting_depth(kwargs) > MAX_DEPTH:
-            raise _Refused(f"'{name}': kwargs_json is nested deeper than {MAX_DEPTH} levels")
-        method = getattr(self, name)
-        return lambda: method(**kwargs)
-
-    async def _on_execute_method(self, request: Any, response: Any) -> Any:
-        response.success, response.error_msg, response.response_json = False, "", ""
-        try:
-            call = self._requested_call(request)
-            job = self._call_runner.submit(call, label=f"{self.component_name}.{request.name}",
-                                           timeout=self.config.action_timeout)
-        except (_Refused, RunnerFull) as exc:
-            response.error_msg = str(exc)
-            return response
-        except Exception as exc:  # whatever else goes wrong, the caller gets an answer and the node lives
-            response.error_msg = f"'{request.name[:60]}' could not be handled: {type(exc).__name__}: {exc}"
-            self.get_logger().error(f"component '{self.component_name}': execute_method {response.error_msg}")
-            return response
-        await self._awaited(job)
-        if job.status is Status.RAISED:
-            self.get_logger().error(f"component '{self.component_name}': action {job.describe()}")
-        if job.status not in (Status.SUCCEEDED, Status.FAILED):
-            response.error_msg = job.describe()
-            return response
-        try:
-            response.response_json = _result_json(job.value)
-        except Exception as exc:  # RecursionError too: the answer goes out, the executor lives
-            response.error_msg = f"'{request.name}' returned a result that is not JSON-serializable: {exc}"
-            return response
-        response.success = job.succeeded
-        if not job.succeeded:
-            response.error_msg = f"'{request.name}' returned False"
-        return response
-
-
-def _result_json(value: Any) -> str:
-    """An execute_method result as JSON; ValueError if it is nested deeper than MAX_DEPTH (a cyclic value is
-    infinitely deep), has NaN or infinities, or is not JSON-friendly."""
-    if nesting_depth(value) > MAX_DEPTH:
-        raise ValueError(f"it is nested deeper than {MAX_DEPTH} levels")
-    return json.dumps(to_json_value(value), allow_nan=False)
