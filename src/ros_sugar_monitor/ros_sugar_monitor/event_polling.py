@@ -44,9 +44,11 @@ class EventPolling:
         return self.poller.events
 
     def attach(self, node: Any, *, on_firing: Callable[[Firing], None], timeout: float,
-               make_wake: Callable[[Callable[[], None]], WakeTimer], resources: dict[Any, Any]) -> None:
+               make_wake: Callable[[Callable[[], None]], WakeTimer], resources: dict[Any, Any],
+               clock: Callable[[], float] = time.monotonic) -> None:
         """Bind to the Monitor's `node`: its runner and wake timer are made here (nothing is polled yet); with no
-        generic event, nothing is made."""
+        generic event, nothing is made. `clock`: the recipe time the checks are due on (the wake timer's)."""
+        self._clock = clock
         if not self.poller.events:
             return
         self._node = node
@@ -63,7 +65,7 @@ class EventPolling:
         if not self.poller.events:
             return
         with self._lock:
-            self.poller.start(time.monotonic())
+            self.poller.start(self._clock())
         self._tick()
 
     def on_message(self, topic_name: str, msg: Any, now: float) -> None:
@@ -78,7 +80,7 @@ class EventPolling:
     # --- internals ---------------------------------------------------------------------------
     def _tick(self) -> None:
         with self._lock:
-            polls = self.poller.due(time.monotonic())
+            polls = self.poller.due(self._clock())
             wake = self.poller.wake_at()
         for poll in polls:
             self._run(poll)

@@ -46,6 +46,10 @@ its callbacks are a few lines each and hand over to the engines.
   source's, and counts episodes per component in ``/diagnostics`` (`RecoveryTally`): a
   component whose latest record is a closed ``gave_up`` is ERROR, "given up", until a newer
   episode or it is judged ALIVE again. With ``record``, those messages are recorded too.
+- **Time** (docs/time.md). Events (staleness, ``hold_for``, ``keep_event_delay``, checks) are timed on
+  the node's ROS clock (`ros_sugar.core.ros_clock.RecipeClock`: ``/clock`` with ``use_sim_time``);
+  health, its own heartbeat and ``/diagnostics`` on the steady clock. A ``/clock`` that stops or
+  jumps back: one line per episode and a WARN ``sugar/<monitor name>/clock`` status.
 - **Diagnostics.** ``/diagnostics`` (``diagnostic_msgs/DiagnosticArray``) at 1 Hz: one status
   per component (``sugar/<name>``: level from its verdict, heartbeat age, restarts) and one
   for the Monitor itself (``sugar/<monitor name>``: events, messages, firings, actions, failures,
@@ -76,6 +80,7 @@ from ros_sugar.core.action_runner import ActionRunner, Job, RunnerFull, Status
 from ros_sugar.core.base_component import RECOVERIES_QOS
 from ros_sugar.core.recipe_id import env_recipe_id, of_recipe
 from ros_sugar.core.recovery_record import RECOVERIES_TOPIC, EpisodeRecord
+from ros_sugar.core.ros_clock import RecipeClock, steady_clock
 from ros_sugar.core.spin_thread import is_spun
 from ros_sugar.core.status import new_instance_id
 from ros_sugar.errors import InvalidAction, InvalidConfig, InvalidState
@@ -118,12 +123,20 @@ _MAX_WAKE = 3600.0  # seconds: the farthest the wake timer is set ahead
 
 
 class _WakeTimer:
-    """A one-shot timer at a monotonic time: `at(t)` moves it, `at(None)` cancels it."""
+    """A one-shot timer at a time of `now` (on `clock`: None, the node's ROS clock): `at(t)` moves it, `at(None)`
+    cancels it."""
 
-    def __init__(self, node: Node, callback: Callable[[], None]) -> None:
+    def __init__(self, node: Node, callback: Callable[[], None], now: Callable[[], float] = time.monotonic,
+                 clock: Any = None) -> None:
         self._callback = callback
+        self._now = now
         self._when: float | None = None
-        self._timer = node.create_timer(1.0, self._fire, autostart=False)
+        self._timer = node.create_timer(1.0, self._fire, autostart=False, clock=clock)
+
+    def rearm(self) -> None:
+        """Set again from now (its clock jumped back)."""
+        when, self._when = self._when, None
+        self.at(when)
 
     def at(self, when: float | None) -> None:
         if when == self._when:
@@ -134,7 +147,7 @@ class _WakeTimer:
             return
         # at most an hour ahead: rclpy takes an int64 of nanoseconds (hold_for=1e10 overflowed it, an exception
         # that ended the executor); waking early is harmless, the tick re-arms the timer
-        self._timer.timer_period_ns = max(1000, int(min(when - time.monotonic(), _MAX_WAKE) * _NS))
+        self._timer.timer_period_ns = max(1000, int(min(when - self._now(), _MAX_WAKE) * _NS))
         self._timer.reset()
 
     def _fire(self) -> None:
@@ -300,8 +313,13 @@ class Monitor(Node):
         self.frozen_for: list[float] = []  # the stale periods noticed, seconds
         self._status_pub = self.create_publisher(ComponentStatus, f"{self.monitor_name}/status", 10)
         self._recoveries_pub = self.create_publisher(RecoveryEpisode, RECOVERIES_TOPIC, RECOVERIES_QOS)
-        self._event_wake = _WakeTimer(self, self._on_event_wake)
-        self._health_wake = _WakeTimer(self, self._check_health)
+        # docs/time.md: events on the ROS clock (/clock in simulation), a /clock that stops or jumps back reported;
+        # health, heartbeat and /diagnostics on the steady clock
+        self._recipe_clock = RecipeClock(self, report=True)
+        self._dispatcher.set_clock(self._recipe_clock.now)
+        self._event_wake = _WakeTimer(self, self._on_event_wake, self._recipe_clock.now)
+        self._recipe_clock.on_jump_back(self._event_wake.rearm)
+        self._health_wake = _WakeTimer(self, self._check_health, clock=steady_clock())
         for topic in self._topics.values():
             self.create_subscription(topic.msg_type, topic.name, self._on_message_of(topic.name),
                                      topic.qos_profile.to_profile())
@@ -318,10 +336,11 @@ class Monitor(Node):
         self.create_subscription(RecoveryEpisode, RECOVERIES_TOPIC, self._on_recovery, 100)
         # the last: the Launcher waits on it
         self.create_subscription(String, STARTED_TOPIC, self._on_started, STARTED_QOS)
-        self.create_timer(DIAGNOSTICS_PERIOD, self._on_diagnostics_tick)
-        self.create_timer(1.0 / HEARTBEAT_RATE, self._on_heartbeat_tick)
+        self.create_timer(DIAGNOSTICS_PERIOD, self._on_diagnostics_tick, clock=steady_clock())
+        self.create_timer(1.0 / HEARTBEAT_RATE, self._on_heartbeat_tick, clock=steady_clock())
         self._polling.attach(self, on_firing=self._fired, timeout=self.action_timeout,
-                             make_wake=lambda tick: _WakeTimer(self, tick), resources=self.action_context.resources)
+                             make_wake=lambda tick: _WakeTimer(self, tick, self._recipe_clock.now),
+                             resources=self.action_context.resources, clock=self._recipe_clock.now)
         self._polling.start()
         self._check_health()
         logger.info(f"monitor '{self.monitor_name}' ready: {len(self.events)} event(s) on "
@@ -339,6 +358,7 @@ class Monitor(Node):
         self._runner.shutdown()
         self._restart_runner.shutdown()
         self._polling.shutdown()
+        self._recipe_clock.close()
         if self._recorder is not None:
             self._recorder.close()
         super().destroy_node()
@@ -346,10 +366,10 @@ class Monitor(Node):
     # --- events: callbacks hand over to the dispatcher -------------------------------------------------
     def _on_message_of(self, topic_name: str) -> Callable[[Any], None]:
         def on_message(msg: Any) -> None:
-            now = time.monotonic()
+            now = self._recipe_clock.now()
             self._polling.on_message(topic_name, msg, now)
             if self._recorder is not None:
-                self._recorder.message(topic_name, msg, now)
+                self._recorder.message(topic_name, msg, time.monotonic())
             began = time.perf_counter()
             firings = self._dispatcher.on_message(topic_name, msg, now)
             self._evaluation_s += time.perf_counter() - began  # the executor thread only: no lock
@@ -360,7 +380,7 @@ class Monitor(Node):
         return on_message
 
     def _on_event_wake(self) -> None:
-        for firing in self._dispatcher.on_tick(time.monotonic()):
+        for firing in self._dispatcher.on_tick(self._recipe_clock.now()):
             self._fired(firing)
         self._event_wake.at(self._dispatcher.wake_at())
 
@@ -405,7 +425,7 @@ class Monitor(Node):
 
         event = firing.event
         success = job is not None and job.status is Status.SUCCEEDED
-        latency = time.monotonic() - firing.now
+        latency = self._recipe_clock.now() - firing.now
         with self._counts_lock:
             self.actions_run += 1
             self.action_failures += 0 if success else 1
@@ -436,7 +456,7 @@ class Monitor(Node):
             return stamp
         from rclpy.duration import Duration
 
-        ago = max(0.0, time.monotonic() - firing.now)
+        ago = max(0.0, self._recipe_clock.now() - firing.now)
         return (self.get_clock().now() - Duration(nanoseconds=int(ago * _NS))).to_msg()
 
     # --- health ---------------------------------------------------------------------------------------------
@@ -613,6 +633,7 @@ class Monitor(Node):
                                         self._own_status()])
         if self._recorder is not None:
             array.status.append(self._recorder.diagnostic_status(self.monitor_name))
+        array.status.append(self._recipe_clock.diagnostic_status(self._label(self.monitor_name)))
         with self._publish_lock:
             if self._alive and self.context.ok():
                 array.header.stamp = self.get_clock().now().to_msg()

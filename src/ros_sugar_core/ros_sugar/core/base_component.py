@@ -7,6 +7,9 @@ level, serves ``<name>/execute_method`` for its ``@component_action`` methods, a
 `FallbackChain` while ACTIVE. Lifecycle transitions work through the standard
 ``lifecycle_msgs`` services, so any ROS tool can drive it.
 
+Clocks (docs/time.md): the steps and the ages of `topics` follow the node's ROS clock (``/clock``
+with ``use_sim_time``); the heartbeat, the hang watchdog and the fallbacks follow the steady clock.
+
 Threads (one design for "keep up with the inputs" and "survive a hung step"):
 
 - The executor thread runs only short callbacks: input subscriptions (into `topics`), the
@@ -71,6 +74,7 @@ from .config import BaseComponentConfig
 from .error_throttle import ErrorThrottle
 from .fallbacks import ComponentFallbacks, Fallback, FallbackChain, bind_fallbacks
 from .recovery_record import RECOVERIES_DEPTH, RECOVERIES_TOPIC, EpisodeRecord
+from .ros_clock import RecipeClock, steady_clock
 from .spin_thread import is_spun
 from .status import HealthStatus, StatusLevel, StatusSnapshot, new_instance_id
 from .step_loop import StepLoop
@@ -216,7 +220,11 @@ class BaseComponent(LifecycleNode):
         self._fallback_runner = ActionRunner(f"{name}-fallbacks", workers=1, queue_size=1, logger=logger)
         self._call_runner = ActionRunner(f"{name}-calls", workers=2, logger=logger)
         self._lifecycle_runner = ActionRunner(f"{name}-lifecycle", workers=1, queue_size=8, logger=logger)
-        self._loop = StepLoop(self._step_once, self.config.loop_rate, name)
+        # docs/time.md: steps and input ages on the ROS clock (/clock in simulation), heartbeat and fallbacks steady
+        self._recipe_clock = RecipeClock(self)
+        self.topics.clock = self._recipe_clock.now
+        self._loop = StepLoop(self._step_once, self.config.loop_rate, name, clock=self._recipe_clock.now)
+        self._recipe_clock.on_change(self._loop.poke)
         self._transition_started: tuple[str, float] | None = None  # the transition callback in progress
         self._hung_reports: dict[str, StatusSnapshot] = {}  # "step"/"transition" -> the failure reported
         self._reentrant = ReentrantCallbackGroup()
@@ -226,7 +234,8 @@ class BaseComponent(LifecycleNode):
         self.instance_id = new_instance_id()
         self._status_pub = self.create_publisher(ComponentStatus, f"{name}/status", 10)
         self._recovery_pub = self.create_publisher(RecoveryEpisode, RECOVERIES_TOPIC, RECOVERIES_QOS)
-        self._heartbeat = self.create_timer(1.0 / self.config.status_rate, self._heartbeat_tick)
+        self._heartbeat = self.create_timer(1.0 / self.config.status_rate, self._heartbeat_tick,
+                                            clock=steady_clock())
         self.health_status.subscribe(self._publish_status)
         self.create_service(ExecuteMethod, f"{name}/execute_method", self._on_execute_method,
                             callback_group=self._reentrant)
@@ -239,7 +248,8 @@ class BaseComponent(LifecycleNode):
         self.action_context = ActionContext(node=self, topics=self.topics, timeout=self.config.action_timeout)
         for action in self._fallbacks.actions():
             action.prepare(self.action_context)
-        self._fallback_timer = self.create_timer(1.0 / self.config.fallback_rate, self._fallback_tick)
+        self._fallback_timer = self.create_timer(1.0 / self.config.fallback_rate, self._fallback_tick,
+                                                 clock=steady_clock())
         logger.info(f"component '{name}' ready")
 
     def destroy_node(self) -> None:
@@ -256,6 +266,7 @@ class BaseComponent(LifecycleNode):
                 with self._publish_lock:
                     self._alive = False
                 self._loop.close()
+                self._recipe_clock.close()
                 for runner in self._runners():
                     runner.shutdown()
             finally:

@@ -35,11 +35,11 @@ Semantics (ARCHITECTURE.md "Semantics"; `EventTrigger` for the options):
   ``/b`` comes. A single-topic event is unchanged (each message is new), and so are events with
   ``on_change`` or ``hold_for``, whose triggers fire on an edge or a completed hold, not on every
   TRUE evaluation.
-- Times are logical: a wake is evaluated *at its wake time*, with the data cached at that
-  time, however late `on_tick` is called; and `on_message` first processes the wakes due
-  before the message (their firings come first in its result). So the firings do not depend
-  on the caller's timer precision, and a replay gives the same result. The times passed in
-  must not decrease.
+- Times are logical, on one scale (the Monitor's: its ROS clock as recipe time, docs/time.md): a
+  wake is evaluated *at its wake time*, with the data cached at that time, however late
+  `on_tick` is called; and `on_message` first processes the wakes due before the message (their
+  firings come first in its result). So the firings do not depend on the caller's timer
+  precision, and a replay gives the same result. The times passed in must not decrease.
 - A wake time is exact: at it the re-evaluation does see the hold complete, the data stale
   or the delay over (floating-point rounding included), so a caller ticking at `wake_at()`
   never spins.
@@ -176,6 +176,11 @@ class EventDispatcher:
     def cache(self) -> Mapping[str, Any]:
         """The latest message of each topic read (a `TopicCache`; read it, do not put into it)."""
         return self._cache
+
+    def set_clock(self, clock: Callable[[], float]) -> None:
+        """`clock` for the cache from now on: the scale of the times passed in (the Monitor's recipe time,
+        `ros_sugar.core.ros_clock.RecipeClock`, once its node exists)."""
+        self._cache.clock = clock
 
     # --- feeding ----------------------------------------------------------------------------
     def on_message(self, topic_name: str, msg: Any, now: float) -> list[Firing]:

@@ -7,6 +7,10 @@ been running. `stop()` does not wait for a step in progress. There is at most on
 thread: a `start()` while a stopped loop's step is still stuck does not start another (a
 restart cannot unstick a step, and must not leak a thread per try); the loop goes on on that
 thread once the step returns. `close()` stops it for good. The thread is a daemon, so a hung step never blocks exit.
+
+Two clocks (docs/time.md): the steps are paced on `clock` (a component's: its ROS clock as recipe
+time, `ros_sugar.core.ros_clock.RecipeClock`, so ``/clock`` in simulation); `poke()` (on every move
+of that clock) makes a wait for the next step re-read it. `overrun` is liveness: steady time.
 """
 
 from __future__ import annotations
@@ -61,8 +65,13 @@ class StepLoop:
             self._closed = True
         self.stop()
 
+    def poke(self) -> None:
+        """`clock` moved (a /clock message): a wait for the next step re-reads it. Any thread; never blocks."""
+        self._wake.set()
+
     def overrun(self, now: float) -> float:
-        """Seconds the step in progress has been running (0.0 when none is), stopped or not."""
+        """Seconds the step in progress has been running at ``time.monotonic()`` `now` (0.0 when none is), stopped or
+        not."""
         started = self._step_started
         return 0.0 if started is None else max(0.0, now - started)
 
@@ -73,7 +82,7 @@ class StepLoop:
                 if not self._running:
                     self._thread = None
                     return
-                self._step_started = self._clock()
+                self._step_started = time.monotonic()  # liveness: the steady clock, whatever `clock` is
             try:
                 self._step()
             except Exception:  # the loop must outlive any step: one that raises is logged, the next one runs
@@ -83,4 +92,8 @@ class StepLoop:
                     self._step_started = None
                     self.steps += 1
             next_at = max(next_at + self._period, self._clock())  # a late step does not cause a burst
-            self._wake.wait(max(0.0, next_at - self._clock()))
+            # woken by stop() and by poke(): re-read the clock, wait again until the step is due (a clock that
+            # stands still, a paused simulator, holds the next step back; the wait is bounded by what is left)
+            while self._running and (left := next_at - self._clock()) > 0:
+                self._wake.wait(left)
+                self._wake.clear()
