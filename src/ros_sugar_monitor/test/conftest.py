@@ -23,6 +23,14 @@ def probe(ros_context: Context) -> Iterator[Node]:
 
 
 @pytest.fixture
+def source(ros_context: Context) -> Iterator[Node]:
+    """A node of the test's Context, to publish from (spun by the test where it needs to be)."""
+    node = Node("source", context=ros_context)
+    yield node
+    node.destroy_node()
+
+
+@pytest.fixture
 def importable_here(monkeypatch: pytest.MonkeyPatch) -> None:
     """This directory on the PYTHONPATH of the processes a test starts: its recipes and components import."""
     here = str(Path(__file__).resolve().parent)

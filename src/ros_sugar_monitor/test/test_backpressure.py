@@ -4,7 +4,6 @@ counted per event, traced, told once per interval, and /diagnostics shows it and
 from __future__ import annotations
 
 import threading
-from collections.abc import Iterator
 from typing import Any
 
 import pytest
@@ -52,13 +51,6 @@ def test_the_lag_is_the_oldest_queued_jobs_wait() -> None:
     finally:
         gate.set()
         runner.shutdown()
-
-
-@pytest.fixture
-def source(ros_context: Context) -> Iterator[Node]:
-    node = Node("flooder", context=ros_context)
-    yield node
-    node.destroy_node()
 
 
 def test_a_flood_drops_what_does_not_fit_counts_it_and_says_so(ros_context: Context, source: Node,

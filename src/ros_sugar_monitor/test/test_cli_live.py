@@ -6,7 +6,6 @@ from __future__ import annotations
 import json
 import signal
 from collections import Counter
-from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -71,13 +70,6 @@ class _Feed:
             self.sent += 1
         elif self._timer is not None:
             self._timer.cancel()
-
-
-@pytest.fixture
-def source(ros_context: Context) -> Iterator[Node]:
-    node = Node("cli_source", context=ros_context)
-    yield node
-    node.destroy_node()
 
 
 def test_replay_of_a_recording_equals_the_live_monitor_s_firings(ros_context: Context, source: Node,

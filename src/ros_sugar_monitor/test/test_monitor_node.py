@@ -9,7 +9,6 @@ import time
 from collections.abc import Iterator
 from typing import Any
 
-import pytest
 from rclpy.context import Context
 from rclpy.node import Node
 from std_msgs.msg import Float32
@@ -50,13 +49,6 @@ class Local(BaseComponent):
     @component_action
     def note(self, value: float, tag: str = "") -> bool:
         return self.calls.add((self.component_name, value, tag, threading.current_thread().name))
-
-
-@pytest.fixture
-def source(ros_context: Context) -> Iterator[Node]:
-    node = Node("source", context=ros_context)
-    yield node
-    node.destroy_node()
 
 
 @contextlib.contextmanager

@@ -38,13 +38,6 @@ def noted() -> bool:
     return True
 
 
-@pytest.fixture
-def source(ros_context: Context) -> Iterator[Node]:
-    node = Node("rec_source", context=ros_context)
-    yield node
-    node.destroy_node()
-
-
 class _Feed:
     """Publishes `make(i)` on `topic` every `period` s from a timer of `node` (a real stream over time)."""
 

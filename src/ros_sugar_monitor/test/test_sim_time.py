@@ -78,13 +78,6 @@ def _sim_of(node: Node) -> float:
 
 
 @pytest.fixture
-def source(ros_context: Context) -> Iterator[Node]:
-    node = Node("source", context=ros_context)
-    yield node
-    node.destroy_node()
-
-
-@pytest.fixture
 def quick_stop(monkeypatch: pytest.MonkeyPatch) -> float:
     """A /clock still for 0.6 wall seconds is stopped (the default, 2 s, would make the tests slow)."""
     monkeypatch.setattr(clock_watch, "STOPPED_AFTER", 0.6)
