@@ -12,6 +12,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/RecoveryAttempt.msg"
   "msg/RecoveryEpisode.msg"
   "srv/ExecuteMethod.srv"
+  "srv/HostRequest.srv"
   DEPENDENCIES builtin_interfaces std_msgs
 )
 

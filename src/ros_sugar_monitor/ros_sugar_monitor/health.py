@@ -49,7 +49,7 @@ from __future__ import annotations
 
 import enum
 import math
-from collections.abc import Mapping
+from collections.abc import Collection, Mapping
 from typing import Any
 
 import attrs
@@ -72,6 +72,7 @@ class Health(enum.Enum):
     STARTING = "starting"
     STOPPED = "stopped"
     INACTIVE = "inactive"
+    UNREACHABLE = "unreachable"  # a component of another host, silent: dead or cut off, nobody can tell
 
 
 class RestartKind(enum.Enum):
@@ -222,7 +223,8 @@ class HealthWatch:
     """``HealthWatch({name: heartbeat_timeout}, started_at=now, policy=RestartPolicy())``."""
 
     def __init__(self, components: Mapping[str, float], *, started_at: float,
-                 policy: RestartPolicy | None = None) -> None:
+                 policy: RestartPolicy | None = None, remote: Collection[str] = ()) -> None:
+        self.remote = frozenset(remote)  # components of another host: silent is UNREACHABLE, never restarted
         if not isinstance(components, Mapping):
             raise InvalidConfig(f"HealthWatch takes a mapping name -> heartbeat_timeout, got {components!r}")
         if policy is not None and not isinstance(policy, RestartPolicy):
@@ -408,7 +410,7 @@ class HealthWatch:
         if c.last_heard is None:
             return Health.STARTING if now < c.expected_at + self.policy.start_grace else Health.NEVER_HEARD
         if now >= c.last_heard + c.timeout:
-            return Health.SILENT
+            return Health.UNREACHABLE if c.name in self.remote else Health.SILENT
         if c.level is not StatusLevel.HEALTHY or c.failing:
             return Health.FAILED
         if c.lifecycle not in ("", "active"):
@@ -420,7 +422,7 @@ class HealthWatch:
             text = "stopped on purpose"
         elif c.last_heard is None:
             text = f"not heard in {now - c.expected_at:.1f} s since start (grace {self.policy.start_grace:g} s)"
-        elif health is Health.SILENT:
+        elif health in (Health.SILENT, Health.UNREACHABLE):
             text = f"no heartbeat for {now - c.last_heard:.1f} s (heartbeat_timeout {c.timeout:g} s)"
         elif health is Health.FAILED and c.failing:
             text = (f"failing {self._failing_time(c, now):.1f} s of the last {self.policy.window:g} s "

@@ -44,7 +44,9 @@ from .recipe import DEFAULT_MONITOR_HEARTBEAT_TIMEOUT, Recipe
 from .recipe_params import InvalidRecipe, RecipeParams, guard_against_child_bringup
 from .recording import CHUNK_SECONDS
 from .run_common import LaunchError, Run, Shutdown
+from .recipe_hosts import DEFAULT_HOST_TIMEOUT
 from .run_processes import ProcessRun
+from .run_remote import MultiHostRun
 from .run_threaded import ThreadedRun
 
 __all__ = ["LaunchError", "Launcher"]
@@ -71,6 +73,8 @@ class Launcher:
     again (multi-process mode). `on_monitor_fail`: ``"respawn"`` (a Monitor that keeps failing is
     respawned with the back-off, without a budget) or ``"shutdown"`` (respawned within the
     ``on_process_fail`` budget, then the whole recipe is shut down, in one line saying why).
+    `host_timeout`: seconds `start()` waits for the agents of ``add_pkg(host=...)``, and of an agent's
+    silence before its host is reported lost (docs/multihost.md).
     """
 
     def __init__(self, namespace: str = "", config_file: str | None = None,
@@ -78,7 +82,7 @@ class Launcher:
                  record: str | os.PathLike[str] | None = None, record_chunk_seconds: float = CHUNK_SECONDS,
                  monitor_heartbeat_timeout: float = DEFAULT_MONITOR_HEARTBEAT_TIMEOUT,
                  on_monitor_fail: str = "respawn", monitor_log_level: str | None = None,
-                 monitor: MonitorOptions | None = None) -> None:
+                 monitor: MonitorOptions | None = None, host_timeout: float = DEFAULT_HOST_TIMEOUT) -> None:
         if monitor is None:
             level = MonitorOptions.checked("Launcher: monitor_", InvalidRecipe, log_level=monitor_log_level).log_level
             monitor = MonitorOptions.checked("Launcher", InvalidRecipe, health_policy=health_policy, record=record,
@@ -87,7 +91,8 @@ class Launcher:
             raise InvalidRecipe("Launcher: monitor=MonitorOptions(...) holds health_policy, record, "
                                 "record_chunk_seconds and log_level: give them there, not beside it")
         self.recipe = Recipe(namespace, config_file, activation_timeout, monitor=monitor,
-                             monitor_heartbeat_timeout=monitor_heartbeat_timeout, on_monitor_fail=on_monitor_fail)
+                             monitor_heartbeat_timeout=monitor_heartbeat_timeout, on_monitor_fail=on_monitor_fail,
+                             host_timeout=host_timeout)
         self.recipe_id = new_recipe_id()  # this run's: its processes' instance ids end in @<recipe_id>
         # before any participant of this process: the threaded mode puts several in it (fastdds.py: why)
         disable_intraprocess_delivery()
@@ -100,13 +105,14 @@ class Launcher:
                 multiprocessing: bool = False, package_name: str | None = None,
                 executable_entry_point: str | None = None, activate_all_components_on_start: bool = True,
                 components_to_activate_on_start: Sequence[BaseComponent | str] | None = None,
-                ros_log_level: str | None = None) -> None:
-        """Add components (and the events that drive them). All packages of a launcher run in one mode."""
+                ros_log_level: str | None = None, host: str | None = None) -> None:
+        """Add components (and the events that drive them). All packages of a launcher run in one mode;
+        `host`: the host agent that runs them (docs/multihost.md), None: this host."""
         self.recipe.add_pkg(components, events_actions=events_actions, multiprocessing=multiprocessing,
                             package_name=package_name, executable_entry_point=executable_entry_point,
                             activate_all_components_on_start=activate_all_components_on_start,
                             components_to_activate_on_start=components_to_activate_on_start,
-                            ros_log_level=ros_log_level)
+                            ros_log_level=ros_log_level, host=host)
 
     def on(self, event: Event, action: Action | Sequence[Action]) -> None:
         """Run `action` (or each of a list) when `event` fires, after the actions already given for it."""
@@ -221,7 +227,8 @@ class Launcher:
         params = recipe.check()  # refusals first
         began = time.monotonic()
         recipe.sealed = True
-        self.run = (ProcessRun(recipe, self.recipe_id, self._shutdown, params=params) if params is not None
+        process_run = MultiHostRun if recipe.hosts else ProcessRun
+        self.run = (process_run(recipe, self.recipe_id, self._shutdown, params=params) if params is not None
                     else ThreadedRun(recipe, self.recipe_id, self._shutdown))
         try:
             self.run.start()

@@ -92,6 +92,7 @@ from ._routing import Route, route
 from .event_polling import EventPolling
 from .health import Health, HealthWatch, Restart, RestartKind, RestartPolicy, Verdict
 from .health_episodes import HealthEpisodes
+from .partition import PARTITION_EVENT, UNREACHABLE, Change, Partitions
 from .monitor_options import SEVERITIES, MonitorOptions
 from .recording import CHUNK_SECONDS, Recorder
 from .recovery_tally import RecoveryTally
@@ -297,7 +298,9 @@ class Monitor(Node):
             builtins.request_publisher(self.action_context, RESPAWN_TOPIC)
         self._diagnostics_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, 10)
         self._health_lock = threading.Lock()
-        self._health = HealthWatch(self._components, started_at=time.monotonic(), policy=self._policy)
+        self._health = HealthWatch(self._components, started_at=time.monotonic(), policy=self._policy,
+                                   remote=dict(self.options.hosts))
+        self._partitions = Partitions(dict(self.options.hosts))  # docs/multihost.md
         self._episodes = HealthEpisodes()
         self._tally = RecoveryTally()
         self._ignored: set[tuple[str, str]] = set()  # (component, instance) logged once
@@ -391,7 +394,10 @@ class Monitor(Node):
                   stamp: Any) -> None:
         """Run action `i` of the firing, then (when it is done) the next: in order, each with its own deadline."""
         r = routes[i]
+        refused = self._partitions.refuse(r.action.component, f"event '{firing.event.name}' -> {r.label}")
         try:
+            if refused is not None:  # its component is unreachable: fails at once, nothing sent or queued
+                raise RunnerFull(refused)
             job = self._runner.submit(lambda: r.run(context), label=r.label,
                                       timeout=self.action_timeout)
         except RunnerFull as exc:
@@ -419,8 +425,11 @@ class Monitor(Node):
         with self._counts_lock:
             self.actions_run += 1
             self.action_failures += 0 if success else 1
-            told = None if job is not None else self._drops.dropped(event.name, outcome, time.monotonic())
-        if job is None:
+            told = (None if job is not None or outcome.startswith(UNREACHABLE)
+                    else self._drops.dropped(event.name, outcome, time.monotonic()))
+        if job is None and told is None and outcome.startswith(UNREACHABLE):
+            self._hot_log.error(f"event '{event.name}': action {outcome}")
+        elif job is None:
             if told is not None:  # a drop: one line per interval per event, not one per drop
                 self._hot_log.error(told)
         elif success:  # traced on /sugar/events; a line only at DEBUG
@@ -523,15 +532,33 @@ class Monitor(Node):
                 records.append(self._episodes.restarted(
                     restart, level=self._levels.get(restart.component, 0),
                     instance=self._health.expected_instance(restart.component), now=now, wall=wall))
-            for verdict in self._health.verdicts(now):
+            verdicts = self._health.verdicts(now)
+            for verdict in verdicts:
                 ended = self._episodes.observe(verdict, now)
                 if ended is not None:
                     records.append(ended)
+            changes = self._partitions.observe(verdicts, now, wall)
+        self._partition_changed(changes)
         for record in records:
             self._publish_record(record)
         for restart in due:
             self._restart(restart)
         self._health_wake.at(wake)
+
+    def _partition_changed(self, changes: list[Change]) -> None:
+        """A component of another host unreachable, or heard again: a log line, its episode record, a trace."""
+        from ros_sugar_msgs.msg import EventTrace
+
+        for change in changes:
+            (self.get_logger().info if change.reachable else self.get_logger().error)(change.line)
+            self._publish_record(change.record)
+            trace = EventTrace(event_name=PARTITION_EVENT, event_id=PARTITION_EVENT, action_name=change.component,
+                               success=change.reachable, outcome=change.line, values_json=_values_json(
+                                   {"host": change.host, "reachable": change.reachable}))
+            with self._publish_lock:
+                if self._alive and self.context.ok():
+                    trace.header.stamp = trace.trigger_stamp = self.get_clock().now().to_msg()
+                    self._trace_pub.publish(trace)
 
     def _publish_record(self, record: EpisodeRecord) -> None:
         msg = record.to_msg()
@@ -655,11 +682,12 @@ class Monitor(Node):
                                     evaluations=d.evaluations, evaluation_us_per_message=cost,
                                     firings=d.firings, actions_run=run,
                                     action_failures=failed, actions_hung=hung, actions_queued=self._runner.queued,
-                                    actions_dropped=dropped, oldest_queued_s=f"{lag:.3f}"))
+                                    actions_dropped=dropped, oldest_queued_s=f"{lag:.3f}",
+                                    actions_unreachable=self._partitions.refused_total))
 
 
 _LEVELS = {Health.ALIVE: "OK", Health.STARTING: "OK", Health.STOPPED: "OK", Health.FAILED: "WARN",
-           Health.INACTIVE: "WARN", Health.SILENT: "STALE", Health.NEVER_HEARD: "STALE"}
+           Health.INACTIVE: "WARN", Health.SILENT: "STALE", Health.NEVER_HEARD: "STALE", Health.UNREACHABLE: "STALE"}
 
 
 def _label(namespace: str, name: str) -> str:

@@ -73,6 +73,17 @@ def _chunk_seconds(value: Any) -> float:
     return check_chunk_seconds(value, "")
 
 
+def _hosts(value: Any) -> tuple[tuple[str, str], ...]:
+    """Component -> host, for the components of another host (the Launcher's add_pkg(host=...))."""
+    try:
+        pairs = list(value.items() if isinstance(value, Mapping) else value)
+        if all(isinstance(k, str) and isinstance(v, str) for k, v in pairs):
+            return tuple(sorted(pairs))
+    except (TypeError, ValueError):
+        pass
+    raise InvalidConfig(f"hosts must map component names to host names, got {value!r:.60}")
+
+
 @attrs.frozen(kw_only=True)
 class MonitorOptions:
     """``MonitorOptions(health_policy=None, action_timeout=5.0, record=None, record_chunk_seconds=1.0,
@@ -83,6 +94,9 @@ class MonitorOptions:
     topics and ``/sugar/events`` to (`ros_sugar_monitor.recording`; checked writable here);
     `record_chunk_seconds`: each chunk of it is on disk at most that long after its first message.
     `log_level`: the Monitor's ROS log level (``"warn"``: no line per firing at all).
+    `hosts`: component -> host for the components of another host (set by the Launcher from
+    ``add_pkg(host=...)``): a silence of theirs is ``UNREACHABLE``, not a reason to restart them
+    (docs/multihost.md).
     """
 
     health_policy: RestartPolicy | None = attrs.field(default=None, validator=_policy)
@@ -90,6 +104,7 @@ class MonitorOptions:
     record: str | None = attrs.field(default=None, converter=_record)
     record_chunk_seconds: float = attrs.field(default=CHUNK_SECONDS, converter=_chunk_seconds)
     log_level: str | None = attrs.field(default=None, converter=log_level)
+    hosts: tuple[tuple[str, str], ...] = attrs.field(default=(), converter=_hosts)
 
     @classmethod
     def checked(cls, where: str, error: type[SugarError] = InvalidConfig, **values: Any) -> MonitorOptions:
@@ -142,5 +157,6 @@ def _load_policy(data: Any) -> RestartPolicy:
 # a field whose value is not plain JSON: (to JSON data, from JSON data)
 _CODECS: dict[str, tuple[Callable[[Any], Any], Callable[[Any], Any]]] = {
     "health_policy": (attrs.asdict, _load_policy),
+    "hosts": (dict, lambda data: _hosts(J.mapping(data, "hosts"))),
 }
 PARAMETERS = tuple(f.name for f in attrs.fields(MonitorOptions))

@@ -28,6 +28,7 @@ from .health import RestartPolicy
 from .monitor import Monitor
 from .monitor_options import MonitorOptions, log_level
 from .processes import RespawnPolicy
+from .recipe_hosts import DEFAULT_HOST_TIMEOUT, LOCAL_HOST, check_host_timeout, check_package_host, check_remote
 from .recipe_params import (
     MONITOR_NODE,
     InvalidRecipe,
@@ -78,6 +79,7 @@ class Package:
     executable: str
     activate: frozenset[str]
     log_level: str | None
+    host: str | None = None  # the host agent that runs them (None: this host)
 
 
 class Recipe:
@@ -87,7 +89,8 @@ class Recipe:
     def __init__(self, namespace: str = "", config_file: str | None = None,
                  activation_timeout: float | None = None, *, monitor: MonitorOptions | None = None,
                  monitor_heartbeat_timeout: float = DEFAULT_MONITOR_HEARTBEAT_TIMEOUT,
-                 on_monitor_fail: str = "respawn") -> None:
+                 on_monitor_fail: str = "respawn", host_timeout: float = DEFAULT_HOST_TIMEOUT) -> None:
+        self.host_timeout = check_host_timeout(host_timeout)
         if activation_timeout is not None and not (isinstance(activation_timeout, (int, float))
                                                    and math.isfinite(activation_timeout) and activation_timeout > 0):
             raise InvalidRecipe(f"Launcher: activation_timeout must be seconds > 0 or None, got {activation_timeout!r}")
@@ -120,8 +123,10 @@ class Recipe:
                 multiprocessing: bool = False, package_name: str | None = None,
                 executable_entry_point: str | None = None, activate_all_components_on_start: bool = True,
                 components_to_activate_on_start: Sequence[BaseComponent | str] | None = None,
-                ros_log_level: str | None = None) -> None:
-        """Add components (and the events that drive them). All packages of a launcher run in one mode."""
+                ros_log_level: str | None = None, host: str | None = None) -> None:
+        """Add components (and the events that drive them). All packages of a launcher run in one mode.
+        `host`: the name of the host agent that runs them (``sugar host --name NAME`` there; multi-process
+        only); None: this host."""
         if self.sealed:
             raise InvalidRecipe("Launcher.add_pkg: the system is already up")
         components = list(components)
@@ -141,9 +146,10 @@ class Recipe:
                 raise InvalidRecipe(f"Launcher.add_pkg: components_to_activate_on_start names "
                                     f"{', '.join(repr(u) for u in unknown)}, not among this package's components")
         level = _ros_log_level(ros_log_level, "Launcher.add_pkg: ros_log_level")
+        host = check_package_host(host, bool(multiprocessing))
         self._pairs.extend(normalize_events_actions(events_actions))
         self.packages.append(Package(tuple(components), bool(multiprocessing), package_name or DEFAULT_PACKAGE,
-                                     executable_entry_point or COMPONENT_EXE, frozenset(activate), level))
+                                     executable_entry_point or COMPONENT_EXE, frozenset(activate), level, host))
         if self._on_fail is not None:
             for component in components:
                 self._set_on_fail(component, *self._on_fail)
@@ -214,6 +220,18 @@ class Recipe:
         return [c for p in self.packages for c in p.components]
 
     @property
+    def hosts(self) -> dict[str, str]:
+        """Component name -> the host that runs it, for the components of another host."""
+        return {c.component_name: p.host for p in self.packages if p.host is not None for c in p.components}
+
+    def components_by_host(self) -> dict[str, list[str]]:
+        """Host name (``"local"``: this host) -> its components' names, in order."""
+        out: dict[str, list[str]] = {}
+        for p in self.packages:
+            out.setdefault(p.host or LOCAL_HOST, []).extend(c.component_name for c in p.components)
+        return out
+
+    @property
     def multiprocessing(self) -> bool:
         return bool(self.packages and self.packages[0].multiprocessing)
 
@@ -228,7 +246,10 @@ class Recipe:
                     record_path(self.monitor.record, "Launcher")  # still writable (a probe file, removed)
                 except SugarError as exc:
                     raise InvalidRecipe(str(exc)) from exc
-            return recipe_params(self.components, self.events_actions, options=self.monitor)
+            params = recipe_params(self.components, self.events_actions,
+                                   options=attrs.evolve(self.monitor, hosts=self.hosts) if self.hosts else self.monitor)
+            check_remote(self, params)
+            return params
         check_actions(self.events_actions, {c.component_name: c for c in self.components})
         self.threaded_monitor()  # the Monitor's own refusals (no node is made)
         return None

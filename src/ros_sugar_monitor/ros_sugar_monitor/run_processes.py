@@ -42,7 +42,7 @@ from ros_sugar_msgs.msg import ComponentStatus
 from ._monitor_watch import MonitorWatch
 from .monitor import STARTED_TOPIC
 from .processes import ManagedProcess, ProcessSupervisor, Respawn, RespawnPolicy, RespawnState, resolve_executable
-from .recipe import DEFAULT_PACKAGE
+from .recipe import DEFAULT_PACKAGE, Package
 from .recipe_params import CHILD_ENV, MONITOR_NODE, ProcessParams, RecipeParams, node_key, write_params_file
 from .run_common import Run, all_up
 
@@ -154,7 +154,7 @@ class ProcessRun(Run):
         monitor_policy = (attrs.evolve(policy, max_retries=None) if self.recipe.on_monitor_fail == "respawn"
                           else policy)  # a Monitor is never given up silently
         entries = [_Process(MONITOR_NODE, monitor_argv, _child_env(recipe.monitor), monitor_policy, None, False)]
-        for package in self.recipe.packages:
+        for package in self.local_packages():
             exe = str(resolve_executable(package.package, package.executable))
             for component in package.components:
                 name = component.component_name
@@ -174,7 +174,15 @@ class ProcessRun(Run):
         self._watch = threading.Thread(target=self._watch_loop, name="sugar-launcher-watch", daemon=True)
         self._watch.start()
         all_up([(e.name, functools.partial(self._bring_up if e.lifecycle is not None else self._monitor_up, e, p))
-                 for e in entries if (p := e.proc) is not None])
+                 for e in entries if (p := e.proc) is not None] + self.other_bring_ups())
+
+    def local_packages(self) -> list[Package]:
+        """The packages whose processes run here (`run_remote.MultiHostRun`: not those of another host)."""
+        return list(self.recipe.packages)
+
+    def other_bring_ups(self) -> list[tuple[str, Callable[[], list[str]]]]:
+        """Bring-ups to run beside the local ones (`run_remote.MultiHostRun`: the other hosts' components)."""
+        return []
 
     def _launch(self, entry: _Process) -> None:
         assert self._supervisor is not None

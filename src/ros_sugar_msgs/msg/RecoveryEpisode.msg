@@ -7,6 +7,7 @@
 string SOURCE_FALLBACKS=fallbacks  # the component's ComponentFallbacks chain
 string SOURCE_MONITOR=monitor      # the Monitor's RestartPolicy
 string SOURCE_LAUNCHER=launcher    # the Launcher's RespawnPolicy (process crashes)
+string SOURCE_PARTITION=partition  # the Monitor: a remote component unreachable (a network partition)
 
 # RecoveryAttempt.outcome values
 string OUTCOME_RUNNING=running     # the action is still out

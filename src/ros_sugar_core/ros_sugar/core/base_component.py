@@ -69,6 +69,7 @@ from .action import Action, ActionContext
 from .action_runner import ActionRunner, Job, RunnerFull, Status
 from .config import BaseComponentConfig
 from .error_throttle import ErrorThrottle
+from .monitor_silence import watch_monitor
 from .fallbacks import ComponentFallbacks, Fallback, FallbackChain, bind_fallbacks
 from .recovery_record import RECOVERIES_DEPTH, RECOVERIES_TOPIC, EpisodeRecord
 from .spin_thread import is_spun
@@ -240,6 +241,7 @@ class BaseComponent(LifecycleNode):
         for action in self._fallbacks.actions():
             action.prepare(self.action_context)
         self._fallback_timer = self.create_timer(1.0 / self.config.fallback_rate, self._fallback_tick)
+        self.monitor_silence = watch_monitor(self)  # the reverse heartbeat (core.monitor_silence), if configured
         logger.info(f"component '{name}' ready")
 
     def destroy_node(self) -> None:

@@ -114,6 +114,16 @@ def _to_recovery(value: Any) -> RecoveryPolicy:
     return _convert(RecoveryPolicy, "recovery", value)
 
 
+def _optional_positive(_inst: Any, attribute: Any, value: Any) -> None:
+    if value is not None:
+        _positive(_inst, attribute, value)
+
+
+def _optional_identifier(_inst: Any, attribute: Any, value: Any) -> None:
+    if value is not None and not (isinstance(value, str) and value.isidentifier() and not value.startswith("_")):
+        raise InvalidConfig(f"{attribute.name} must be the name of a @component_action (or None), got {value!r:.60}")
+
+
 @attrs.frozen
 class BaseComponentConfig:
     """Rates in Hz, times in seconds.
@@ -131,6 +141,9 @@ class BaseComponentConfig:
       failure ("step hung for N s") while it goes on.
     - ``recovery``: how recoveries are judged (`RecoveryPolicy`: verification window, episode
       back-off, intensity limit).
+    - ``monitor_timeout``: the reverse heartbeat (`core.monitor_silence`): not hearing the Monitor
+      for that long, the component runs its ``safe_state`` method (a @component_action name), and
+      ``safe_state_exit`` when the Monitor is heard again; None (the default): nothing.
     """
 
     loop_rate: float = attrs.field(default=10.0, validator=_positive)
@@ -141,8 +154,14 @@ class BaseComponentConfig:
     action_timeout: float = attrs.field(default=5.0, validator=_positive)
     step_timeout: float = attrs.field(default=3.0, validator=_positive)
     recovery: RecoveryPolicy = attrs.field(factory=RecoveryPolicy, converter=_to_recovery)
+    monitor_timeout: float | None = attrs.field(default=None, validator=_optional_positive)
+    safe_state: str | None = attrs.field(default=None, validator=_optional_identifier)
+    safe_state_exit: str | None = attrs.field(default=None, validator=_optional_identifier)
 
     def __attrs_post_init__(self) -> None:
+        if self.monitor_timeout is None and (self.safe_state or self.safe_state_exit):
+            raise InvalidConfig("safe_state / safe_state_exit need monitor_timeout (seconds without the "
+                                "Monitor's heartbeat before the safe state)")
         if self.heartbeat_timeout < 2.0 / self.status_rate:
             raise InvalidConfig(
                 f"heartbeat_timeout {self.heartbeat_timeout}s is shorter than two heartbeats at "

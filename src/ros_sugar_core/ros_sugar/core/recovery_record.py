@@ -17,7 +17,7 @@ from .._shown import shown
 RECOVERIES_TOPIC = "sugar/recoveries"  # relative: /<namespace>/sugar/recoveries
 RECOVERIES_DEPTH = 20  # records a late subscriber (``sugar status``) still gets: the topic is TRANSIENT_LOCAL
 
-SOURCES = ("fallbacks", "monitor", "launcher")
+SOURCES = ("fallbacks", "monitor", "launcher", "partition")
 STATES = ("recovering", "verifying", "recovered", "giving_up", "gave_up", "cancelled")
 FINAL_STATES = ("recovered", "gave_up", "cancelled")
 OUTCOMES = ("running", "verifying", "succeeded", "verified", "unverified", "failed", "raised", "timed_out", "cancelled")

@@ -1,4 +1,5 @@
-"""The ``sugar`` command: ``check`` a recipe, ``replay`` a recording through it, watch ``status`` and ``events``.
+"""The ``sugar`` command: ``check`` a recipe, ``replay`` a recording through it, watch ``status`` and ``events``,
+run a ``host`` agent.
 
 ``main(argv)`` parses the arguments and hands over; the work is in `check`, `replay`, `live`.
 """
@@ -25,7 +26,7 @@ A recipe that calls bringup() at import is refused before it is imported."""
 
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="sugar", description="Check, replay and watch Sugar recipes.")
-    sub = parser.add_subparsers(dest="command", required=True, metavar="{check,replay,status,events}")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="{check,replay,status,events,host}")
     check = sub.add_parser(
         "check", help="check a recipe without starting anything", formatter_class=argparse.RawDescriptionHelpFormatter,
         description="Print each event of the recipe with its topics, options and actions, then the findings: "
@@ -55,6 +56,9 @@ def _parser() -> argparse.ArgumentParser:
     status = sub.add_parser("status", help="a live table of every component (Ctrl-C to quit)")
     status.add_argument("--interval", type=float, default=1.0, help="seconds between refreshes (default 1)")
     events = sub.add_parser("events", help="a live tail of /sugar/events (Ctrl-C to quit)")
+    host = sub.add_parser("host", help="run this host's agent: it starts the components of recipes' "
+                                       "add_pkg(host=NAME) here (docs/multihost.md)")
+    host.add_argument("--name", required=True, help="this host's name, as recipes give it: add_pkg(host=NAME)")
     for live in (status, events):
         live.add_argument("--namespace", default="", type=_namespace_arg, metavar="NS",
                           help="the recipe of Launcher(namespace=NS): its components, /NS/sugar/events")
@@ -129,6 +133,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             return run(args.target, as_json=args.json, out=sys.stdout)
         if args.command == "replay":
             return _replay(args)
+        if args.command == "host":
+            from ..host_agent import main as run_host
+
+            return run_host(args.name, ros_args)
         from .live import run_events, run_status
 
         if args.command == "status":

@@ -1,0 +1,505 @@
+"""`HostAgent`: ``sugar host --name NAME``, the process that starts a recipe's components on its host.
+
+A Launcher on another host (`ros_sugar_monitor.run_remote`) asks it, over the service
+``/sugar_host_<NAME>/request`` (``ros_sugar_msgs/srv/HostRequest``), to start, stop or respawn one
+component process, and reads ``/sugar_host_<NAME>/status`` (std_msgs/String, JSON, twice a second:
+also its heartbeat). What it runs, and how:
+
+- Only an executable the ament index resolves on this host (`resolve_executable`: a package and an
+  executable given as plain names, ``<prefix>/lib/<pkg>/<exe>``), with a command line it makes itself
+  (``--ros-args``, the node name, the namespace, a params file it writes); never a command line, a
+  path or an environment it was sent. The parameters are the component executable's (docs/parameters.md),
+  each a string of JSON, checked here (names, sizes, JSON) before anything is written.
+- One process per component name and namespace: a start of a name that is already supervised here is
+  refused (a second instance is never started, whoever asks).
+- Supervised as a local start is (`ProcessSupervisor`, `Respawn`): a process that exits unasked is
+  respawned after the `RespawnPolicy` back-off the request gave, announced on ``/<ns>/sugar/started``
+  (a new instance id, so the Monitor gives it the start grace), and brought back to ACTIVE (or
+  INACTIVE) over ``lifecycle_msgs`` by the agent itself: it works while the Launcher's host is
+  unreachable.
+- Its children die with it: SIGINT/SIGTERM stops them all before it exits; after a kill -9 each
+  Sugar executable sees that its parent is gone (``SUGAR_PARENT_PID``) and shuts down.
+- A request it cannot serve is refused (ok false) with one line saying why: an unknown operation or
+  executable, a path, a bad name, params too large or not JSON, more than `MAX_COMPONENTS`, more
+  than `RATE_BURST` requests at once (`TokenBucket`). The agent goes on serving.
+"""
+
+# mypy: disallow-untyped-calls=False
+
+from __future__ import annotations
+
+import json
+import logging
+import os
+import re
+import select
+import shutil
+import signal
+import sys
+import tempfile
+import threading
+import time
+import uuid
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+import attrs
+from rclpy.context import Context
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from std_msgs.msg import String
+
+from ros_sugar.core.config import Backoff
+from ros_sugar.core.fastdds import disable_intraprocess_delivery
+from ros_sugar.core.lifecycle_client import LifecycleClient
+from ros_sugar.core.recipe_id import RECIPE_ENV, instance_id
+from ros_sugar.core.status import INSTANCE_ENV
+from ros_sugar.errors import SugarError
+from ros_sugar_msgs.srv import HostRequest
+
+from .monitor import STARTED_QOS, STARTED_TOPIC
+from .processes import ExecutableNotFound, ManagedProcess, ProcessSupervisor, Respawn, RespawnPolicy, RespawnState
+from .processes import resolve_executable
+from .recipe_params import node_key, write_params_file
+
+__all__ = ["MAX_COMPONENTS", "MAX_PARAMS_CHARS", "HostAgent", "TokenBucket", "agent_node", "check_host_name",
+           "main", "request_service", "status_topic"]
+
+_log = logging.getLogger("ros_sugar_monitor.host")
+STATUS_PERIOD = 0.5  # seconds between status messages (the agent's heartbeat)
+STATUS_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+MAX_PARAMS_CHARS = 256 * 1024  # one request's params_json
+MAX_COMPONENTS = 64  # processes one agent supervises
+RATE_PER_SECOND, RATE_BURST = 20.0, 40  # requests served; beyond: refused "too many requests"
+MAX_ACTIVATION_TIMEOUT = 300.0
+STOP_TIMEOUT = 5.0  # seconds after SIGINT, then after SIGTERM, before SIGKILL
+_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_]{0,99}")  # a node name, a package, a parameter
+_EXE = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_.\-]{0,99}")  # an executable's file name (no '/', not '..')
+_HOST = re.compile(r"[A-Za-z][A-Za-z0-9_]{0,39}")
+_NAMESPACE = re.compile(r"([A-Za-z_][A-Za-z0-9_]*)(/[A-Za-z_][A-Za-z0-9_]*)*")
+_CLASS_REF = re.compile(r"[A-Za-z_][A-Za-z0-9_.]*:[A-Za-z_][A-Za-z0-9_]*")
+_LOG_LEVELS = ("", "debug", "info", "warn", "error", "fatal")
+_PARAMS = ("component_class", "config", "inputs", "outputs", "fallbacks", "allowed_functions")
+
+
+class RequestRefused(SugarError, ValueError):
+    """A request the agent does not serve; its text is the reason sent back."""
+
+
+def check_host_name(host: Any, where: str = "host") -> str:
+    """`host` if it names a host agent (a letter, then letters, digits, '_'; at most 40), else InvalidConfig-like
+    `RequestRefused` naming `where`."""
+    if not isinstance(host, str) or not _HOST.fullmatch(host):
+        raise RequestRefused(f"{where} {host!r:.60} is not a host name (a letter, then letters, digits or '_', "
+                             "at most 40)")
+    return host
+
+
+def agent_node(host: str) -> str:
+    return f"sugar_host_{host}"
+
+
+def request_service(host: str) -> str:
+    return f"/{agent_node(host)}/request"
+
+
+def status_topic(host: str) -> str:
+    return f"/{agent_node(host)}/status"
+
+
+class TokenBucket:
+    """At most `burst` requests at once, refilled at `rate` per second. Pure: time passed in."""
+
+    def __init__(self, rate: float, burst: int, now: float) -> None:
+        self.rate, self.burst = rate, burst
+        self._tokens, self._at = float(burst), now
+
+    def take(self, now: float) -> bool:
+        self._tokens = min(float(self.burst), self._tokens + max(0.0, now - self._at) * self.rate)
+        self._at = now
+        if self._tokens < 1.0:
+            return False
+        self._tokens -= 1.0
+        return True
+
+
+def _params(text: str) -> dict[str, str]:
+    """The component's parameters of a request (JSON object of name -> JSON text), checked."""
+    if len(text) > MAX_PARAMS_CHARS:
+        raise RequestRefused(f"params_json is {len(text)} characters, more than {MAX_PARAMS_CHARS}")
+    try:
+        data = json.loads(text or "{}")
+    except (ValueError, RecursionError) as exc:
+        raise RequestRefused(f"params_json is not JSON: {str(exc)[:100]}") from None
+    if not isinstance(data, dict):
+        raise RequestRefused(f"params_json must be a JSON object of parameter -> JSON text, got {type(data).__name__}")
+    out: dict[str, str] = {}
+    for name, value in data.items():
+        if name not in _PARAMS:
+            raise RequestRefused(f"params_json: {name!r:.60} is not a parameter of a component "
+                                 f"({', '.join(_PARAMS)})")
+        if not isinstance(value, str):
+            raise RequestRefused(f"params_json: parameter '{name}' must be a string (of JSON), got "
+                                 f"{type(value).__name__}")
+        if name == "component_class":
+            if value and not _CLASS_REF.fullmatch(value):
+                raise RequestRefused(f"params_json: component_class {value!r:.80} is not 'module:Class'")
+        elif value.strip():
+            try:
+                json.loads(value)
+            except (ValueError, RecursionError) as exc:
+                raise RequestRefused(f"params_json: parameter '{name}' is not JSON: {str(exc)[:100]}") from None
+        out[name] = value
+    return out
+
+
+def _policy(text: str) -> RespawnPolicy:
+    if not text:
+        return RespawnPolicy()
+    try:
+        data = json.loads(text)
+        if not isinstance(data, dict) or set(data) - {"max_retries", "stable_after", "backoff"}:
+            raise RequestRefused("policy_json must be {max_retries, stable_after, backoff}")
+        backoff = data.pop("backoff", None)
+        if backoff is not None:
+            if not isinstance(backoff, dict):
+                raise RequestRefused("policy_json: backoff must be an object")
+            data["backoff"] = Backoff(**backoff)
+        return RespawnPolicy(**data)
+    except RequestRefused:
+        raise
+    except (ValueError, TypeError, RecursionError, SugarError) as exc:
+        raise RequestRefused(f"policy_json: {str(exc)[:160]}") from None
+
+
+@attrs.define
+class _Child:
+    """One component this agent supervises."""
+
+    name: str
+    namespace: str
+    recipe_id: str
+    argv: list[str]
+    respawn: Respawn
+    activate: bool
+    activation_timeout: float
+    proc: ManagedProcess | None = None
+    starts: int = 0
+    instance_id: str = ""
+    replacing: bool = False
+    lifecycle: LifecycleClient | None = None
+
+    @property
+    def key(self) -> str:
+        return node_key(self.name, self.namespace)
+
+    def state(self) -> dict[str, Any]:
+        return {"name": self.name, "namespace": self.namespace, "recipe_id": self.recipe_id,
+                "pid": self.proc.pid if self.proc is not None and self.proc.poll() is None else None,
+                "state": self.respawn.state.value, "respawns": self.respawn.respawns,
+                "crashes": self.respawn.crashes, "instance_id": self.instance_id, "starts": self.starts}
+
+
+class HostAgent(Node):
+    """``HostAgent(host, context=...)``: the node ``sugar_host_<host>``; see the module docstring."""
+
+    def __init__(self, host: str, *, context: Context | None = None) -> None:
+        check_host_name(host, "sugar host --name")
+        super().__init__(agent_node(host), context=context)
+        self.host = host
+        self.boot = uuid.uuid4().hex[:8]  # this run of the agent (a restarted agent has another)
+        self._lock = threading.Lock()
+        self._children: dict[str, _Child] = {}
+        self._started_pubs: dict[str, Any] = {}
+        self._bucket = TokenBucket(RATE_PER_SECOND, RATE_BURST, time.monotonic())
+        self.refused = 0
+        self._tmp = Path(tempfile.mkdtemp(prefix=f"sugar-host-{host}-"))
+        self._supervisor = ProcessSupervisor()
+        self._stopping = threading.Event()
+        self._wake_r, self._wake_w = os.pipe()
+        self._workers: list[threading.Thread] = []
+        self._status_pub = self.create_publisher(String, status_topic(host), STATUS_QOS)
+        self.create_service(HostRequest, request_service(host), self._on_request)
+        self.create_timer(STATUS_PERIOD, self._publish_status)
+        self._watch = threading.Thread(target=self._watch_loop, name="sugar-host-watch", daemon=True)
+        self._watch.start()
+        self.get_logger().info(f"host agent '{host}' up (pid {os.getpid()}): {request_service(host)}")
+
+    # --- requests -------------------------------------------------------------------------------------
+    def _on_request(self, request: Any, response: Any) -> Any:
+        try:
+            if not self._bucket.take(time.monotonic()):
+                raise RequestRefused(f"too many requests (more than {RATE_BURST} at once, {RATE_PER_SECOND:g}/s)")
+            detail = self._serve(request)
+            response.ok, response.reason, response.detail_json = True, "", json.dumps(detail)
+        except RequestRefused as exc:
+            self.refused += 1
+            response.ok, response.reason = False, str(exc)[:300]
+            self.get_logger().warning(f"refused a {str(request.op)[:20]!r} request: {response.reason}")
+        except Exception as exc:  # never into the executor: the agent goes on serving
+            self.refused += 1
+            response.ok, response.reason = False, f"internal error: {type(exc).__name__}: {str(exc)[:200]}"
+            self.get_logger().error(response.reason)
+        return response
+
+    def _serve(self, request: Any) -> dict[str, Any]:
+        op = str(request.op)
+        if op == HostRequest.Request.OP_STATUS:
+            return self.status(str(request.recipe_id))
+        if self._stopping.is_set():
+            raise RequestRefused("the agent is shutting down")
+        if op == HostRequest.Request.OP_START:
+            return self._start(request)
+        if op == HostRequest.Request.OP_STOP:
+            return self._stop(str(request.recipe_id), str(request.name), str(request.node_namespace))
+        if op == HostRequest.Request.OP_RESPAWN:
+            return self._respawn_request(str(request.recipe_id), self._named(request))
+        raise RequestRefused(f"unknown op {op[:40]!r} (start, stop, respawn, status)")
+
+    def _named(self, request: Any) -> _Child:
+        name, namespace = self._name(request)
+        with self._lock:
+            child = self._children.get(node_key(name, namespace))
+        if child is None or child.recipe_id != str(request.recipe_id):
+            raise RequestRefused(f"component '{node_key(name, namespace)}' of recipe {str(request.recipe_id)[:20]!r} "
+                                 "is not supervised here")
+        return child
+
+    @staticmethod
+    def _name(request: Any) -> tuple[str, str]:
+        name, namespace = str(request.name), str(request.node_namespace)
+        if not _NAME.fullmatch(name):
+            raise RequestRefused(f"name {name[:60]!r} is not a node name")
+        if namespace and not _NAMESPACE.fullmatch(namespace):
+            raise RequestRefused(f"namespace {namespace[:60]!r} is not a namespace (no slashes at the ends)")
+        return name, namespace
+
+    def _start(self, request: Any) -> dict[str, Any]:
+        name, namespace = self._name(request)
+        package, executable = str(request.package), str(request.executable)
+        if not _NAME.fullmatch(package):
+            raise RequestRefused(f"package {package[:60]!r} is not a package name")
+        if not _EXE.fullmatch(executable) or executable in (".", ".."):
+            raise RequestRefused(f"executable {executable[:60]!r} is not an executable's name (a path is never run)")
+        recipe = str(request.recipe_id)
+        if not re.fullmatch(r"[0-9a-f]{8}", recipe):
+            raise RequestRefused(f"recipe_id {recipe[:20]!r} is not a recipe id")
+        level = str(request.log_level).lower()
+        if level not in _LOG_LEVELS:
+            raise RequestRefused(f"log_level {level[:20]!r} is not one of {', '.join(_LOG_LEVELS[1:])}")
+        timeout = float(request.activation_timeout)
+        if not 0 < timeout <= MAX_ACTIVATION_TIMEOUT:
+            raise RequestRefused(f"activation_timeout {timeout!r} is not seconds in (0, {MAX_ACTIVATION_TIMEOUT:g}]")
+        params, policy = _params(str(request.params_json)), _policy(str(request.policy_json))
+        try:
+            exe = resolve_executable(package, executable)
+        except ExecutableNotFound as exc:
+            raise RequestRefused(f"not run: {exc}") from None
+        key = node_key(name, namespace)
+        with self._lock:
+            known = self._children.get(key)
+            if known is not None:
+                pid = known.proc.pid if known.proc is not None else None
+                raise RequestRefused(f"component '{key}' is already supervised here (recipe {known.recipe_id}, "
+                                     f"{known.respawn.state.value}, pid {pid}): no second instance")
+            if len(self._children) >= MAX_COMPONENTS:
+                raise RequestRefused(f"this agent supervises {MAX_COMPONENTS} components already")
+            path = write_params_file(self._tmp / f"{key.strip('/').replace('/', '.')}.yaml", name, params, namespace)
+            argv = [str(exe), "--ros-args", *(["-r", f"__ns:=/{namespace}"] if namespace else []),
+                    *(["--log-level", level] if level else []), "-r", f"__node:={name}", "--params-file", str(path)]
+            child = _Child(name, namespace, recipe, argv, Respawn(policy), bool(request.activate), timeout)
+            child.lifecycle = LifecycleClient(self, key, self._stopping.is_set)
+            self._children[key] = child
+            self._launch(child)
+        self._wake()
+        assert child.proc is not None
+        return {"pid": child.proc.pid, "instance_id": child.instance_id}
+
+    def _launch(self, child: _Child) -> None:
+        child.starts += 1
+        child.instance_id = instance_id(child.name, child.starts, child.recipe_id)
+        env = {**os.environ, INSTANCE_ENV: child.instance_id, RECIPE_ENV: child.recipe_id}
+        child.proc = self._supervisor.start(child.argv, name=child.name, echo=True, env=env)
+        child.respawn.started(time.monotonic())
+        self.get_logger().info(f"started '{child.key}' (pid {child.proc.pid}, instance {child.instance_id})")
+
+    def _stop(self, recipe: str, name: str, namespace: str) -> dict[str, Any]:
+        with self._lock:
+            if name:
+                key = node_key(*self._name_of(name, namespace))
+                chosen = [c for k, c in self._children.items() if k == key and c.recipe_id == recipe]
+                if not chosen:
+                    raise RequestRefused(f"component '{key}' of recipe {recipe[:20]!r} is not supervised here")
+            else:
+                chosen = [c for c in self._children.values() if c.recipe_id == recipe]
+            for child in chosen:
+                child.respawn.stopped()
+        for child in chosen:
+            self._in_worker(f"stop-{child.name}", lambda child=child: self._stop_child(child))
+        return {"stopping": [c.key for c in chosen]}
+
+    def _name_of(self, name: str, namespace: str) -> tuple[str, str]:
+        request = HostRequest.Request(name=name, node_namespace=namespace)
+        return self._name(request)
+
+    def _stop_child(self, child: _Child) -> None:
+        if child.proc is not None:
+            child.proc.stop(signal.SIGINT, STOP_TIMEOUT, term_timeout=STOP_TIMEOUT)
+        with self._lock:
+            if self._children.get(child.key) is child:
+                del self._children[child.key]
+                if child.lifecycle is not None:
+                    child.lifecycle.destroy()
+        self.get_logger().info(f"stopped '{child.key}'")
+
+    def _respawn_request(self, recipe: str, child: _Child) -> dict[str, Any]:
+        if not child.respawn.requested(time.monotonic()):
+            raise RequestRefused(f"respawn of '{child.key}' refused: {child.respawn.state.value}, "
+                                 f"{child.respawn.crashes} respawn(s) in a row already")
+        child.replacing = True
+
+        def replace() -> None:
+            proc = child.proc
+            if proc is not None:
+                proc.stop(signal.SIGTERM, timeout=2.0, kill_timeout=2.0)
+            child.replacing = False
+            if not self._stopping.is_set() and child.respawn.state is RespawnState.RUNNING:
+                self._launch(child)
+                self._announce(child)
+                self._bring_up(child, child.proc)
+            self._wake()
+
+        self._in_worker(f"respawn-{child.name}", replace)
+        return {"respawning": child.key}
+
+    def status(self, recipe: str = "") -> dict[str, Any]:
+        with self._lock:
+            children = {k: c.state() for k, c in self._children.items() if not recipe or c.recipe_id == recipe}
+        return {"host": self.host, "pid": os.getpid(), "boot": self.boot, "refused": self.refused,
+                "components": children}
+
+    def _publish_status(self) -> None:
+        self._status_pub.publish(String(data=json.dumps(self.status())))
+
+    # --- supervision ----------------------------------------------------------------------------------
+    def _in_worker(self, name: str, job: Callable[[], None]) -> None:
+        worker = threading.Thread(target=job, name=f"sugar-host-{name}", daemon=True)
+        with self._lock:
+            self._workers = [w for w in self._workers if w.is_alive()] + [worker]
+        worker.start()
+
+    def _wake(self) -> None:
+        try:
+            os.write(self._wake_w, b"x")
+        except OSError:
+            pass
+
+    def _announce(self, child: _Child) -> None:
+        """The new instance on ``/<ns>/sugar/started``: the Monitor gives it the start grace."""
+        topic = f"/{child.namespace}/{STARTED_TOPIC}" if child.namespace else f"/{STARTED_TOPIC}"
+        with self._lock:
+            pub = self._started_pubs.get(topic)
+            if pub is None:
+                pub = self._started_pubs[topic] = self.create_publisher(String, topic, STARTED_QOS)
+        pub.publish(String(data=f"{child.name} {child.instance_id}"))
+
+    def _bring_up(self, child: _Child, proc: ManagedProcess | None) -> None:
+        """A respawned process to ACTIVE (or INACTIVE); one that does not get there is killed: a crash."""
+        if proc is None or child.lifecycle is None:
+            return
+        target = "active" if child.activate else "inactive"
+        deadline = time.monotonic() + child.activation_timeout
+        alive = lambda: proc.poll() is None  # noqa: E731
+        if child.lifecycle.wait_ready(deadline, alive) and child.lifecycle.bring_to(target, deadline, alive):
+            self.get_logger().info(f"'{child.key}' {target} again (pid {proc.pid})")
+        elif not self._stopping.is_set() and proc.poll() is None:
+            self.get_logger().error(f"'{child.key}' (pid {proc.pid}) did not become {target} after its respawn: "
+                                    "killed, a crash")
+            proc.send_signal(signal.SIGKILL)
+
+    def _watch_loop(self) -> None:
+        """Wait for a child to exit, a respawn to be due, or stop; act on it."""
+        while not self._stopping.is_set():
+            fds: list[int] = []
+            try:
+                with self._lock:
+                    children = list(self._children.values())
+                for child in children:
+                    if child.proc is not None and child.proc.poll() is None and not child.replacing:
+                        fds.append(os.pidfd_open(child.proc.pid))
+                times = [t for c in children for t in (c.respawn.respawn_at, c.respawn.stable_at) if t is not None]
+                timeout = max(0.0, min(times) - time.monotonic()) if times else None
+                ready, _, _ = select.select([self._wake_r, *fds], [], [], timeout)
+            finally:
+                for fd in fds:
+                    os.close(fd)
+            if self._wake_r in ready:
+                os.read(self._wake_r, 4096)
+            if self._stopping.is_set():
+                return
+            self._handle_exits(children)
+
+    def _handle_exits(self, children: Sequence[_Child]) -> None:
+        now = time.monotonic()
+        for child in children:
+            proc = child.proc
+            if proc is None or child.replacing:
+                continue
+            if child.respawn.state is RespawnState.RUNNING:
+                code = proc.poll()
+                if code is None:
+                    child.respawn.settled(now)
+                    continue
+                proc.stop()  # reap it and its group
+                at = child.respawn.exited(code, now)
+                if at is None:
+                    self.get_logger().error(f"'{child.key}' exited with {code}, crash {child.respawn.crashes} in a "
+                                            "row: given up")
+                else:
+                    self.get_logger().warning(f"'{child.key}' exited with {code}: respawn in {at - now:.2f} s")
+            elif child.respawn.due(now):
+                self._launch(child)
+                self._announce(child)
+                self._in_worker(f"up-{child.name}", lambda c=child, p=child.proc: self._bring_up(c, p))
+
+    # --- the end --------------------------------------------------------------------------------------
+    def stop_all(self) -> None:
+        """Every child stopped (SIGINT, SIGTERM, SIGKILL) and reaped; the watch ended."""
+        if self._stopping.is_set():
+            return
+        self._stopping.set()
+        self._wake()
+        self._watch.join(timeout=5.0)
+        with self._lock:
+            for child in self._children.values():
+                child.respawn.stopped()
+        self._supervisor.stop_all(signal.SIGINT, STOP_TIMEOUT, term_timeout=STOP_TIMEOUT)
+        for worker in list(self._workers):
+            worker.join(timeout=STOP_TIMEOUT)
+        for fd in (self._wake_r, self._wake_w):
+            os.close(fd)
+        shutil.rmtree(self._tmp, ignore_errors=True)
+
+    def destroy_node(self) -> None:
+        self.stop_all()
+        super().destroy_node()
+
+
+def main(name: str, ros_args: Sequence[str] = ()) -> int:
+    """``sugar host --name NAME``: run the agent until SIGINT/SIGTERM (its children stopped first)."""
+    from ._spin import spin_node
+
+    try:
+        host = check_host_name(name, "--name")
+    except RequestRefused as exc:
+        print(f"sugar host: error: {exc}", file=sys.stderr)
+        return 2
+    if not logging.getLogger().handlers:
+        logging.basicConfig(level=logging.INFO, format="[host] %(message)s", stream=sys.stdout)
+    disable_intraprocess_delivery()
+
+    def make(context: Context) -> Node:
+        return HostAgent(host, context=context)
+
+    return spin_node(make, ["sugar_host", *ros_args])
