@@ -550,7 +550,10 @@ class Monitor(Node):
         from ros_sugar_msgs.msg import EventTrace
 
         for change in changes:
-            (self.get_logger().info if change.reachable else self.get_logger().error)(change.line)
+            if change.reachable:  # (rclpy: one call site, one severity)
+                self.get_logger().info(change.line)
+            else:
+                self.get_logger().error(change.line)
             self._publish_record(change.record)
             trace = EventTrace(event_name=PARTITION_EVENT, event_id=PARTITION_EVENT, action_name=change.component,
                                success=change.reachable, outcome=change.line, values_json=_values_json(

@@ -52,6 +52,10 @@ class Counter(BaseComponent):
         for publisher in self.publishers_dict.values():
             publisher.publish(Int32(data=self.n))
 
+    def on_activate(self, state: Any) -> Any:
+        note(activated=self.component_name)
+        return super().on_activate(state)
+
     @component_action
     def wave(self, n: int) -> bool:
         note(wave=n)
