@@ -28,6 +28,7 @@ also its heartbeat). What it runs, and how:
 
 from __future__ import annotations
 
+import functools
 import json
 import logging
 import os
@@ -59,8 +60,15 @@ from ros_sugar.errors import SugarError
 from ros_sugar_msgs.srv import HostRequest
 
 from .monitor import STARTED_QOS, STARTED_TOPIC
-from .processes import ExecutableNotFound, ManagedProcess, ProcessSupervisor, Respawn, RespawnPolicy, RespawnState
-from .processes import resolve_executable
+from .processes import (
+    ExecutableNotFound,
+    ManagedProcess,
+    ProcessSupervisor,
+    Respawn,
+    RespawnPolicy,
+    RespawnState,
+    resolve_executable,
+)
 from .recipe_params import node_key, write_params_file
 
 __all__ = ["MAX_COMPONENTS", "MAX_PARAMS_CHARS", "HostAgent", "TokenBucket", "agent_node", "check_host_name",
@@ -336,7 +344,7 @@ class HostAgent(Node):
             for child in chosen:
                 child.respawn.stopped()
         for child in chosen:
-            self._in_worker(f"stop-{child.name}", lambda child=child: self._stop_child(child))
+            self._in_worker(f"stop-{child.name}", functools.partial(self._stop_child, child))
         return {"stopping": [c.key for c in chosen]}
 
     def _name_of(self, name: str, namespace: str) -> tuple[str, str]:
@@ -410,7 +418,9 @@ class HostAgent(Node):
             return
         target = "active" if child.activate else "inactive"
         deadline = time.monotonic() + child.activation_timeout
-        alive = lambda: proc.poll() is None  # noqa: E731
+        def alive() -> bool:
+            return proc.poll() is None
+
         if child.lifecycle.wait_ready(deadline, alive) and child.lifecycle.bring_to(target, deadline, alive):
             self.get_logger().info(f"'{child.key}' {target} again (pid {proc.pid})")
         elif not self._stopping.is_set() and proc.poll() is None:
@@ -461,7 +471,7 @@ class HostAgent(Node):
             elif child.respawn.due(now):
                 self._launch(child)
                 self._announce(child)
-                self._in_worker(f"up-{child.name}", lambda c=child, p=child.proc: self._bring_up(c, p))
+                self._in_worker(f"up-{child.name}", functools.partial(self._bring_up, child, child.proc))
 
     # --- the end --------------------------------------------------------------------------------------
     def stop_all(self) -> None:

@@ -41,10 +41,10 @@ from .health import RestartPolicy
 from .monitor_options import MonitorOptions
 from .processes import ManagedProcess, Respawn
 from .recipe import DEFAULT_MONITOR_HEARTBEAT_TIMEOUT, Recipe
+from .recipe_hosts import DEFAULT_HOST_TIMEOUT
 from .recipe_params import InvalidRecipe, RecipeParams, guard_against_child_bringup
 from .recording import CHUNK_SECONDS
 from .run_common import LaunchError, Run, Shutdown
-from .recipe_hosts import DEFAULT_HOST_TIMEOUT
 from .run_processes import ProcessRun
 from .run_remote import MultiHostRun
 from .run_threaded import ThreadedRun

@@ -92,8 +92,8 @@ from ._routing import Route, route
 from .event_polling import EventPolling
 from .health import Health, HealthWatch, Restart, RestartKind, RestartPolicy, Verdict
 from .health_episodes import HealthEpisodes
-from .partition import PARTITION_EVENT, UNREACHABLE, Change, Partitions
 from .monitor_options import SEVERITIES, MonitorOptions
+from .partition import PARTITION_EVENT, UNREACHABLE, Change, Partitions
 from .recording import CHUNK_SECONDS, Recorder
 from .recovery_tally import RecoveryTally
 

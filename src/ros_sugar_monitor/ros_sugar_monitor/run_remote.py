@@ -70,7 +70,8 @@ class HostWatch:
         lines = []
         if host in self.lost:
             self.lost.discard(host)
-            lines.append(f"host '{host}' back after {now - self.lost_at.pop(host, now):.1f} s: its agent is heard again")
+            lasted = now - self.lost_at.pop(host, now)
+            lines.append(f"host '{host}' back after {lasted:.1f} s: its agent is heard again")
         known = self._boot.get(host)
         if known is not None and known != boot:
             lines.append(f"host '{host}': its agent restarted (run {known} -> {boot}): the components it ran there "
@@ -195,12 +196,15 @@ class MultiHostRun(ProcessRun):
             return
         missing = [h for h in self.host_names if answers.get(h) is None]
         if missing:
-            raise LaunchError([f"host '{h}' (component(s) {', '.join(r.name for r in self.remotes.values() if r.host == h)}"
-                               f"): no agent answered within {timeout:g} s (service {request_service(h)}); run "
-                               f"`ros2 run ros_sugar_monitor sugar host --name {h}` there, on this ROS_DOMAIN_ID"
+            raise LaunchError([f"host '{h}' (component(s) {self._names_on(h)}): no agent answered within "
+                               f"{timeout:g} s (service {request_service(h)}); run `ros2 run ros_sugar_monitor "
+                               f"sugar host --name {h}` there, on this ROS_DOMAIN_ID"
                                for h in missing])
         for host in self.host_names:
             _log.info("launcher: host '%s': agent up (%s)", host, _brief(answers[host].detail_json))
+
+    def _names_on(self, host: str) -> str:
+        return ", ".join(r.name for r in self.remotes.values() if r.host == host)
 
     def _remote_up(self, remote: _Remote) -> list[str]:
         """Start `remote` through its agent, then bring it to ACTIVE (or INACTIVE) from here; [] or [why not]."""
@@ -212,26 +216,26 @@ class MultiHostRun(ProcessRun):
         request = self._request(
             remote.host, HostRequest.Request.OP_START, name=remote.name, package=package.package,
             executable=package.executable, log_level=package.log_level or "",
-            params_json=json.dumps(dict(params.params)), policy_json=json.dumps(attrs.asdict(self.recipe.process_policy)),
-            activate=activate, activation_timeout=self.recipe.activation_timeout)
+            params_json=json.dumps(dict(params.params)),
+            policy_json=json.dumps(attrs.asdict(self.recipe.process_policy)), activate=activate,
+            activation_timeout=self.recipe.activation_timeout)
         answer = call_once(self._clients[remote.host], request, time.monotonic() + _REQUEST_TIMEOUT,
                            stop=self.interrupted)
+        what = f"component '{remote.name}' (host '{remote.host}')"
         if answer is None:
-            return [] if self.interrupted() else [
-                f"component '{remote.name}': host '{remote.host}' did not answer its start within {_REQUEST_TIMEOUT:g} s"]
+            return [] if self.interrupted() else [f"{what}: the agent did not answer its start within "
+                                                  f"{_REQUEST_TIMEOUT:g} s"]
         if not answer.ok:
-            return [f"component '{remote.name}': host '{remote.host}' refused to start it: {answer.reason}"]
+            return [f"{what}: the agent refused to start it: {answer.reason}"]
         remote.started = True
         assert remote.lifecycle is not None
         timeout = self.recipe.activation_timeout
         deadline = time.monotonic() + timeout
         target = "active" if activate else "inactive"
         if not remote.lifecycle.wait_ready(deadline):
-            return [] if self.interrupted() else [
-                f"component '{remote.name}' (host '{remote.host}') did not answer within {timeout:g} s"]
+            return [] if self.interrupted() else [f"{what} did not answer within {timeout:g} s"]
         if not remote.lifecycle.bring_to(target, deadline):
-            return [] if self.interrupted() else [
-                f"component '{remote.name}' (host '{remote.host}') did not become {target.upper()} within {timeout:g} s"]
+            return [] if self.interrupted() else [f"{what} did not become {target.upper()} within {timeout:g} s"]
         _log.info("launcher: component '%s' %s on host '%s' (%s)", remote.name, target, remote.host,
                   _brief(answer.detail_json))
         return []
@@ -305,7 +309,7 @@ class MultiHostRun(ProcessRun):
         with self._host_lock:
             lost = self.host_watch.check(now)
         for host in lost:
-            names = ", ".join(r.name for r in self.remotes.values() if r.host == host)
+            names = self._names_on(host)
             _log.error("launcher: host '%s' lost: its agent unheard for %.1f s (host_timeout %g s): dead or "
                        "unreachable; its components (%s) are not respawned from here", host,
                        self.host_watch.silence(host, now), self.recipe.host_timeout, names)

@@ -10,6 +10,7 @@ from typing import Any
 import rclpy
 from rclpy.context import Context
 from rclpy.node import Node
+from rclpy.utilities import try_shutdown
 
 from ros_sugar.core.service_call import call_until_answered, wait_answer
 from ros_sugar.core.spin_thread import SpinThread
@@ -69,7 +70,7 @@ def main(host: str) -> None:
         results["after"] = [last.ok, json.loads(last.detail_json or "{}")]
     finally:
         spin.close(5.0)
-        rclpy.try_shutdown(context=context)
+        try_shutdown(context=context)
     print("HOSTILE " + json.dumps(results), flush=True)
 
 

@@ -22,16 +22,23 @@ def make(out: Any) -> Any:
         out.write(json.dumps({**record, "t": time.time()}) + "\n")
         out.flush()
 
+    def diagnostics(msg: Any) -> None:
+        for status in msg.status:
+            write({"diag": status.name, "message": status.message})
+
+    def event(msg: Any) -> None:
+        write({"event": msg.event_name, "action": msg.action_name, "success": msg.success, "outcome": msg.outcome})
+
+    def recovery(msg: Any) -> None:
+        write({"recovery": msg.component, "source": msg.source, "state": msg.state, "closed": msg.closed,
+               "detail": msg.detail, "trigger": msg.trigger})
+
     def node_of(context: Context) -> Node:
         node = Node("mh_observer", context=context)
-        node.create_subscription(DiagnosticArray, "/diagnostics", lambda m: [write(
-            {"diag": s.name, "message": s.message}) for s in m.status], 10)
-        node.create_subscription(EventTrace, "/sugar/events", lambda m: write(
-            {"event": m.event_name, "action": m.action_name, "success": m.success, "outcome": m.outcome}), 100)
-        node.create_subscription(RecoveryEpisode, "/sugar/recoveries", lambda m: write(
-            {"recovery": m.component, "source": m.source, "state": m.state, "closed": m.closed,
-             "detail": m.detail, "trigger": m.trigger}),
-            QoSProfile(depth=20, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL))
+        node.create_subscription(DiagnosticArray, "/diagnostics", diagnostics, 10)
+        node.create_subscription(EventTrace, "/sugar/events", event, 100)
+        node.create_subscription(RecoveryEpisode, "/sugar/recoveries", recovery, QoSProfile(
+            depth=20, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL))
         return node
 
     return node_of

@@ -21,7 +21,8 @@ def test_every_option_goes_through_the_params_file_and_back(tmp_path: Path) -> N
     """to_params -> from_params is the identity for every field set away from its default, and the
     defaults write nothing (the params file holds what the recipe chose)."""
     options = MonitorOptions(health_policy=RestartPolicy(max_retries=1), action_timeout=2.5,
-                             record=str(tmp_path / "r.mcap"), record_chunk_seconds=0.5, log_level="WARN")
+                             record=str(tmp_path / "r.mcap"), record_chunk_seconds=0.5, log_level="WARN",
+                             hosts={"arm": "arm_pc"})
     params = options.to_params()
     assert sorted(params) == sorted(PARAMETERS) == sorted(f.name for f in attrs.fields(MonitorOptions))
     assert MonitorOptions.from_params(params) == options

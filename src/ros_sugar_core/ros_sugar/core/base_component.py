@@ -69,8 +69,8 @@ from .action import Action, ActionContext
 from .action_runner import ActionRunner, Job, RunnerFull, Status
 from .config import BaseComponentConfig
 from .error_throttle import ErrorThrottle
-from .monitor_silence import watch_monitor
 from .fallbacks import ComponentFallbacks, Fallback, FallbackChain, bind_fallbacks
+from .monitor_silence import watch_monitor
 from .recovery_record import RECOVERIES_DEPTH, RECOVERIES_TOPIC, EpisodeRecord
 from .spin_thread import is_spun
 from .status import HealthStatus, StatusLevel, StatusSnapshot, new_instance_id

@@ -11,6 +11,8 @@ component's call workers, with its ``action_timeout``, never on the executor.
 `MonitorSilence` is the pure part (time passed in); `watch_monitor` wires it to a component.
 """
 
+# mypy: disallow-untyped-calls=False
+
 from __future__ import annotations
 
 import time
@@ -56,8 +58,8 @@ def watch_monitor(component: Any) -> MonitorSilence | None:
         return None
     from ros_sugar_msgs.msg import ComponentStatus
 
-    from ..utils.component_action import find_component_action
     from ..errors import InvalidConfig
+    from ..utils.component_action import find_component_action
 
     for field in ("safe_state", "safe_state_exit"):
         name = getattr(config, field)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 from typing import Any, TextIO
 
+from ..recipe_hosts import LOCAL_HOST
 from .findings import Finding, describe, findings
 from .recipe_file import RecipeLoadError, load_recipe
 
@@ -28,9 +29,14 @@ def _text(data: dict[str, Any], out: TextIO) -> None:
         comps = data["components"]
         print(f"recipe {data['recipe']} ({data['launcher']}): {len(comps)} component(s), {data['mode']}, "
               f"{len(data['events'])} event(s)", file=out)
+        hosts = data.get("hosts", {})
+        if len(hosts) > 1 or LOCAL_HOST not in hosts:
+            for host, names in hosts.items():
+                print(f"  host {host}: {', '.join(names)}", file=out)
         for c in comps:
             outputs = ", ".join(c["outputs"]) or "-"
-            print(f"  component {c['name']} ({c['class']}); outputs: {outputs}", file=out)
+            where = "" if c.get("host", LOCAL_HOST) == LOCAL_HOST else f" on host {c['host']}"
+            print(f"  component {c['name']} ({c['class']}){where}; outputs: {outputs}", file=out)
         for e in data["events"]:
             print(f"  event '{e['name']}': {e['condition']}", file=out)
             print(f"    topics: {_topics(e['topics'])}", file=out)

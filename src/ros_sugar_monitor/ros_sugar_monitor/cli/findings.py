@@ -41,6 +41,7 @@ from ros_sugar.errors import SugarError
 from ros_sugar.io.topic import Topic
 
 from ..recipe import Recipe
+from ..recipe_hosts import LOCAL_HOST
 from ..recipe_params import MONITOR_NODE
 from .satisfiability import Verdict, always_true, can_be_true, jointly_possible, unreasoned_operators
 
@@ -97,8 +98,10 @@ def describe(recipe: Recipe) -> dict[str, Any]:
     return {
         "mode": "multi-process" if recipe.multiprocessing else "threaded",
         "components": [{"name": c.component_name, "class": f"{type(c).__module__}:{type(c).__qualname__}",
-                        "inputs": [t.name for t in c.inputs], "outputs": [t.name for t in c.outputs]}
+                        "inputs": [t.name for t in c.inputs], "outputs": [t.name for t in c.outputs],
+                        "host": recipe.hosts.get(c.component_name, LOCAL_HOST)}
                        for c in recipe.components],
+        "hosts": recipe.components_by_host(),
         "events": [{"name": e.name, "condition": _condition_text(e),
                     "topics": [_topic(t) for t in e.topics.values()],
                     "action_topics": [] if e.is_generic else [  # (a polled event's actions get its check's data)
