@@ -11,6 +11,7 @@ One module per section, each with ``run() -> list[dict]`` (bench/_common.py says
     recovery    (e) kill -9 of a component -> ACTIVE again; hung step -> restarted
     crashloop   (e) CPU of the whole system while a component crashes on every start
     persistent_fault  (e) a fault no restart fixes -> the seed's [restart, shutdown] x3 -> give-up
+    multihost   (issue 20) 2-host bring-up vs 1-host, partition detection, heal -> events resumed (root)
     replay      `sugar replay` (when bench/replay.py exists)
 
 ``python bench/run.py [section ...]`` runs the sections named (default: all), prints one table and
@@ -36,7 +37,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _common import BENCH_DIR, Figure, ros_environment
 
 SECTIONS = ["conditions", "dispatch", "latency", "throughput", "delivery", "bringup", "recovery", "crashloop",
-            "persistent_fault"]
+            "persistent_fault", "multihost"]
 if (BENCH_DIR / "replay.py").exists():
     SECTIONS.append("replay")
 

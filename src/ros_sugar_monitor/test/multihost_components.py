@@ -72,7 +72,8 @@ class Counter(BaseComponent):
         return True
 
 
-def build(host_timeout: float = 3.0) -> Any:
+def build(host_timeout: float = 3.0, *, one_host: bool = False) -> Any:
+    """The two-host recipe (`one_host`: the same, all on this host: bench/multihost.py's baseline)."""
     from ros_sugar_monitor import Launcher
 
     ticker = Counter("ticker", outputs=[tick_topic], config=BaseComponentConfig(loop_rate=2.0))
@@ -81,6 +82,6 @@ def build(host_timeout: float = 3.0) -> Any:
     launcher.add_pkg(components=[ticker], multiprocessing=True, events_actions={
         Event(count_topic.msg.data >= 0, name="heard_count"): Action(heard, args=(count_topic.msg.data,)),
         Event(tick_topic.msg.data >= 0, name="tick"): Action(arm.wave, args=(tick_topic.msg.data,))})
-    launcher.add_pkg(components=[arm], multiprocessing=True, host=HOST)
+    launcher.add_pkg(components=[arm], multiprocessing=True, host=None if one_host else HOST)
     launcher.on_process_fail(max_retries=5)
     return launcher

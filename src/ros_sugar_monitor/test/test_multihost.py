@@ -15,132 +15,40 @@ from __future__ import annotations
 
 import json
 import os
-import shutil
 import signal
-import subprocess
 import sys
 import time
 from collections.abc import Iterator
 from pathlib import Path
-from typing import Any
 
-import jsonl_notes
 import pytest
+from two_hosts import (
+    HEARTBEAT_TIMEOUT,
+    HERE,
+    HOST_TIMEOUT,
+    NS_A,
+    NS_B,
+    TwoHosts,
+    make_link,
+    netns,
+    remove_link,
+    running,
+    skip_reason,
+)
 
 from ros_sugar.testing.waiting import wait_for
-from ros_sugar_monitor.processes import ManagedProcess, ProcessSupervisor, proc_table, resolve_executable
-
-HERE = Path(__file__).resolve().parent
-HEARTBEAT_TIMEOUT = 1.0  # multihost_components.ARM_CONFIG
-HOST_TIMEOUT = 3.0
-_TAG = f"{os.getpid() % 100000}"
-NS_A, NS_B = f"sugA{_TAG}", f"sugB{_TAG}"
-VETH_A, VETH_B = f"vsa{_TAG}", f"vsb{_TAG}"
-ADDR_A, ADDR_B = "10.213.116.1/30", "10.213.116.2/30"
-
-
-def _ip(*args: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run(["ip", *args], capture_output=True, text=True, timeout=10.0)
-
-
-def _skip_reason() -> str | None:
-    if os.geteuid() != 0:
-        return "two simulated hosts need network namespaces: run as root (CI does)"
-    if shutil.which("ip") is None:
-        return "two simulated hosts need `ip netns` (iproute2): not installed"
-    probe = f"sugP{_TAG}"
-    made = _ip("netns", "add", probe)
-    if made.returncode != 0:
-        return f"`ip netns add` is not possible here: {made.stderr.strip()[:200]}"
-    _ip("netns", "del", probe)
-    return None
-
-
-def _make_link() -> None:
-    steps = [("netns", "add", NS_A), ("netns", "add", NS_B),
-             ("link", "add", VETH_A, "type", "veth", "peer", "name", VETH_B),
-             ("link", "set", VETH_A, "netns", NS_A), ("link", "set", VETH_B, "netns", NS_B)]
-    for ns, veth, addr in ((NS_A, VETH_A, ADDR_A), (NS_B, VETH_B, ADDR_B)):
-        steps += [("-n", ns, "link", "set", "lo", "up"), ("-n", ns, "addr", "add", addr, "dev", veth),
-                  ("-n", ns, "link", "set", veth, "up"), ("-n", ns, "route", "add", "224.0.0.0/4", "dev", veth)]
-    for step in steps:
-        done = _ip(*step)
-        assert done.returncode == 0, f"ip {' '.join(step)}: {done.stderr}"
-
-
-def _remove_link() -> None:
-    for ns in (NS_A, NS_B):
-        _ip("netns", "del", ns)  # its end of the veth pair goes with it
-
-
-def _netns(pid: int) -> str | None:
-    try:
-        return os.readlink(f"/proc/{pid}/ns/net")
-    except OSError:
-        return None
-
-
-def _running(node: str) -> list[tuple[int, str | None]]:
-    """(pid, network namespace) of every live process of component `node` (by its ``__node:=`` remap)."""
-    found = []
-    for pid, _ppid, _pgrp, state in proc_table():
-        if state in ("Z", "X"):
-            continue
-        try:
-            argv = Path(f"/proc/{pid}/cmdline").read_bytes().split(b"\0")
-        except OSError:
-            continue
-        if f"__node:={node}".encode() in argv:
-            found.append((pid, _netns(pid)))
-    return found
-
-
-class TwoHosts:
-    def __init__(self, supervisor: ProcessSupervisor, tmp: Path) -> None:
-        self.supervisor, self.tmp = supervisor, tmp
-        self.notes_path, self.obs_path = tmp / "notes.jsonl", tmp / "observed.jsonl"
-        self.env = {**os.environ, "ROS_AUTOMATIC_DISCOVERY_RANGE": "SUBNET", "ROS_LOCALHOST_ONLY": "0",
-                    "FASTDDS_BUILTIN_TRANSPORTS": "UDPv4", "SUGAR_MH_NOTES": str(self.notes_path),
-                    "PYTHONPATH": os.pathsep.join([str(HERE), os.environ.get("PYTHONPATH", "")])}
-        self.agent: ManagedProcess | None = None
-        self.driver: ManagedProcess | None = None
-        self.netns_a: str | None = None
-        self.netns_b: str | None = None
-
-    def start(self, ns: str, argv: list[str], name: str) -> ManagedProcess:
-        return self.supervisor.start(["ip", "netns", "exec", ns, *argv], name=name, env=self.env,
-                                     log_path=self.tmp / f"{name}.log")
-
-    def start_agent(self) -> ManagedProcess:
-        self.agent = self.start(NS_B, [str(resolve_executable("ros_sugar_monitor", "sugar")), "host", "--name",
-                                       "arm_pc"], "agent")
-        return self.agent
-
-    def notes(self) -> list[dict[str, Any]]:
-        return jsonl_notes.read(str(self.notes_path))
-
-    def observed(self) -> list[dict[str, Any]]:
-        return jsonl_notes.read(str(self.obs_path))
-
-    def driver_says(self, text: str) -> bool:
-        return self.driver is not None and text in self.driver.output()
-
-    def link(self, up: bool) -> None:
-        done = _ip("-n", NS_B, "link", "set", VETH_B, "up" if up else "down")
-        assert done.returncode == 0, done.stderr
-        if up:
-            _ip("-n", NS_B, "route", "replace", "224.0.0.0/4", "dev", VETH_B)
+from ros_sugar_monitor.processes import ProcessSupervisor, proc_table
 
 
 @pytest.fixture(scope="module")
 def hosts(tmp_path_factory: pytest.TempPathFactory) -> Iterator[TwoHosts]:
-    reason = _skip_reason()
+    reason = skip_reason()
     if reason is not None:
         pytest.skip(reason)
     tmp = tmp_path_factory.mktemp("multihost")
-    _remove_link()
+    remove_link()
     try:
-        _make_link()
+        make_link()
         with ProcessSupervisor() as supervisor:
             two = TwoHosts(supervisor, tmp)
             two.start(NS_A, [sys.executable, str(HERE / "multihost_observer.py"), str(two.obs_path)], "observer")
@@ -153,7 +61,7 @@ def hosts(tmp_path_factory: pytest.TempPathFactory) -> Iterator[TwoHosts]:
                 if two.driver.poll() is None:
                     two.driver.stop(signal.SIGINT, 20.0)
     finally:
-        _remove_link()
+        remove_link()
 
 
 def test_a_two_host_recipe_comes_up_and_events_cross(hosts: TwoHosts) -> None:
@@ -161,11 +69,11 @@ def test_a_two_host_recipe_comes_up_and_events_cross(hosts: TwoHosts) -> None:
     wait_for(lambda: hosts.driver_says("launcher: up") or hosts.driver.poll() is not None, 40.0,  # type: ignore[union-attr]
              poll=0.05, what="the two-host recipe up")
     assert hosts.driver_says("launcher: up"), hosts.driver.output()[-3000:]
-    hosts.netns_a, hosts.netns_b = _netns(hosts.driver.pid), _netns(hosts.agent.pid)
+    hosts.netns_a, hosts.netns_b = netns(hosts.driver.pid), netns(hosts.agent.pid)
     assert hosts.netns_a and hosts.netns_b and hosts.netns_a != hosts.netns_b
-    arm = _running("arm")
+    arm = running("arm")
     assert [ns for _, ns in arm] == [hosts.netns_b], arm  # one arm, on host B
-    assert [ns for _, ns in _running("ticker")] == [hosts.netns_a]
+    assert [ns for _, ns in running("ticker")] == [hosts.netns_a]
     # an event on host A over a topic of host B; a method of the component on B run by an event on A
     wait_for(lambda: any(n.get("heard") and n["netns"] == hosts.netns_a for n in hosts.notes()), 15.0, poll=0.05,
              what="a count of host B heard by the Monitor on host A")
@@ -174,11 +82,11 @@ def test_a_two_host_recipe_comes_up_and_events_cross(hosts: TwoHosts) -> None:
 
 
 def test_a_remote_component_killed_is_respawned_by_its_agent(hosts: TwoHosts) -> None:
-    [(pid, _)] = _running("arm")
+    [(pid, _)] = running("arm")
     started = time.time()
     os.kill(pid, signal.SIGKILL)
-    wait_for(lambda: [p for p, _ in _running("arm") if p != pid], 15.0, poll=0.05, what="a new arm process")
-    [(new, ns)] = _running("arm")
+    wait_for(lambda: [p for p, _ in running("arm") if p != pid], 15.0, poll=0.05, what="a new arm process")
+    [(new, ns)] = running("arm")
     assert ns == hosts.netns_b
     wait_for(lambda: any(n.get("activated") and n["pid"] == new and n["t"] > started for n in hosts.notes()), 20.0,
              poll=0.05, what="the respawned arm ACTIVE again (brought up by its agent)")
@@ -188,7 +96,7 @@ def test_a_remote_component_killed_is_respawned_by_its_agent(hosts: TwoHosts) ->
 
 
 def test_hostile_requests_are_refused_and_the_agent_lives_on(hosts: TwoHosts) -> None:
-    [(arm, _)] = _running("arm")
+    [(arm, _)] = running("arm")
     proc = hosts.start(NS_B, [sys.executable, str(HERE / "multihost_hostile.py"), "arm_pc"], "hostile")
     assert proc.wait(60.0) == 0, proc.output()[-3000:]
     line = next(x for x in proc.output().splitlines() if x.startswith("HOSTILE "))
@@ -204,12 +112,12 @@ def test_hostile_requests_are_refused_and_the_agent_lives_on(hosts: TwoHosts) ->
     assert flood["refused"] > 0 and flood["answered"] > flood["refused"], flood
     ok, status = results["after"]
     assert ok and [c["name"] for c in status["components"].values()] == ["arm"]
-    assert _running("arm") == [(arm, hosts.netns_b)] and not _running("intruder")
+    assert running("arm") == [(arm, hosts.netns_b)] and not running("intruder")
     assert not Path("/tmp/owned").exists()
 
 
 def test_a_partition_is_unreachable_not_dead_and_heals(hosts: TwoHosts) -> None:
-    [(arm, _)] = _running("arm")
+    [(arm, _)] = running("arm")
     hosts.link(False)
     down = time.time()
     try:
@@ -228,7 +136,7 @@ def test_a_partition_is_unreachable_not_dead_and_heals(hosts: TwoHosts) -> None:
                  what="arm.wave refused at once: unreachable")
         wait_for(lambda: hosts.driver_says("host 'arm_pc' lost"), HOST_TIMEOUT + 3.0, poll=0.05,
                  what="the Launcher reporting the host lost")
-        assert _running("arm") == [(arm, hosts.netns_b)]  # no second instance, anywhere
+        assert running("arm") == [(arm, hosts.netns_b)]  # no second instance, anywhere
     finally:
         hosts.link(True)
     up = time.time()
@@ -241,7 +149,7 @@ def test_a_partition_is_unreachable_not_dead_and_heals(hosts: TwoHosts) -> None:
              what="events resumed after the heal")
     wait_for(lambda: any(n.get("safe") is False and n["t"] > up for n in hosts.notes()), 10.0, poll=0.05,
              what="arm out of its safe state")
-    assert _running("arm") == [(arm, hosts.netns_b)]
+    assert running("arm") == [(arm, hosts.netns_b)]
 
 
 def test_the_agent_killed_takes_its_components_and_the_host_is_lost(hosts: TwoHosts) -> None:
@@ -249,7 +157,7 @@ def test_the_agent_killed_takes_its_components_and_the_host_is_lost(hosts: TwoHo
     wait_for(lambda: hosts.driver_says("host 'arm_pc' back"), 10.0, poll=0.05, what="host back after the heal")
     said = hosts.driver.output().count("host 'arm_pc' lost") if hosts.driver else 0
     os.kill(hosts.agent.pid, signal.SIGKILL)
-    wait_for(lambda: not _running("arm"), 10.0, poll=0.05, what="the agent's component gone with it")
+    wait_for(lambda: not running("arm"), 10.0, poll=0.05, what="the agent's component gone with it")
     wait_for(lambda: hosts.driver is not None and hosts.driver.output().count("host 'arm_pc' lost") > said,
              HOST_TIMEOUT + 5.0, poll=0.05, what="the Launcher reporting the host lost")
 
@@ -259,6 +167,6 @@ def test_stop_leaves_no_process_on_either_host(hosts: TwoHosts) -> None:
     hosts.driver.send_signal(signal.SIGINT)
     assert hosts.driver.wait(30.0) == 0, hosts.driver.output()[-3000:]
     for node in ("arm", "ticker"):
-        assert not _running(node), node
+        assert not running(node), node
     monitors = [pid for pid, ppid, _, state in proc_table() if ppid == hosts.driver.pid and state not in ("Z", "X")]
     assert not monitors

@@ -150,7 +150,7 @@ def test_a_recipe_names_its_hosts_and_refuses_what_cannot_cross(tmp_path: Path) 
     config.write_text("{}\n")
     other = Launcher(config_file=str(config))
     other.add_pkg(components=[BaseComponent("arm")], multiprocessing=True, host="arm_pc")
-    with pytest.raises(InvalidRecipe, match="config_file .* is a file of this host"):
+    with pytest.raises(InvalidRecipe, match=r"config_file .* is a file of this host"):
         other.check()
     with pytest.raises(InvalidRecipe, match="host_timeout"):
         Launcher(host_timeout=0)
@@ -172,8 +172,8 @@ def test_start_is_refused_naming_the_host_whose_agent_does_not_answer(ros_domain
     launcher = Launcher(host_timeout=1.0)
     launcher.add_pkg(components=[BaseComponent("arm")], multiprocessing=True, host="nowhere_pc")
     began = time.monotonic()
-    with pytest.raises(LaunchError, match="host 'nowhere_pc' .*no agent answered within 1 s") as refused:
+    with pytest.raises(LaunchError, match=r"host 'nowhere_pc' .*no agent answered within 1 s") as refused:
         launcher.start()
     assert time.monotonic() - began < 10.0
     assert "sugar host --name nowhere_pc" in str(refused.value)
-    assert launcher.process("monitor") is None or launcher.process("monitor").poll() is not None  # type: ignore[union-attr]
+    assert launcher.process("monitor") is None  # refused before any process started
