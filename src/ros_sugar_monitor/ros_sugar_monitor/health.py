@@ -12,6 +12,9 @@ Verdict of one component (`Health`), at time ``now``:
   ``policy.start_grace``.
 - ``NEVER_HEARD``: not heard since it was started, past ``policy.start_grace``.
 - ``SILENT``: its last heartbeat is ``heartbeat_timeout`` old or older: hung or dead.
+- ``UNREACHABLE``: SILENT, for a component of another host (``remote``): dead or cut off by the
+  network, which nobody here can tell; never a trouble (no restart: its host's agent respawns a
+  crash; docs/multihost.md).
 - ``INACTIVE``: heard in time, but its lifecycle state (``ComponentStatus.lifecycle_state``) is
   not ``active`` (a process left unconfigured, a component finalized), past the start grace:
   a HEALTHY heartbeat alone is not health. Not a trouble by itself (a component deactivated by
