@@ -152,21 +152,34 @@ def test_a_partition_is_unreachable_not_dead_and_heals(hosts: TwoHosts) -> None:
     assert running("arm") == [(arm, hosts.netns_b)]
 
 
+def test_stop_leaves_no_process_on_either_host(hosts: TwoHosts) -> None:
+    assert hosts.driver is not None and hosts.agent is not None
+    wait_for(lambda: hosts.driver_says("host 'arm_pc' back"), 10.0, poll=0.05, what="host back after the heal")
+    children = [pid for pid, ppid, _, state in proc_table() if ppid == hosts.driver.pid and state not in ("Z", "X")]
+    assert len(children) == 2, children  # the Monitor and ticker; arm is the agent's
+    hosts.driver.send_signal(signal.SIGINT)
+    assert hosts.driver.wait(30.0) == 0, hosts.driver.output()[-3000:]
+    assert hosts.driver_says("host 'arm_pc': the recipe's components stopped")
+    for node in ("arm", "ticker"):
+        assert not running(node), node
+    alive = {pid for pid, _, _, state in proc_table() if state not in ("Z", "X")}
+    assert not alive & set(children), children
+    assert hosts.agent.poll() is None  # the agent stays, for the next recipe
+
+
 def test_the_agent_killed_takes_its_components_and_the_host_is_lost(hosts: TwoHosts) -> None:
     assert hosts.agent is not None
-    wait_for(lambda: hosts.driver_says("host 'arm_pc' back"), 10.0, poll=0.05, what="host back after the heal")
-    said = hosts.driver.output().count("host 'arm_pc' lost") if hosts.driver else 0
+    hosts.driver = hosts.start(NS_A, [sys.executable, str(HERE / "multihost_driver.py"), str(HOST_TIMEOUT)],
+                               "driver2")
+    wait_for(lambda: hosts.driver_says("launcher: up") or hosts.driver.poll() is not None, 40.0,  # type: ignore[union-attr]
+             poll=0.05, what="the recipe up again")
+    assert hosts.driver_says("launcher: up"), hosts.driver.output()[-3000:]
+    assert [ns for _, ns in running("arm")] == [hosts.netns_b]
     os.kill(hosts.agent.pid, signal.SIGKILL)
     wait_for(lambda: not running("arm"), 10.0, poll=0.05, what="the agent's component gone with it")
-    wait_for(lambda: hosts.driver is not None and hosts.driver.output().count("host 'arm_pc' lost") > said,
-             HOST_TIMEOUT + 5.0, poll=0.05, what="the Launcher reporting the host lost")
-
-
-def test_stop_leaves_no_process_on_either_host(hosts: TwoHosts) -> None:
-    assert hosts.driver is not None
+    wait_for(lambda: hosts.driver_says("host 'arm_pc' lost"), HOST_TIMEOUT + 5.0, poll=0.05,
+             what="the Launcher reporting the host lost")
     hosts.driver.send_signal(signal.SIGINT)
     assert hosts.driver.wait(30.0) == 0, hosts.driver.output()[-3000:]
     for node in ("arm", "ticker"):
         assert not running(node), node
-    monitors = [pid for pid, ppid, _, state in proc_table() if ppid == hosts.driver.pid and state not in ("Z", "X")]
-    assert not monitors
