@@ -69,6 +69,7 @@ from .component_fallbacks import FallbackDriver
 from .config import BaseComponentConfig
 from .error_throttle import ErrorThrottle
 from .fallbacks import ComponentFallbacks, FallbackChain, bind_fallbacks
+from .monitor_silence import watch_monitor
 from .recovery_record import RECOVERIES_DEPTH, RECOVERIES_TOPIC, EpisodeRecord
 from .ros_clock import RecipeClock, steady_clock
 from .spin_thread import is_spun
@@ -174,6 +175,7 @@ class BaseComponent(FallbackDriver):
             action.prepare(self.action_context)
         self._fallback_timer = self.create_timer(1.0 / self.config.fallback_rate, self._fallback_tick,
                                                  clock=steady_clock())
+        self.monitor_silence = watch_monitor(self)  # the reverse heartbeat (core.monitor_silence), if configured
         logger.info(f"component '{name}' ready")
 
     def destroy_node(self) -> None:
