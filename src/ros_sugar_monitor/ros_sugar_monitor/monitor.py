@@ -95,6 +95,7 @@ from ._monitor_params import PARAMETERS, monitor_arguments
 from ._parameter_reader import misspelled_parameters, parameter_reader
 from ._routing import Route, route
 from .event_polling import EventPolling
+from .event_states import EventStates
 from .health import Health, HealthWatch, Restart, RestartKind, RestartPolicy, Verdict
 from .health_episodes import HealthEpisodes
 from .monitor_options import SEVERITIES, MonitorOptions
@@ -352,6 +353,7 @@ class Monitor(Node):
                              make_wake=lambda tick: _WakeTimer(self, tick, self._recipe_clock.now),
                              resources=self.action_context.resources, clock=self._recipe_clock.now)
         self._polling.start()
+        self._event_states = EventStates(self, self._dispatcher, self._polling.events, self._publish_lock)  # sugar web
         self._check_health()
         logger.info(f"monitor '{self.monitor_name}' ready: {len(self.events)} event(s) on "
                     f"{len(self._topics)} topic(s), {len(self._components)} component(s) watched")

@@ -182,6 +182,13 @@ class EventDispatcher:
         `ros_sugar.core.ros_clock.RecipeClock`, once its node exists)."""
         self._cache.clock = clock
 
+    def states(self) -> list[tuple[Event, EventTrigger, frozenset[str]]]:
+        """Each event with its trigger (read it, do not step it) and the topics whose message its last firing
+        consumed and that no newer message replaced (read as UNKNOWN by that event; the module doc)."""
+        messages = self._cache.messages
+        return [(s.event, s.trigger, frozenset(n for n, m in s.consumed.items() if messages.get(n) is m))
+                for s in self._slots]
+
     # --- feeding ----------------------------------------------------------------------------
     def on_message(self, topic_name: str, msg: Any, now: float) -> list[Firing]:
         """Store `msg` (received at `now`) and evaluate the events reading `topic_name`."""

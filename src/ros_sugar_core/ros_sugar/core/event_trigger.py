@@ -57,6 +57,22 @@ class EventTrigger:
             return None
         return self._true_since + self.hold_for
 
+    # --- read-only views (the Monitor's event-state snapshot: ros_sugar_monitor.event_states) ----
+    @property
+    def true_since(self) -> float | None:
+        """When the condition became TRUE without a break since (None: not TRUE at the last update)."""
+        return self._true_since
+
+    @property
+    def active(self) -> bool:
+        """Whether the last update saw the condition (held) TRUE: an ``on_change`` event waits for a falling edge."""
+        return self._was_true
+
+    @property
+    def last_fire(self) -> float | None:
+        """When it last fired (None: never since the last reset)."""
+        return self._last_fire
+
     def reset(self) -> None:
         """Forget everything (a new bringup): edges, hold, throttle and the once-flag."""
         self.fired = 0
