@@ -10,7 +10,7 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from ros_sugar.errors import SugarError
+from ros_sugar.errors import InvalidConfig, SugarError
 
 __all__ = ["main"]
 
@@ -25,7 +25,7 @@ A recipe that calls bringup() at import is refused before it is imported."""
 
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="sugar", description="Check, replay and watch Sugar recipes.")
-    sub = parser.add_subparsers(dest="command", required=True, metavar="{check,replay,status,events}")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="{check,replay,status,events,web}")
     check = sub.add_parser(
         "check", help="check a recipe without starting anything", formatter_class=argparse.RawDescriptionHelpFormatter,
         description="Print each event of the recipe with its topics, options and actions, then the findings: "
@@ -55,7 +55,21 @@ def _parser() -> argparse.ArgumentParser:
     status = sub.add_parser("status", help="a live table of every component (Ctrl-C to quit)")
     status.add_argument("--interval", type=float, default=1.0, help="seconds between refreshes (default 1)")
     events = sub.add_parser("events", help="a live tail of /sugar/events (Ctrl-C to quit)")
-    for live in (status, events):
+    web = sub.add_parser(
+        "web", help="a live page of the running system in a browser (Ctrl-C to quit)",
+        description="Serve a page of every component (lifecycle, health, heartbeat, restarts, recovery), a live "
+                    "timeline (firings, failures, recoveries, respawns, values) and every event with why it is not "
+                    "firing now (docs/web.md). Read-only unless --allow-actions. With --replay RECORDING TARGET: "
+                    "the timeline of a recording replayed through a recipe's events, stepped through.")
+    web.add_argument("--port", type=int, default=8321, help="TCP port (default 8321; 0: any free one)")
+    web.add_argument("--host", default="127.0.0.1",
+                     help="address to bind (default 127.0.0.1: this machine only; another one only when asked)")
+    web.add_argument("--allow-actions", action="store_true",
+                     help="show the buttons that act (lifecycle restart, execute_method); without it the page only "
+                          "reads")
+    web.add_argument("--replay", nargs=2, metavar=("RECORDING", "TARGET"),
+                     help="an MCAP recording and the recipe (TARGET, as for sugar replay) to replay it through")
+    for live in (status, events, web):
         live.add_argument("--namespace", default="", type=_namespace_arg, metavar="NS",
                           help="the recipe of Launcher(namespace=NS): its components, /NS/sugar/events")
     return parser
@@ -115,6 +129,19 @@ def _replay(args: argparse.Namespace) -> int:
     return 0
 
 
+def _web(args: argparse.Namespace, ros_args: list[str]) -> int:
+    from ..web.run import run_live, run_replay
+
+    if not 0 <= args.port <= 65535:
+        raise InvalidConfig(f"--port: {args.port} is not a TCP port (0..65535)")
+    if args.replay:
+        if args.allow_actions:
+            raise InvalidConfig("--allow-actions: a replay has nothing to act on")
+        recording, target = args.replay
+        return run_replay(args.host, args.port, target, recording)
+    return run_live(args.host, args.port, args.namespace, args.allow_actions, ros_args)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     ros_args: list[str] = []
@@ -129,6 +156,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return run(args.target, as_json=args.json, out=sys.stdout)
         if args.command == "replay":
             return _replay(args)
+        if args.command == "web":
+            return _web(args, ros_args)
         from .live import run_events, run_status
 
         if args.command == "status":

@@ -65,8 +65,9 @@ def _namespace(namespace: str) -> str:
 
 
 class StatusView(Node):
-    def __init__(self, context: Context, *, out: TextIO, interval: float = 1.0, namespace: str = "") -> None:
-        super().__init__(f"sugar_status_{time.monotonic_ns() % 10**9}", context=context, enable_rosout=False,
+    def __init__(self, context: Context, *, out: TextIO, interval: float = 1.0, namespace: str = "",
+                 node_name: str = "sugar_status") -> None:
+        super().__init__(f"{node_name}_{time.monotonic_ns() % 10**9}", context=context, enable_rosout=False,
                          start_parameter_services=False, namespace=_namespace(namespace))
         ns = namespace.strip("/")
         self._topic_prefix = f"/{ns}/" if ns else "/"  # status topics read: /<prefix><name>/status
@@ -138,9 +139,11 @@ class StatusView(Node):
     def names(self) -> list[str]:
         return sorted(set(self._heard) | set(self._diag) | set(self._recovery))
 
-    def rows(self) -> list[list[str]]:
+    def components(self) -> list[dict[str, Any]]:
+        """Every component now, one dict each (what `rows` shows, and ``sugar web``): name, lifecycle, level,
+        verdict, heartbeat_age (seconds or None), restarts, recovery, message, stale."""
         now = time.monotonic()
-        rows = []
+        out = []
         for name in self.names():
             heard = self._heard.get(name)
             diag_at, diag = self._diag.get(name, (now, {}))
@@ -149,14 +152,21 @@ class StatusView(Node):
             level = _level_name(heard[1].status) if heard else diag.get("status_level", "-")
             message = heard[1].msg if heard else ""
             state = self._state.get(name, "?")
-            if heard and now - heard[0] > STALE_AFTER:  # a gone component is not shown as it last said
+            stale = bool(heard and now - heard[0] > STALE_AFTER)
+            if heard and stale:  # a gone component is not shown as it last said
                 state, level, message = "?", "SILENT", f"no heartbeat for {now - heard[0]:.0f} s"
-            age = f"{now - heard[0]:.1f} s" if heard else (f"{float(diag['heartbeat_age_s']):.1f} s"
-                                                           if diag.get("heartbeat_age_s") else "never")
-            recovery = self._recovery.get(name) or diag.get("last_recovery") or "-"
-            rows.append([name, state, level, diag.get("health", "-"), age,
-                         diag.get("restarts", "-"), recovery, message])
-        return rows
+            age = now - heard[0] if heard else (float(diag["heartbeat_age_s"]) if diag.get("heartbeat_age_s")
+                                                else None)
+            out.append({"name": name, "lifecycle": state, "level": level, "verdict": diag.get("health", "-"),
+                        "heartbeat_age": age, "restarts": diag.get("restarts", "-"),
+                        "recovery": self._recovery.get(name) or diag.get("last_recovery") or "-",
+                        "message": message, "stale": stale})
+        return out
+
+    def rows(self) -> list[list[str]]:
+        return [[c["name"], c["lifecycle"], c["level"], c["verdict"],
+                 "never" if c["heartbeat_age"] is None else f"{c['heartbeat_age']:.1f} s", c["restarts"],
+                 c["recovery"], c["message"]] for c in self.components()]
 
     def table(self) -> str:
         header = ["component", "lifecycle", "health", "monitor verdict", "heartbeat", "restarts", "recovery",
@@ -173,6 +183,9 @@ class StatusView(Node):
         self._discover()
         for name in self.names():
             self._ask_state(name)
+        self._show()
+
+    def _show(self) -> None:
         text = self.table()
         if self._tty:
             self._view_out.write("\x1b[H\x1b[2J")
