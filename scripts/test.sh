@@ -10,6 +10,7 @@ source scripts/paths.sh
 export AMENT_PREFIX_PATH=$VENV CMAKE_PREFIX_PATH=$VENV PATH=$VENV/bin:$PATH
 # shellcheck disable=SC1091
 source "$INSTALL_BASE/setup.bash"
+bash scripts/setup-browser.sh || exit 1  # headless Chromium for the sugar web browser tests (root + apt: installed)
 rm -rf "$BUILD_BASE"/*/pytest.xml "$BUILD_BASE"/*/test_results "$BUILD_BASE/sugar-test-summary.txt"
 echo "test: $(python --version) in ${VENV#"$ROOT"/}"
 run_tests() {  # run_tests [colcon options before --pytest-args...]

@@ -293,6 +293,15 @@ def _interrupt(signum: int, _frame: FrameType | None) -> None:
     raise _Interrupted(128 + signum)
 
 
+def web_command(namespace: str = "") -> str:
+    """The ``sugar web`` command that watches this run (docs/web.md), from another shell of this workspace."""
+    import os
+
+    domain = os.environ.get("ROS_DOMAIN_ID")
+    return ((f"ROS_DOMAIN_ID={domain} " if domain else "") + "scripts/env.sh sugar web"
+            + (f" --namespace {namespace}" if namespace.strip("/") else ""))
+
+
 def run(launcher: Launcher, argv: Sequence[str] = ()) -> int:
     """Run the flagship recipe's `launcher` as the demo; the exit code (module doc)."""
     mode = "multi-process" if launcher.multiprocessing else "threaded"
@@ -324,6 +333,7 @@ def run(launcher: Launcher, argv: Sequence[str] = ()) -> int:
     probe.watch_log("navigator", "navigator:")
     probe.watch_log("launcher", "exited with", "respawn", "' active (pid")
     wanted = checks(probe, multiprocessing=launcher.multiprocessing)
+    print(f"demo: watch it in a browser: {web_command(launcher.recipe.namespace)}, then open http://127.0.0.1:8321/")
     print(f"demo: bringing up the flagship recipe ({mode}): monitor, {', '.join(components)}"
           + (" (one process each)" if launcher.multiprocessing else " (one process, a thread each)"))
     if not launcher.multiprocessing:

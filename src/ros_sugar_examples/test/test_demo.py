@@ -130,6 +130,8 @@ def test_flagship_behaves_as_the_recipe_says(processes: ProcessSupervisor, tmp_p
     assert "FAIL " not in summary and summary.count("\n  ok ") == 13, out
     assert f"demo: timeline written to {tmp_path / 'flagship.json'}, plot to {tmp_path / 'flagship.png'}" in out
     assert "demo: the robot behaved as the recipe says" in out, out
+    first = next(line for line in out.splitlines() if line.startswith("demo: "))  # the demo's first line
+    assert first.startswith("demo: watch it in a browser: ") and "scripts/env.sh sugar web" in first, out
     document = _files(tmp_path, "flagship")
     assert {m["kind"] for m in document["marks"]} == {"firing", "failure", "recovery", "restart", "respawn", "giveup"}
     pids = _pids(out)

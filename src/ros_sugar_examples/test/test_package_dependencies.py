@@ -15,7 +15,7 @@ PYTHON_PACKAGES = ["ros_sugar_core", "ros_sugar_monitor", "ros_sugar_examples"]
 ROSDEP_KEYS = {"attrs": "python3-attrs", "numpy": "python3-numpy", "pytest": "python3-pytest",
                "hypothesis": "python3-hypothesis", "yaml": "python3-yaml", "matplotlib": "python3-matplotlib",
                "mcap": "python3-mcap", "mcap_ros2": "python3-mcap-ros2-support", "zstandard": "python3-zstandard",
-               "lz4": "python3-lz4"}
+               "lz4": "python3-lz4", "aiohttp": "python3-aiohttp"}
 WORKSPACE_MODULES = {"ros_sugar": "ros_sugar_core"}  # Python package -> colcon package
 NOT_DEPENDENCIES = {"setuptools"}  # ament_python's build tool
 

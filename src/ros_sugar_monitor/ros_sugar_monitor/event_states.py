@@ -37,6 +37,8 @@ import time
 from collections.abc import Callable, Iterable, Mapping
 from typing import Any
 
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+
 from ros_sugar.core.condition import Condition, is_stale
 from ros_sugar.core.dispatch import EventDispatcher
 from ros_sugar.core.event import Event
@@ -46,9 +48,13 @@ from ros_sugar.io.fields import MISSING, safe_reader
 from ros_sugar.io.msg_json import to_json_value
 from ros_sugar.io.msg_types import is_message_class, type_name
 
-__all__ = ["EVENT_STATES_TOPIC", "MAX_BYTES", "MAX_VALUE_CHARS", "RATE", "EventStates", "event_state", "snapshot"]
+__all__ = ["EVENT_STATES_QOS", "EVENT_STATES_TOPIC", "MAX_BYTES", "MAX_VALUE_CHARS", "RATE", "EventStates", "dumps",
+           "event_state", "snapshot"]
 
 EVENT_STATES_TOPIC = "sugar/event_states"  # relative, like sugar/events
+# durable, depth 1: a reader that joins late gets the latest snapshot at once
+EVENT_STATES_QOS = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,  # type: ignore[no-untyped-call]
+                              reliability=ReliabilityPolicy.RELIABLE)
 RATE = 2.0  # Hz at most
 MAX_VALUE_CHARS = 200  # a leaf value longer than this (as JSON) is shown as its type and length
 MAX_BYTES = 512 * 1024  # past this, the snapshot's last events are left out (and counted)
@@ -222,7 +228,6 @@ class EventStates:
                  lock: Any = None) -> None:
         import threading
 
-        from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
         from std_msgs.msg import String
 
         self._node = node
@@ -230,8 +235,7 @@ class EventStates:
         self._polled = tuple(polled)
         self._lock = lock if lock is not None else threading.Lock()  # the node's publish lock
         self._string = String
-        qos = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE)
-        self._pub = node.create_publisher(String, EVENT_STATES_TOPIC, qos)
+        self._pub = node.create_publisher(String, EVENT_STATES_TOPIC, EVENT_STATES_QOS)
         self._offset = time.time() - time.monotonic()  # one mapping for the run: a stable snapshot text
         self._last = ""
         self.published = 0

@@ -18,6 +18,7 @@ import pytest
 from rclpy.context import Context
 from rclpy.node import Node
 from std_msgs.msg import Float32
+from web_browser import Browser, chromium
 
 from ros_sugar.core import Action, ComponentFallbacks, Event, Fallback
 from ros_sugar.core.base_component import BaseComponent
@@ -29,8 +30,6 @@ from ros_sugar_monitor import Launcher
 from ros_sugar_monitor.web.ros_side import RosActor, WebNode
 from ros_sugar_monitor.web.server import WebServer
 from ros_sugar_monitor.web.state import WebState
-
-from web_browser import Browser, chromium
 
 WAIT = 20.0
 BATTERY = Topic(name="/web_battery", msg_type=Float32, data_timeout=None)
@@ -158,3 +157,31 @@ def test_the_page_shows_components_firings_why_not_and_a_recovery(recipe: Launch
         server.stop_thread()
         spin.close(5.0)
         source.destroy_node()
+
+
+def test_the_page_steps_through_a_replayed_recording(tmp_path: Path) -> None:
+    """``sugar web --replay``'s page: the cursor on the last firing, stepped back to the first: the event's count
+    and last firing as they were then, the later firing shown as still to come."""
+    from test_web_state import _recording
+
+    from ros_sugar_monitor.web.run import replay_state
+
+    chromium()
+    recipe, path = _recording(tmp_path)
+    server = WebServer(replay_state(str(recipe), path))
+    port = server.start_thread()
+    try:
+        with Browser(tmp_path / "profile") as browser:
+            browser.open(f"http://127.0.0.1:{port}/")
+            card = "document.querySelector('[data-event=\"low\"]')"
+            browser.wait(f"{card}?.dataset.fired === '2'", WAIT, "both firings counted at the end")
+            assert "firing 2 of 2" in browser.eval("document.getElementById('cursor-text').textContent")
+            browser.eval("document.getElementById('step-back').click()")
+            browser.wait(f"{card}?.dataset.fired === '1'", WAIT, "one firing by the first")
+            text = browser.eval("document.getElementById('cursor-text').textContent")
+            assert text.startswith("firing 1 of 2") and text.endswith("low"), text
+            assert "/level.data=4" in browser.eval(f"{card}.querySelector('.last').textContent")
+            assert browser.eval("document.querySelectorAll('#timeline li.future').length") == 1
+            browser.screenshot(tmp_path / "replay.png")
+    finally:
+        server.stop_thread()

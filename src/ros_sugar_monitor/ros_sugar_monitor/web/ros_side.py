@@ -22,12 +22,11 @@ from datetime import datetime
 from typing import Any
 
 from rclpy.context import Context
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from ros_sugar.core.action import ActionContext
 
 from ..cli.live import StatusView, recovery_line, trace_line
-from ..event_states import EVENT_STATES_TOPIC
+from ..event_states import EVENT_STATES_QOS, EVENT_STATES_TOPIC
 from ..monitor import EVENTS_QOS, EVENTS_TOPIC
 from ..recovery_tally import episode_text
 from .state import WebState
@@ -36,7 +35,6 @@ __all__ = ["REFRESH", "RosActor", "WebNode", "record_dict", "trace_dict"]
 
 REFRESH = 0.5  # seconds between the components' refreshes
 ACTION_TIMEOUT = 10.0  # seconds a button's action has
-_STATES_QOS = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE)
 
 
 def _wall(stamp: Any) -> float:
@@ -80,8 +78,9 @@ class WebNode(StatusView):
         from ros_sugar_msgs.msg import EventTrace
 
         self.web_state = state
+        self._ignored_states = 0
         self.create_subscription(EventTrace, EVENTS_TOPIC, self._on_trace, EVENTS_QOS)
-        self.create_subscription(String, EVENT_STATES_TOPIC, self._on_event_states, _STATES_QOS)
+        self.create_subscription(String, EVENT_STATES_TOPIC, self._on_event_states, EVENT_STATES_QOS)
 
     def _show(self) -> None:  # instead of printing the table
         rows = self.components()
@@ -101,7 +100,7 @@ class WebNode(StatusView):
         try:
             snapshot = json.loads(msg.data)
         except ValueError:
-            self.get_logger().warning("sugar/event_states: not JSON: ignored")
+            self._ignored_states += 1  # not a Monitor's snapshot: counted, not shown
             return
         if isinstance(snapshot, Mapping) and isinstance(snapshot.get("events"), list):
             self.web_state.on_event_states(snapshot, time.time())

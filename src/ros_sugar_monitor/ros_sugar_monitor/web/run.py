@@ -77,7 +77,7 @@ def replay_state(target: str, recording: str | Path) -> WebState:
     origin = (result.start_ns or 0) / 1e9
     state = WebState(mode="replay", source=str(recording))
     series: dict[str, Any] = {label: [(origin + t, v) for t, v in s.points] for label, s in result.series.items()}
-    events = [{"name": e.name, "id": e.id, "polled": e.is_generic, "options": e.options(),
+    events: list[dict[str, Any]] = [{"name": e.name, "id": e.id, "polled": e.is_generic, "options": e.options(),
                "condition": f"polled at {e.check_rate:g} Hz" if e.is_generic else str(e.condition),
                "tree": None, "holds": [], "truth": None, "fired": None} for e, _ in pairs]
     state.load_replay({"recording": str(recording), "messages": result.messages, "start_ns": result.start_ns,

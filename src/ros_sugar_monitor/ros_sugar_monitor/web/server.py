@@ -185,7 +185,7 @@ class WebServer:
             while True:
                 try:
                     message = await asyncio.wait_for(stream.queue.get(), KEEPALIVE)
-                except asyncio.TimeoutError:
+                except TimeoutError:
                     message = ": keep-alive\n\n"
                 await response.write(message.encode())
                 if message in (_DROPPED, _BYE):
@@ -285,9 +285,7 @@ class WebServer:
         await self._runner.setup()
         site = web.TCPSite(self._runner, self.host, self.port, backlog=128)
         await site.start()
-        server = site._server
-        assert server is not None
-        self.port = int(server.sockets[0].getsockname()[1])  # type: ignore[union-attr]
+        self.port = int(self._runner.addresses[0][1])
         self.state.listener = self.changed
         return self.port
 

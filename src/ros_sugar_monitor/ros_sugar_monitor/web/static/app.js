@@ -195,11 +195,11 @@ function renderTimeline() {
     const controls = $("replay-controls");
     controls.hidden = false;
     const slider = $("cursor");
+    const at = S.cursor === null ? all.length - 1 : S.cursor; // null: the last one
     slider.max = String(Math.max(0, all.length - 1));
-    if (S.cursor === null) S.cursor = all.length - 1;
-    slider.value = String(S.cursor);
-    $("cursor-text").textContent = all.length ? `firing ${S.cursor + 1} of ${all.length} at ${clock(upTo)}: ` +
-      `${all[S.cursor].event}` : "no firing in the recording";
+    slider.value = String(Math.max(0, at));
+    $("cursor-text").textContent = all.length ? `firing ${at + 1} of ${all.length} at ${clock(upTo)}: ` +
+      `${all[at].event}` : "no firing in the recording";
   }
   const shown = all.slice(-200).reverse();
   list.innerHTML = shown.map((i) => `<li class="k-${esc(i.kind)}${upTo !== null && i.t > upTo ? " future" : ""}" ` +
