@@ -23,7 +23,8 @@ The JSON (``"schema": "sugar/event_states"``, ``"version": 1``)::
         "holds": [{"kind": "false" | "unknown" | "on_change" | "hold_for" | "keep_event_delay" | "handle_once",
                    "text": "...", "until": wall time (hold_for, keep_event_delay), "leaves": [leaf texts]}]}]}
     NODE = {"logic": "and" | "or" | "not", "truth": ..., "children": [NODE, ...]}
-         | {"leaf": "/battery.data < 10.0", "topic": "/battery", "value": 42.0 (JSON), "truth": ...,
+         | {"leaf": "/battery.data < 10.0", "topic": "/battery", "field": "/battery.data", "value": 42.0 (JSON),
+            "truth": ...,
             "unknown": "missing" | "stale" | "consumed" | "no_field" (when truth is null),
             "received": wall time | null, "data_timeout": seconds | null}
 
@@ -44,7 +45,7 @@ from ros_sugar.core.dispatch import EventDispatcher
 from ros_sugar.core.event import Event
 from ros_sugar.core.event_trigger import EventTrigger
 from ros_sugar.core.operators import ConditionLogicOp
-from ros_sugar.io.fields import MISSING, safe_reader
+from ros_sugar.io.fields import MISSING, field_label, safe_reader
 from ros_sugar.io.msg_json import to_json_value
 from ros_sugar.io.msg_types import is_message_class, type_name
 
@@ -82,7 +83,8 @@ def _leaf(leaf: Condition, messages: Mapping[str, Any], received: Mapping[str, f
     assert topic is not None
     name = topic.name
     at = received.get(name)
-    node: dict[str, Any] = {"leaf": str(leaf), "topic": name, "value": None, "truth": None,
+    node: dict[str, Any] = {"leaf": str(leaf), "topic": name, "field": field_label(name, leaf.path), "value": None,
+                            "truth": None,
                             "received": None if at is None else to_wall(at), "data_timeout": topic.data_timeout}
     msg = messages.get(name)
     if msg is None:

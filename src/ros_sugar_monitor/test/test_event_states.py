@@ -55,7 +55,7 @@ def test_a_false_leaf_is_named_with_its_value() -> None:
     assert "/a.data < 10.0: false (value 42.0)" in s["holds"][0]["text"]
     left, right = s["tree"]["children"]
     assert (left["value"], left["truth"], right["value"], right["truth"]) == (42.0, False, 1.0, True)
-    assert left["received"] == wall(0.0) and left["data_timeout"] == 1.0
+    assert left["received"] == wall(0.0) and left["data_timeout"] == 1.0 and left["field"] == "/a.data"
 
 
 def test_stale_data_is_unknown_as_stale() -> None:
@@ -201,3 +201,47 @@ def test_holds_empty_exactly_when_the_next_evaluation_fires(delay: float) -> Non
         predicted = state(d, t + 0.1)["firing"]
         assert bool(d.on_message("/a", Float32(data=v), t + 0.1)) == predicted, (v, t)
         t += 0.1
+
+
+def test_the_monitor_publishes_a_snapshot_only_when_it_changed(ros_context: Any) -> None:
+    """The Monitor's hook: a snapshot on sugar/event_states (durable: a reader that joins late gets the latest),
+    none more while nothing changes, a new one once a message changes a leaf."""
+    from rclpy.node import Node
+    from std_msgs.msg import String as StringMsg
+
+    from ros_sugar.core import Action
+    from ros_sugar.testing import Spinning, wait_for
+    from ros_sugar_monitor import Monitor
+    from ros_sugar_monitor.event_states import EVENT_STATES_QOS, EVENT_STATES_TOPIC
+
+    def noted() -> bool:
+        return True
+
+    topic = Topic(name="/es_level", msg_type=Float32, data_timeout=None)
+    monitor = Monitor("es_monitor", events_actions={Event(topic.msg.data < 5.0, name="es_low"): Action(noted)})
+    monitor.init_node(context=ros_context)
+    source = Node("es_source", context=ros_context)
+    pub = source.create_publisher(Float32, "/es_level", 10)
+    hook = monitor._event_states
+    try:
+        with Spinning(ros_context, monitor, source):
+            wait_for(lambda: hook.published >= 1, 10.0, what="the first snapshot")
+            reader = Node("es_reader", context=ros_context)
+            heard: list[Any] = []
+            reader.create_subscription(StringMsg, EVENT_STATES_TOPIC, heard.append, EVENT_STATES_QOS)
+            with Spinning(ros_context, reader):
+                first = wait_for(lambda: heard[-1] if heard else None, 10.0, what="the latest snapshot, joining late")
+                data = json.loads(first.data)
+                assert data["monitor"] == "es_monitor" and data["events"][0]["holds"][0]["kind"] == "unknown"
+                count = hook.published
+                hook.tick()
+                hook.tick()
+                assert hook.published == count  # nothing changed: nothing published
+                wait_for(lambda: pub.get_subscription_count() > 0, 10.0, what="the monitor on /es_level")
+                pub.publish(Float32(data=9.0))
+                wait_for(lambda: hook.published > count, 10.0, what="a snapshot after the change")
+                wait_for(lambda: '"kind":"false"' in heard[-1].data, 10.0, what="the leaf false")
+            reader.destroy_node()
+    finally:
+        monitor.destroy_node()
+        source.destroy_node()

@@ -133,7 +133,7 @@ class WebState:
             for e in self._events.values():
                 for leaf in _leaves(e.get("tree")):
                     value = _numeric(leaf.get("value"))
-                    label = str(leaf.get("leaf", ""))
+                    label = str(leaf.get("field") or leaf.get("leaf", ""))  # one series per field read
                     if value is None or not label:
                         continue
                     series = self._series.get(label)

@@ -64,6 +64,7 @@ function renderComponents() {
   const v = S.view;
   const body = $("components").tBodies[0];
   $("no-components").hidden = v.components.length > 0;
+  if (v.mode === "replay") $("no-components").textContent = "A replay has no live components: step through its firings below.";
   // the action inputs keep what is typed: rows are updated in place, not rebuilt
   const seen = new Set();
   for (const c of v.components) {
@@ -281,6 +282,10 @@ document.addEventListener("DOMContentLoaded", () => {
   $("step-back").onclick = () => step(-1);
   $("step-forward").onclick = () => step(1);
   $("cursor").oninput = (e) => { S.cursor = Number(e.target.value); renderEvents(); renderTimeline(); };
-  setInterval(() => { if (S.view && !replaying()) draw(items(), null); }, 1000); // the live window moves on
+  setInterval(() => { // the live window moves on, and a hold's "s left" counts down
+    if (!S.view || replaying()) return;
+    draw(items(), null);
+    if (S.view.events.some((e) => (e.holds || []).some((h) => h.until))) renderEvents();
+  }, 1000);
   connect();
 });
