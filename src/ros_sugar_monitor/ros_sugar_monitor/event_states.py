@@ -7,14 +7,16 @@ consumed by the last firing, or the field absent), the condition's truth, and wh
 (``holds``): the leaves that make it not true, ``on_change`` waiting for a falling edge, ``hold_for``
 still holding (until when), ``keep_event_delay`` (until when), ``handle_once`` spent.
 
-Times in the snapshot are wall-clock seconds (``to_wall`` maps the dispatcher's monotonic times), so
-the snapshot of an unchanged system is the same text from one tick to the next: `EventStates` (the
-Monitor's hook) publishes it on ``sugar/event_states`` (``std_msgs/String`` holding the JSON; durable,
-depth 1: a late reader gets the latest) at most `RATE` times a second, and only when it changed.
+Times in the snapshot are on the dispatcher's clock (``to_wall`` maps them; the Monitor's recipe time,
+docs/time.md), so the snapshot of an unchanged system is the same text from one tick to the next:
+`EventStates` (the Monitor's hook) publishes it on ``sugar/event_states`` (``std_msgs/String`` holding the
+JSON; durable, depth 1: a late reader gets the latest) at most `RATE` times a second, only when it
+changed, with ``"now"`` (that clock) and ``"wall"`` (the system's) added; `to_wall_times` makes its times
+wall times.
 
 The JSON (``"schema": "sugar/event_states"``, ``"version": 1``)::
 
-    {"monitor": "monitor", "events": [{
+    {"monitor": "monitor", "now": 1234.5, "wall": 1765000000.0, "events": [{
         "name": ..., "id": ..., "condition": "(/battery.data < 10.0) & ...", "polled": false,
         "options": {"on_change": ..., "hold_for": ..., "keep_event_delay": ..., "handle_once": ...},
         "truth": true | false | null, "fired": 3, "last_fired": 1765000000.25 | null,
@@ -50,7 +52,7 @@ from ros_sugar.io.msg_json import to_json_value
 from ros_sugar.io.msg_types import is_message_class, type_name
 
 __all__ = ["EVENT_STATES_QOS", "EVENT_STATES_TOPIC", "MAX_BYTES", "MAX_VALUE_CHARS", "RATE", "EventStates", "dumps",
-           "event_state", "snapshot"]
+           "event_state", "snapshot", "to_wall_times"]
 
 EVENT_STATES_TOPIC = "sugar/event_states"  # relative, like sugar/events
 # durable, depth 1: a reader that joins late gets the latest snapshot at once
@@ -223,34 +225,69 @@ def dumps(state: Mapping[str, Any], max_bytes: int = MAX_BYTES) -> str:
 
 
 class EventStates:
-    """The Monitor's hook: ``EventStates(node, dispatcher, polled)`` publishes `snapshot` on
-    ``sugar/event_states`` at most `RATE` Hz, only when it changed (its timer runs on the node's executor)."""
+    """The Monitor's hook: ``EventStates(node, dispatcher, polled, lock, clock=recipe_clock.now)`` publishes
+    `snapshot` on ``sugar/event_states`` at most `RATE` Hz (a steady timer: it goes on while a simulated
+    ``/clock`` stops), only when it changed. The snapshot's times are on `clock` (the dispatcher's, recipe
+    time: docs/time.md), and each published one says ``"now"`` on that clock and ``"wall"`` (``time.time()``)
+    at that moment, from which a reader makes wall times (`to_wall_times`)."""
 
     def __init__(self, node: Any, dispatcher: EventDispatcher, polled: Iterable[Event] = (),
-                 lock: Any = None) -> None:
+                 lock: Any = None, *, clock: Callable[[], float] = time.monotonic) -> None:
         import threading
 
         from std_msgs.msg import String
+
+        from ros_sugar.core.ros_clock import steady_clock
 
         self._node = node
         self._dispatcher = dispatcher
         self._polled = tuple(polled)
         self._lock = lock if lock is not None else threading.Lock()  # the node's publish lock
+        self._clock = clock
         self._string = String
         self._pub = node.create_publisher(String, EVENT_STATES_TOPIC, EVENT_STATES_QOS)
-        self._offset = time.time() - time.monotonic()  # one mapping for the run: a stable snapshot text
         self._last = ""
         self.published = 0
-        node.create_timer(1.0 / RATE, self.tick)
+        node.create_timer(1.0 / RATE, self.tick, clock=steady_clock())
 
     def tick(self) -> None:
-        text = dumps(snapshot(self._dispatcher, time.monotonic(), lambda t: round(t + self._offset, 3),
-                              polled=self._polled, monitor=self._node.get_name()))
-        if text == self._last:
+        now = self._clock()
+        state = snapshot(self._dispatcher, now, lambda t: round(t, 3), polled=self._polled,
+                         monitor=self._node.get_name())
+        text = dumps(state)
+        if text == self._last:  # the same state: nothing to say (the stamps below change on every tick)
             return
+        self._last = text
+        stamped = dumps({**state, "now": round(now, 3), "wall": round(time.time(), 3)})
         with self._lock:
             if not (getattr(self._node, "_alive", True) and self._node.context.ok()):
                 return  # the Monitor is being destroyed
-            self._pub.publish(self._string(data=text))
-        self._last = text
+            self._pub.publish(self._string(data=stamped))
         self.published += 1
+
+
+def to_wall_times(state: Mapping[str, Any]) -> dict[str, Any]:
+    """A published snapshot with its times (``last_fired``, a hold's ``until``, a leaf's ``received``) made wall
+    times, from its ``"now"`` and ``"wall"`` (unchanged without them)."""
+    if not isinstance(state.get("now"), (int, float)) or not isinstance(state.get("wall"), (int, float)):
+        return dict(state)
+    offset = float(state["wall"]) - float(state["now"])
+
+    def wall(t: Any) -> Any:
+        return round(t + offset, 3) if isinstance(t, (int, float)) and not isinstance(t, bool) else t
+
+    def tree(node: Any) -> Any:
+        if not isinstance(node, Mapping):
+            return node
+        if "leaf" in node:
+            return {**node, "received": wall(node.get("received"))}
+        return {**node, "children": [tree(c) for c in node.get("children") or []]}
+
+    events = []
+    for e in state.get("events") or []:
+        if not isinstance(e, Mapping):
+            continue
+        events.append({**e, "last_fired": wall(e.get("last_fired")), "tree": tree(e.get("tree")),
+                       "holds": [{**h, "until": wall(h["until"])} if isinstance(h, Mapping) and "until" in h else h
+                                 for h in e.get("holds") or []]})
+    return {**state, "events": events}

@@ -353,7 +353,8 @@ class Monitor(Node):
                              make_wake=lambda tick: _WakeTimer(self, tick, self._recipe_clock.now),
                              resources=self.action_context.resources, clock=self._recipe_clock.now)
         self._polling.start()
-        self._event_states = EventStates(self, self._dispatcher, self._polling.events, self._publish_lock)  # sugar web
+        self._event_states = EventStates(self, self._dispatcher, self._polling.events, self._publish_lock,  # sugar web
+                                         clock=self._recipe_clock.now)
         self._check_health()
         logger.info(f"monitor '{self.monitor_name}' ready: {len(self.events)} event(s) on "
                     f"{len(self._topics)} topic(s), {len(self._components)} component(s) watched")

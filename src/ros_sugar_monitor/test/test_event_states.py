@@ -245,3 +245,16 @@ def test_the_monitor_publishes_a_snapshot_only_when_it_changed(ros_context: Any)
     finally:
         monitor.destroy_node()
         source.destroy_node()
+
+
+def test_a_published_snapshot_s_times_become_wall_times() -> None:
+    from ros_sugar_monitor.event_states import to_wall_times
+
+    d = EventDispatcher([Event((A.msg.data < 10.0) | (B.msg.data > 0.0), name="either", keep_event_delay=5.0)])
+    assert d.on_message("/b", Float32(data=1.0), 1.0)
+    assert not d.on_message("/a", Float32(data=5.0), 1.5)  # within keep_event_delay
+    published = {**snapshot(d, 1.6, lambda t: t), "now": 1.6, "wall": 1000.0}  # (fresh: data_timeout 1 s)
+    e = to_wall_times(published)["events"][0]
+    assert e["last_fired"] == 999.4 and e["holds"][0]["until"] == 1004.4
+    assert [c["received"] for c in e["tree"]["children"]] == [999.9, 999.4]
+    assert to_wall_times({"events": []}) == {"events": []}  # without stamps: as it is

@@ -26,7 +26,7 @@ from rclpy.context import Context
 from ros_sugar.core.action import ActionContext
 
 from ..cli.live import StatusView, recovery_line, trace_line
-from ..event_states import EVENT_STATES_QOS, EVENT_STATES_TOPIC
+from ..event_states import EVENT_STATES_QOS, EVENT_STATES_TOPIC, to_wall_times
 from ..monitor import EVENTS_QOS, EVENTS_TOPIC
 from ..recovery_tally import episode_text
 from .state import WebState
@@ -103,7 +103,7 @@ class WebNode(StatusView):
             self._ignored_states += 1  # not a Monitor's snapshot: counted, not shown
             return
         if isinstance(snapshot, Mapping) and isinstance(snapshot.get("events"), list):
-            self.web_state.on_event_states(snapshot, time.time())
+            self.web_state.on_event_states(to_wall_times(snapshot), time.time())
 
 
 class RosActor:
