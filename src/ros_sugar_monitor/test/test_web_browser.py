@@ -142,6 +142,13 @@ def test_the_page_shows_components_firings_why_not_and_a_recovery(recipe: Launch
                          "the recovery in the timeline")
             browser.wait(f"{row.format('web_worker')}.querySelector('td.recovery').textContent.startsWith("
                          "'recovered (fallbacks')", WAIT, "the component's episode")
+            # a lifecycle restart from the page's button: through the restart built-in, said on the page
+            browser.eval(f"{row.format('web_planner')}.querySelector('button.restart').click()")
+            said = browser.wait("document.getElementById('action-result').textContent.includes('web_planner') && "
+                                "!document.getElementById('action-result').textContent.endsWith('…') && "
+                                "document.getElementById('action-result').textContent", WAIT, "the restart's answer")
+            assert said.startswith("'web_planner' restarted"), said
+            browser.wait(f"{row.format('web_planner')}?.dataset.lifecycle === 'active'", WAIT, "web_planner back")
             battery.publish(Float32(data=5.0))  # a second firing, for the picture
             browser.wait("!!document.querySelector('[data-event=\"web_low_battery\"][data-fired=\"2\"]')", WAIT,
                          "the second firing")
