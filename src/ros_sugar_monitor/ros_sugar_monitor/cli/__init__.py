@@ -11,7 +11,7 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from ros_sugar.errors import SugarError
+from ros_sugar.errors import InvalidConfig, SugarError
 
 __all__ = ["main"]
 
@@ -26,7 +26,7 @@ A recipe that calls bringup() at import is refused before it is imported."""
 
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="sugar", description="Check, replay and watch Sugar recipes.")
-    sub = parser.add_subparsers(dest="command", required=True, metavar="{check,replay,status,events,host}")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="{check,replay,status,events,web,host}")
     check = sub.add_parser(
         "check", help="check a recipe without starting anything", formatter_class=argparse.RawDescriptionHelpFormatter,
         description="Print each event of the recipe with its topics, options and actions, then the findings: "
@@ -59,7 +59,21 @@ def _parser() -> argparse.ArgumentParser:
     host = sub.add_parser("host", help="run this host's agent: it starts the components of recipes' "
                                        "add_pkg(host=NAME) here (docs/multihost.md)")
     host.add_argument("--name", required=True, help="this host's name, as recipes give it: add_pkg(host=NAME)")
-    for live in (status, events):
+    web = sub.add_parser(
+        "web", help="a live page of the running system in a browser (Ctrl-C to quit)",
+        description="Serve a page of every component (lifecycle, health, heartbeat, restarts, recovery), a live "
+                    "timeline (firings, failures, recoveries, respawns, values) and every event with why it is not "
+                    "firing now (docs/web.md). Read-only unless --allow-actions. With --replay RECORDING TARGET: "
+                    "the timeline of a recording replayed through a recipe's events, stepped through.")
+    web.add_argument("--port", type=int, default=8321, help="TCP port (default 8321; 0: any free one)")
+    web.add_argument("--host", default="127.0.0.1",
+                     help="address to bind (default 127.0.0.1: this machine only; another one only when asked)")
+    web.add_argument("--allow-actions", action="store_true",
+                     help="show the buttons that act (lifecycle restart, execute_method); without it the page only "
+                          "reads")
+    web.add_argument("--replay", nargs=2, metavar=("RECORDING", "TARGET"),
+                     help="an MCAP recording and the recipe (TARGET, as for sugar replay) to replay it through")
+    for live in (status, events, web):
         live.add_argument("--namespace", default="", type=_namespace_arg, metavar="NS",
                           help="the recipe of Launcher(namespace=NS): its components, /NS/sugar/events")
     return parser
@@ -119,6 +133,19 @@ def _replay(args: argparse.Namespace) -> int:
     return 0
 
 
+def _web(args: argparse.Namespace, ros_args: list[str]) -> int:
+    from ..web.run import run_live, run_replay
+
+    if not 0 <= args.port <= 65535:
+        raise InvalidConfig(f"--port: {args.port} is not a TCP port (0..65535)")
+    if args.replay:
+        if args.allow_actions:
+            raise InvalidConfig("--allow-actions: a replay has nothing to act on")
+        recording, target = args.replay
+        return run_replay(args.host, args.port, target, recording)
+    return run_live(args.host, args.port, args.namespace, args.allow_actions, ros_args)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     ros_args: list[str] = []
@@ -137,6 +164,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             from ..host_agent import main as run_host
 
             return run_host(args.name, ros_args)
+        if args.command == "web":
+            return _web(args, ros_args)
         from .live import run_events, run_status
 
         if args.command == "status":
