@@ -23,6 +23,7 @@
   <exec_depend>python3-lz4</exec_depend>
   <exec_depend>python3-aiohttp</exec_depend>
   <test_depend>geometry_msgs</test_depend>
+  <test_depend>rosgraph_msgs</test_depend>
   <test_depend>nav_msgs</test_depend>
   <test_depend>python3-yaml</test_depend>
   <test_depend>python3-pytest</test_depend>

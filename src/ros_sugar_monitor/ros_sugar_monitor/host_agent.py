@@ -32,7 +32,6 @@ import functools
 import json
 import logging
 import os
-import re
 import select
 import shutil
 import signal
@@ -51,21 +50,32 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import String
 
-from ros_sugar.core.config import Backoff
 from ros_sugar.core.fastdds import disable_intraprocess_delivery
 from ros_sugar.core.lifecycle_client import LifecycleClient
 from ros_sugar.core.recipe_id import RECIPE_ENV, instance_id
 from ros_sugar.core.status import INSTANCE_ENV
-from ros_sugar.errors import SugarError
 from ros_sugar_msgs.srv import HostRequest
 
+from .host_requests import (
+    MAX_COMPONENTS,
+    MAX_PARAMS_CHARS,
+    RATE_BURST,
+    RATE_PER_SECOND,
+    RequestRefused,
+    TokenBucket,
+    agent_node,
+    check_host_name,
+    checked_name,
+    checked_start,
+    request_service,
+    status_topic,
+)
 from .monitor import STARTED_QOS, STARTED_TOPIC
 from .processes import (
     ExecutableNotFound,
     ManagedProcess,
     ProcessSupervisor,
     Respawn,
-    RespawnPolicy,
     RespawnState,
     resolve_executable,
 )
@@ -77,108 +87,7 @@ __all__ = ["MAX_COMPONENTS", "MAX_PARAMS_CHARS", "HostAgent", "TokenBucket", "ag
 _log = logging.getLogger("ros_sugar_monitor.host")
 STATUS_PERIOD = 0.5  # seconds between status messages (the agent's heartbeat)
 STATUS_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
-MAX_PARAMS_CHARS = 256 * 1024  # one request's params_json
-MAX_COMPONENTS = 64  # processes one agent supervises
-RATE_PER_SECOND, RATE_BURST = 20.0, 40  # requests served; beyond: refused "too many requests"
-MAX_ACTIVATION_TIMEOUT = 300.0
 STOP_TIMEOUT = 5.0  # seconds after SIGINT, then after SIGTERM, before SIGKILL
-_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_]{0,99}")  # a node name, a package, a parameter
-_EXE = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_.\-]{0,99}")  # an executable's file name (no '/', not '..')
-_HOST = re.compile(r"[A-Za-z][A-Za-z0-9_]{0,39}")
-_NAMESPACE = re.compile(r"([A-Za-z_][A-Za-z0-9_]*)(/[A-Za-z_][A-Za-z0-9_]*)*")
-_CLASS_REF = re.compile(r"[A-Za-z_][A-Za-z0-9_.]*:[A-Za-z_][A-Za-z0-9_]*")
-_LOG_LEVELS = ("", "debug", "info", "warn", "error", "fatal")
-_PARAMS = ("component_class", "config", "inputs", "outputs", "fallbacks", "allowed_functions")
-
-
-class RequestRefused(SugarError, ValueError):
-    """A request the agent does not serve; its text is the reason sent back."""
-
-
-def check_host_name(host: Any, where: str = "host") -> str:
-    """`host` if it names a host agent (a letter, then letters, digits, '_'; at most 40), else InvalidConfig-like
-    `RequestRefused` naming `where`."""
-    if not isinstance(host, str) or not _HOST.fullmatch(host):
-        raise RequestRefused(f"{where} {host!r:.60} is not a host name (a letter, then letters, digits or '_', "
-                             "at most 40)")
-    return host
-
-
-def agent_node(host: str) -> str:
-    return f"sugar_host_{host}"
-
-
-def request_service(host: str) -> str:
-    return f"/{agent_node(host)}/request"
-
-
-def status_topic(host: str) -> str:
-    return f"/{agent_node(host)}/status"
-
-
-class TokenBucket:
-    """At most `burst` requests at once, refilled at `rate` per second. Pure: time passed in."""
-
-    def __init__(self, rate: float, burst: int, now: float) -> None:
-        self.rate, self.burst = rate, burst
-        self._tokens, self._at = float(burst), now
-
-    def take(self, now: float) -> bool:
-        self._tokens = min(float(self.burst), self._tokens + max(0.0, now - self._at) * self.rate)
-        self._at = now
-        if self._tokens < 1.0:
-            return False
-        self._tokens -= 1.0
-        return True
-
-
-def _params(text: str) -> dict[str, str]:
-    """The component's parameters of a request (JSON object of name -> JSON text), checked."""
-    if len(text) > MAX_PARAMS_CHARS:
-        raise RequestRefused(f"params_json is {len(text)} characters, more than {MAX_PARAMS_CHARS}")
-    try:
-        data = json.loads(text or "{}")
-    except (ValueError, RecursionError) as exc:
-        raise RequestRefused(f"params_json is not JSON: {str(exc)[:100]}") from None
-    if not isinstance(data, dict):
-        raise RequestRefused(f"params_json must be a JSON object of parameter -> JSON text, got {type(data).__name__}")
-    out: dict[str, str] = {}
-    for name, value in data.items():
-        if name not in _PARAMS:
-            raise RequestRefused(f"params_json: {name!r:.60} is not a parameter of a component "
-                                 f"({', '.join(_PARAMS)})")
-        if not isinstance(value, str):
-            raise RequestRefused(f"params_json: parameter '{name}' must be a string (of JSON), got "
-                                 f"{type(value).__name__}")
-        if name == "component_class":
-            if value and not _CLASS_REF.fullmatch(value):
-                raise RequestRefused(f"params_json: component_class {value!r:.80} is not 'module:Class'")
-        elif value.strip():
-            try:
-                json.loads(value)
-            except (ValueError, RecursionError) as exc:
-                raise RequestRefused(f"params_json: parameter '{name}' is not JSON: {str(exc)[:100]}") from None
-        out[name] = value
-    return out
-
-
-def _policy(text: str) -> RespawnPolicy:
-    if not text:
-        return RespawnPolicy()
-    try:
-        data = json.loads(text)
-        if not isinstance(data, dict) or set(data) - {"max_retries", "stable_after", "backoff"}:
-            raise RequestRefused("policy_json must be {max_retries, stable_after, backoff}")
-        backoff = data.pop("backoff", None)
-        if backoff is not None:
-            if not isinstance(backoff, dict):
-                raise RequestRefused("policy_json: backoff must be an object")
-            data["backoff"] = Backoff(**backoff)
-        return RespawnPolicy(**data)
-    except RequestRefused:
-        raise
-    except (ValueError, TypeError, RecursionError, SugarError) as exc:
-        raise RequestRefused(f"policy_json: {str(exc)[:160]}") from None
 
 
 @attrs.define
@@ -276,32 +185,13 @@ class HostAgent(Node):
 
     @staticmethod
     def _name(request: Any) -> tuple[str, str]:
-        name, namespace = str(request.name), str(request.node_namespace)
-        if not _NAME.fullmatch(name):
-            raise RequestRefused(f"name {name[:60]!r} is not a node name")
-        if namespace and not _NAMESPACE.fullmatch(namespace):
-            raise RequestRefused(f"namespace {namespace[:60]!r} is not a namespace (no slashes at the ends)")
-        return name, namespace
+        return checked_name(request)
 
     def _start(self, request: Any) -> dict[str, Any]:
-        name, namespace = self._name(request)
-        package, executable = str(request.package), str(request.executable)
-        if not _NAME.fullmatch(package):
-            raise RequestRefused(f"package {package[:60]!r} is not a package name")
-        if not _EXE.fullmatch(executable) or executable in (".", ".."):
-            raise RequestRefused(f"executable {executable[:60]!r} is not an executable's name (a path is never run)")
-        recipe = str(request.recipe_id)
-        if not re.fullmatch(r"[0-9a-f]{8}", recipe):
-            raise RequestRefused(f"recipe_id {recipe[:20]!r} is not a recipe id")
-        level = str(request.log_level).lower()
-        if level not in _LOG_LEVELS:
-            raise RequestRefused(f"log_level {level[:20]!r} is not one of {', '.join(_LOG_LEVELS[1:])}")
-        timeout = float(request.activation_timeout)
-        if not 0 < timeout <= MAX_ACTIVATION_TIMEOUT:
-            raise RequestRefused(f"activation_timeout {timeout!r} is not seconds in (0, {MAX_ACTIVATION_TIMEOUT:g}]")
-        params, policy = _params(str(request.params_json)), _policy(str(request.policy_json))
+        start = checked_start(request)
+        name, namespace, level, timeout = start.name, start.namespace, start.log_level, start.timeout
         try:
-            exe = resolve_executable(package, executable)
+            exe = resolve_executable(start.package, start.executable)
         except ExecutableNotFound as exc:
             raise RequestRefused(f"not run: {exc}") from None
         key = node_key(name, namespace)
@@ -313,10 +203,11 @@ class HostAgent(Node):
                                      f"{known.respawn.state.value}, pid {pid}): no second instance")
             if len(self._children) >= MAX_COMPONENTS:
                 raise RequestRefused(f"this agent supervises {MAX_COMPONENTS} components already")
-            path = write_params_file(self._tmp / f"{key.strip('/').replace('/', '.')}.yaml", name, params, namespace)
+            path = write_params_file(self._tmp / f"{key.strip('/').replace('/', '.')}.yaml", name, start.params,
+                                     namespace)
             argv = [str(exe), "--ros-args", *(["-r", f"__ns:=/{namespace}"] if namespace else []),
                     *(["--log-level", level] if level else []), "-r", f"__node:={name}", "--params-file", str(path)]
-            child = _Child(name, namespace, recipe, argv, Respawn(policy), bool(request.activate), timeout)
+            child = _Child(name, namespace, start.recipe_id, argv, Respawn(start.policy), start.activate, timeout)
             child.lifecycle = LifecycleClient(self, key, self._stopping.is_set)
             self._children[key] = child
             self._launch(child)

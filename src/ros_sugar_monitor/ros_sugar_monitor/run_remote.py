@@ -40,7 +40,8 @@ from ros_sugar.core.lifecycle_client import LifecycleClient
 from ros_sugar.core.service_call import call_once, call_until_answered
 from ros_sugar_msgs.srv import HostRequest
 
-from .host_agent import STATUS_QOS, STOP_TIMEOUT, request_service, status_topic
+from .host_agent import STATUS_QOS, STOP_TIMEOUT
+from .host_requests import request_service, status_topic
 from .recipe import Package
 from .recipe_params import RecipeParams, node_key
 from .run_common import LaunchError

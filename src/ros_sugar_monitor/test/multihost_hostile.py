@@ -15,7 +15,7 @@ from rclpy.utilities import try_shutdown
 from ros_sugar.core.service_call import call_until_answered, wait_answer
 from ros_sugar.core.spin_thread import SpinThread
 from ros_sugar.testing.waiting import wait_for
-from ros_sugar_monitor.host_agent import request_service
+from ros_sugar_monitor.host_requests import request_service
 from ros_sugar_msgs.srv import HostRequest
 
 START = HostRequest.Request.OP_START

@@ -16,7 +16,9 @@ from ros_sugar.errors import InvalidConfig
 from ros_sugar_monitor import Launcher
 from ros_sugar_monitor.cli.check import report
 from ros_sugar_monitor.health import Health, HealthWatch, RestartPolicy
-from ros_sugar_monitor.host_agent import MAX_PARAMS_CHARS, RequestRefused, TokenBucket, _params, _policy
+from ros_sugar_monitor.host_requests import MAX_PARAMS_CHARS, RequestRefused, TokenBucket
+from ros_sugar_monitor.host_requests import checked_params as _params
+from ros_sugar_monitor.host_requests import checked_policy as _policy
 from ros_sugar_monitor.monitor_options import MonitorOptions
 from ros_sugar_monitor.partition import Partitions
 from ros_sugar_monitor.recipe_params import InvalidRecipe
