@@ -11,9 +11,10 @@ Layer rules (a module may import from the layers under it, never from one above)
 3. ``ros_sugar`` imports nothing from ``ros_sugar_monitor`` or ``ros_sugar_examples``.
 4. ``ros_sugar_monitor`` imports nothing from ``ros_sugar_examples``.
 5. Inside ``ros_sugar_monitor``, the Monitor's modules (``monitor``, ``_routing``, ``health``,
-   ``health_episodes``, ``event_polling``, ``recording``, ``monitor_options``, ``_monitor_params``)
-   import nothing of the Launcher's (``launcher``, ``recipe``, ``recipe_params``, ``run_common``,
-   ``run_threaded``, ``run_processes``, ``processes``): the Monitor runs without a Launcher.
+   ``health_episodes``, ``event_polling``, ``recording``, ``monitor_options``, ``_monitor_params``,
+   ``partition``, ``event_states``) import nothing of the Launcher's (``launcher``, ``recipe``,
+   ``recipe_params``, ``recipe_hosts``, ``run_common``, ``run_threaded``, ``run_processes``,
+   ``run_remote``, ``processes``, ``host_agent``, ``host_requests``): the Monitor runs without a Launcher.
 6. ``ros_sugar_examples`` may import anything.
 
 The graph is read from the sources with `ast`, nothing is imported: every ``import`` and
@@ -48,9 +49,9 @@ LAYER_RULES = [
     ("ros_sugar_monitor", "ros_sugar_examples", 4),
     *((f"ros_sugar_monitor.{low}", f"ros_sugar_monitor.{high}", 5)
       for low in ("monitor", "_routing", "health", "health_episodes", "event_polling", "recording",
-                  "monitor_options", "_monitor_params")
-      for high in ("launcher", "recipe", "recipe_params", "run_common", "run_threaded", "run_processes",
-                   "processes")),
+                  "monitor_options", "_monitor_params", "partition", "event_states")
+      for high in ("launcher", "recipe", "recipe_params", "recipe_hosts", "run_common", "run_threaded",
+                   "run_processes", "run_remote", "processes", "host_agent", "host_requests")),
 ]
 
 
