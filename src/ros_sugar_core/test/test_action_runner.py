@@ -275,3 +275,50 @@ def test_a_job_raising_an_unprintable_error_is_described_and_its_callbacks_run()
     assert job.describe() == "'boom' raised _Unprintable: <_Unprintable that cannot be shown: RuntimeError>"
     assert runner.submit(lambda: 7, label="after", timeout=5.0).wait(5.0)
     runner.shutdown()
+
+
+# --- run_inline: the caller's thread, the same outcome rules -----------------------------------------
+def test_run_inline_runs_on_the_callers_thread_with_the_same_outcomes() -> None:
+    runner = ActionRunner("inline", workers=1)
+    try:
+        here = threading.current_thread().name
+        job = runner.run_inline(lambda: threading.current_thread().name, label="where", timeout=5.0)
+        assert job.done and job.status is Status.SUCCEEDED and job.value == here
+        assert job.ran_for is not None and 0 <= job.ran_for < 5.0
+        assert runner.run_inline(lambda: False, label="no", timeout=5.0).status is Status.FAILED
+        raised = runner.run_inline(lambda: 1 / 0, label="boom", timeout=5.0)
+        assert raised.status is Status.RAISED and isinstance(raised.error, ZeroDivisionError)
+    finally:
+        runner.shutdown()
+    with pytest.raises(RunnerFull, match="shut down"):
+        runner.run_inline(lambda: True, label="late", timeout=5.0)
+
+
+def test_run_inline_past_its_deadline_is_a_timeout_and_its_value_discarded() -> None:
+    now = [0.0]
+
+    def slow() -> bool:
+        now[0] = 10.0  # started at 0, returns at 10: over its 5 s deadline
+        return True
+
+    runner = ActionRunner("inline", workers=1, clock=lambda: now[0])
+    try:
+        job = runner.run_inline(slow, label="slow", timeout=5.0)
+        assert job.status is Status.TIMEOUT and job.value is None and job.ran_for == 10.0
+    finally:
+        runner.shutdown()
+
+
+def test_run_inline_of_a_pending_is_timed_out_by_the_watchdog() -> None:
+    runner = ActionRunner("inline", workers=1)
+    cancelled = threading.Event()
+    try:
+        job = runner.run_inline(lambda: Pending(cancel=cancelled.set), label="asked", timeout=0.2)
+        assert not job.done  # no thread waits for the answer
+        assert job.wait(5.0) and job.status is Status.TIMEOUT and cancelled.is_set() and runner.hung == 0
+        answered = Pending()
+        job = runner.run_inline(lambda: answered, label="answered", timeout=5.0)
+        answered.resolve(7)
+        assert job.wait(5.0) and job.status is Status.SUCCEEDED and job.value == 7
+    finally:
+        runner.shutdown()

@@ -14,7 +14,7 @@ from types import FrameType
 
 import rclpy
 from rclpy.context import Context
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 from rclpy.utilities import try_shutdown
@@ -37,7 +37,7 @@ def _shut_down(context: Context) -> None:
             raise
 
 
-def _wake_when_shut_down(context: Context, executor: SingleThreadedExecutor, parent: int | None) -> None:
+def _wake_when_shut_down(context: Context, executor: Executor, parent: int | None) -> None:
     """Wake `executor` once `context` is shut down; shut it down when the supervising `parent` died.
 
     rclpy's signal thread wakes the executor and then shuts the context down; when the wake-up
@@ -61,7 +61,26 @@ def _supervisor_pid() -> int | None:
     return int(value) if value.isdigit() else None
 
 
-def spin_node(make_node: Callable[[Context], Node], args: Sequence[str] | None = None) -> int:
+_EVENTS_POLL = 0.1  # seconds: the EventsExecutor's spin_once returns at least this often (for context.ok())
+EVENTS_EXECUTOR_ENV = "SUGAR_EVENTS_EXECUTOR"  # "0": the Monitor process spins on the SingleThreadedExecutor
+
+
+def _executor(context: Context, events: bool) -> Executor:
+    """rclpy's EventsExecutor when asked and this is the main thread (it holds the GIL when spun on another,
+    ENVIRONMENT.md) and $SUGAR_EVENTS_EXECUTOR is not "0"; else a SingleThreadedExecutor."""
+    if events and os.environ.get(EVENTS_EXECUTOR_ENV, "1") != "0" and \
+            threading.current_thread() is threading.main_thread():
+        try:
+            from rclpy.experimental.events_executor import EventsExecutor
+        except ImportError:  # an rclpy without it
+            pass
+        else:
+            return EventsExecutor(context=context)
+    return SingleThreadedExecutor(context=context)
+
+
+def spin_node(make_node: Callable[[Context], Node], args: Sequence[str] | None = None, *,
+              events_executor: bool = False) -> int:
     """Init a context from `args` (``--ros-args`` included), spin `make_node`'s node, return 0.
 
     The node is spun on a single-threaded executor, which keeps up with a 1 kHz topic here
@@ -69,12 +88,15 @@ def spin_node(make_node: Callable[[Context], Node], args: Sequence[str] | None =
     rclpy's signal handlers turn SIGINT and SIGTERM into a context shutdown; the spin then
     ends, and the node and context are torn down without rcl's "context is not valid" noise,
     within SHUTDOWN_TIMEOUT even if a callback (a service awaiting a hung action) is pending.
+    ``events_executor``: spin on rclpy's EventsExecutor instead (`_executor`): the Monitor process, whose
+    executor thread does every firing's work (rclpy's wait-set executor cost 0.45 ms of its 0.68 ms per
+    firing, the EventsExecutor 0.04 ms: docs/benchmarks.md).
     """
     context = Context()
     interrupted = _interruptions()  # before rclpy's handlers, which chain to it
     rclpy.init(args=list(sys.argv if args is None else args), context=context,
                signal_handler_options=SignalHandlerOptions.ALL)
-    executor = SingleThreadedExecutor(context=context)
+    executor = _executor(context, events_executor)
     threading.Thread(target=_wake_when_shut_down, args=(context, executor, _supervisor_pid()), daemon=True,
                      name="wake-on-shutdown").start()
     node: Node | None = None
@@ -82,7 +104,11 @@ def spin_node(make_node: Callable[[Context], Node], args: Sequence[str] | None =
     try:
         node = make_node(context)
         executor.add_node(node)
-        executor.spin()  # in this thread: once it returns, nothing spins the node
+        if isinstance(executor, SingleThreadedExecutor):
+            executor.spin()  # in this thread: once it returns, nothing spins the node
+        else:  # the EventsExecutor's spin() keeps the GIL while it waits (every other thread stalls); spin_once not
+            while context.ok():
+                executor.spin_once(timeout_sec=_EVENTS_POLL)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except SugarError as exc:  # bad start-up configuration: one clear line, not a traceback

@@ -83,6 +83,7 @@ from ros_sugar.io.msg_json import to_json_value
 from ros_sugar.io.msg_types import is_message_class, type_name
 
 from ._backpressure import DropTally, FiringLog
+from ._inline import InlinePolicy
 from ._log import HotLogger
 from ._monitor_params import PARAMETERS, monitor_arguments
 from ._parameter_reader import parameter_reader
@@ -110,6 +111,7 @@ STARTED_QOS = QoSProfile(depth=100, durability=DurabilityPolicy.TRANSIENT_LOCAL,
                          reliability=ReliabilityPolicy.RELIABLE)
 DIAGNOSTICS_TOPIC = "/diagnostics"
 DIAGNOSTICS_PERIOD = 1.0  # seconds
+INLINE_BUDGET = 0.001  # seconds: an action seen to return within it runs on the executor thread (`_inline`)
 ACTION_QUEUE = 256  # fired actions waiting for a worker; past it they are dropped (counted, traced, told)
 LAG_WARN = 1.0  # seconds the oldest queued action may wait before /diagnostics says the Monitor lags
 HEARTBEAT_RATE = 5.0  # Hz: the Monitor's own ComponentStatus on <monitor name>/status
@@ -167,6 +169,8 @@ class Monitor(Node):
     ``record``: the path of an MCAP file to write the messages of the events' topics and the
     ``/sugar/events`` traces to (`ros_sugar_monitor.recording`), for ``sugar replay`` and Foxglove;
     ``record_chunk_seconds``: a chunk of it is written at most that long after its first message.
+    ``inline_budget``: seconds; an action seen to return within it runs on the executor thread, not handed
+    to a worker (`ros_sugar_monitor._inline`); 0: every action on a worker.
     """
 
     def __init__(
@@ -182,6 +186,7 @@ class Monitor(Node):
         record: str | None = None,
         recipe_id: str | None = None,
         record_chunk_seconds: float = CHUNK_SECONDS,
+        inline_budget: float = INLINE_BUDGET,
     ) -> None:
         if not isinstance(node_name, str) or not node_name:
             raise InvalidConfig(f"monitor name must be a non-empty string, got {node_name!r}")
@@ -206,6 +211,15 @@ class Monitor(Node):
         if isinstance(action_timeout, bool) or not isinstance(action_timeout, (int, float)) or action_timeout <= 0:
             raise InvalidConfig(f"monitor '{node_name}': action_timeout must be seconds > 0, got {action_timeout!r}")
         self.action_timeout = float(action_timeout)
+        if isinstance(inline_budget, bool) or not isinstance(inline_budget, (int, float)) or not (
+                0 <= inline_budget < self.action_timeout):
+            raise InvalidConfig(f"monitor '{node_name}': inline_budget must be seconds >= 0 and below action_timeout, "
+                                f"got {inline_budget!r}")
+        self._inline = InlinePolicy(float(inline_budget))
+        for event_id, routes in self._routes.items():
+            for i, r in enumerate(routes):
+                if r.remote is not None:  # a request sent: returns at once
+                    self._inline.always((event_id, i))
         self.record = None if record is None else record_path(record, f"monitor '{node_name}'")
         self.record_chunk_seconds = check_chunk_seconds(record_chunk_seconds, f"monitor '{node_name}'")
         self._recorder: Recorder | None = None
@@ -381,21 +395,27 @@ class Monitor(Node):
                   stamp: Any) -> None:
         """Run action `i` of the firing, then (when it is done) the next: in order, each with its own deadline."""
         r = routes[i]
+        inline = self._inline.inline((firing.event.id, i))
         try:
-            job = self._runner.submit(lambda: r.run(context), label=r.label,
-                                      timeout=self.action_timeout)
+            run = self._runner.run_inline if inline else self._runner.submit
+            job = run(lambda: r.run(context), label=r.label, timeout=self.action_timeout)
         except RunnerFull as exc:
             self._outcome(firing, r, stamp, None, str(exc))
         else:
-            job.add_done_callback(lambda done: self._action_done(firing, routes, i, context, stamp, done))
+            job.add_done_callback(lambda done: self._action_done(firing, routes, i, context, stamp, done, inline))
             return
         if i + 1 < len(routes):
             self._run_from(firing, routes, i + 1, context, stamp)
 
     def _action_done(self, firing: Firing, routes: tuple[Route, ...], i: int, context: ActionContext,
-                     stamp: Any, job: Job) -> None:
+                     stamp: Any, job: Job, inline: bool = False) -> None:
         if job.status is Status.CANCELLED:
             return  # shutting down
+        if self._inline.ran((firing.event.id, i), None if job.status is Status.TIMEOUT else job.ran_for, inline):
+            self._hot_log.warning(f"event '{firing.event.name}': action '{routes[i].label}' took "
+                                  f"{(job.ran_for or 0.0) * 1e3:.1f} ms on the executor thread (budget "
+                                  f"{self._inline.budget * 1e3:g} ms): back to a worker thread until it is seen fast "
+                                  "again (said once)")
         self._outcome(firing, routes[i], stamp, job, _one_line(job.describe()))
         if i + 1 < len(routes):
             self._run_from(firing, routes, i + 1, context, stamp)
@@ -434,10 +454,11 @@ class Monitor(Node):
         stamp = getattr(header, "stamp", None)
         if stamp is not None and (stamp.sec or stamp.nanosec):
             return stamp
-        from rclpy.duration import Duration
+        from builtin_interfaces.msg import Time
 
         ago = max(0.0, time.monotonic() - firing.now)
-        return (self.get_clock().now() - Duration(nanoseconds=int(ago * _NS))).to_msg()
+        ns = self.get_clock().now().nanoseconds - int(ago * _NS)  # plain ints: a Duration and a Time cost 2x
+        return Time(sec=ns // _NS, nanosec=ns % _NS)
 
     # --- health ---------------------------------------------------------------------------------------------
     def _ran(self) -> float:

@@ -309,12 +309,25 @@ def _parameters(fn: Callable[..., Any]) -> list[inspect.Parameter]:
     return [p for p in params if p.kind in (p.POSITIONAL_ONLY, p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY)]
 
 
+_ACCEPTS: dict[tuple[Any, str], bool] = {}  # (callable, name) -> _accepts: a signature costs ~20 us, per firing
+
+
 def _accepts(fn: Callable[..., Any], name: str) -> bool:
+    try:
+        return _ACCEPTS[(fn, name)]
+    except (KeyError, TypeError):  # not asked yet, or an unhashable callable
+        pass
     try:
         params = inspect.signature(fn).parameters
     except (TypeError, ValueError):
         return False
-    return name in params  # by name only: a callable taking **kwargs did not ask for it
+    accepts = name in params  # by name only: a callable taking **kwargs did not ask for it
+    try:
+        if len(_ACCEPTS) < 4096:
+            _ACCEPTS[(fn, name)] = accepts
+    except TypeError:
+        pass
+    return accepts
 
 
 _HINT_KINDS = {float: Kind.FLOAT, int: Kind.INT, str: Kind.STRING, bool: Kind.BOOL}

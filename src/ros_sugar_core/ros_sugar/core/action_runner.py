@@ -15,6 +15,10 @@ actions, restarts and generic-event checks. The rules:
   are refused.
 - **Never blocks exit.** Every thread is a daemon; `shutdown` cancels queued jobs and does
   not wait for a hung one.
+- **Inline, for what is known to be short** (`run_inline`): the job runs on the caller's thread at
+  once (the Monitor's executor thread, for an action seen to return within its budget), with the
+  same outcome rules; it cannot be stopped half-way, so one that overruns its deadline is reported
+  as timed out when it returns, its value discarded. The caller decides what may run inline.
 - **Waiting without a thread.** A job whose function returns a `Pending` (a request sent, its
   answer to come: the Monitor's ``execute_method`` calls) frees its worker at once; the job
   completes when the Pending does, or times out at its deadline like any other (then
@@ -101,8 +105,8 @@ _FINAL = frozenset({Status.SUCCEEDED, Status.FAILED, Status.RAISED, Status.TIMEO
 class Job:
     """One submitted call: its label, status, value or error, and a way to wait for it."""
 
-    __slots__ = ("_callbacks", "_done", "_fn", "deadline", "error", "label", "pending", "queued_at", "started",
-                 "status", "timeout", "value")
+    __slots__ = ("_callbacks", "_done", "_fn", "deadline", "error", "label", "pending", "queued_at", "ran_for",
+                 "started", "status", "timeout", "value")
 
     def __init__(self, fn: Callable[[], Any], label: str, timeout: float) -> None:
         self._fn = fn
@@ -113,6 +117,7 @@ class Job:
         self.error: BaseException | None = None
         self.queued_at = time.monotonic()
         self.started: float | None = None
+        self.ran_for: float | None = None  # seconds in its function (None: not returned); a Pending's wait not in it
         self.deadline = float("inf")
         self.pending: Pending | None = None  # its function returned a Pending: no thread waits for it
         self._done = threading.Event()
@@ -232,6 +237,39 @@ class ActionRunner:
             self._lock.notify_all()
         return job
 
+    def run_inline(self, fn: Callable[[], Any], *, label: str, timeout: float) -> Job:
+        """Run `fn()` on this thread now, as a job with `timeout` seconds: its `Job` has its outcome on return,
+        unless `fn` returned a `Pending` (then the watchdog times it out at its deadline, as for `submit`).
+        ``job.started`` and ``job.ran_for`` (seconds in `fn`) tell the caller how long it took."""
+        job = Job(fn, label, float(timeout))
+        with self._lock:
+            if self._closed:
+                raise RunnerFull(f"action runner '{self.name}' is shut down: '{label}' not run")
+        job.started = self._clock()
+        job.deadline = job.started + job.timeout
+        job.status = Status.RUNNING
+        error: Exception | None = None
+        try:
+            value = fn()
+        except Exception as exc:
+            status, value, error = Status.RAISED, None, exc
+        else:
+            status = Status.FAILED if value is False else Status.SUCCEEDED
+        job.ran_for = self._clock() - job.started
+        if isinstance(value, Pending):
+            with self._lock:
+                job.pending = value
+                heapq.heappush(self._running, (job.deadline, next(self._seq), job))
+                self._lock.notify_all()
+            value._on_outcome(functools.partial(self._settle, job))
+        elif job.ran_for > job.timeout:
+            self._logger.error(f"action '{label}' timed out after {job.timeout:g}s (it ran for {job.ran_for:.3f}s on "
+                               f"the caller's thread; result discarded)")
+            job._finish(Status.TIMEOUT)
+        else:
+            job._finish(status, value, error)
+        return job
+
     def shutdown(self) -> None:
         """Refuse new jobs, cancel queued ones, let idle workers end; a hung worker is not waited for."""
         with self._lock:
@@ -266,7 +304,9 @@ class ActionRunner:
                 value = job._fn()
             except Exception as exc:
                 status, value, error = Status.RAISED, None, exc
+                job.ran_for = self._clock() - job.started
             else:
+                job.ran_for = self._clock() - job.started
                 if isinstance(value, Pending):
                     with self._lock:
                         if job in self._hung:  # it timed out before it even returned its Pending

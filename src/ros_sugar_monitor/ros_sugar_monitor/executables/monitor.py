@@ -23,7 +23,7 @@ def _make_monitor(context: Context) -> Node:
 
 
 def main() -> int:
-    return run(lambda argv: spin_node(_make_monitor, argv), __doc__ or "", PARAMETERS)
+    return run(lambda argv: spin_node(_make_monitor, argv, events_executor=True), __doc__ or "", PARAMETERS)
 
 
 if __name__ == "__main__":
