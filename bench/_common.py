@@ -49,6 +49,26 @@ def figure(section: str, name: str, value: float, baseline: float, unit: str, *,
             "ratio": float(ratio) if math.isfinite(ratio) else -1.0, "target": text, "met": bool(ok)}
 
 
+def runs() -> int:
+    """How many times a noisy section repeats its measurement ($SUGAR_BENCH_RUNS, default 3): the machine is
+    shared, so one run says little; `median_figures` keeps the median one of each figure."""
+    value = os.environ.get("SUGAR_BENCH_RUNS", "3")
+    return max(1, int(value)) if value.isdigit() else 3
+
+
+def median_figures(repeats: Sequence[Sequence[Figure]]) -> list[Figure]:
+    """Figure i of each repeat (same order in each): the one of median ratio, whole (its value, its own run's
+    baseline, its label), with "median of N runs" added to its name when N > 1."""
+    out = []
+    for same in zip(*repeats, strict=True):
+        ordered = sorted(same, key=lambda f: f["ratio"] if f["ratio"] >= 0 else math.inf)
+        chosen = dict(ordered[(len(ordered) - 1) // 2])
+        if len(same) > 1:
+            chosen["figure"] += f" [median of {len(same)} runs]"
+        out.append(chosen)
+    return out
+
+
 def percentile(samples: Sequence[float], q: float) -> float:
     """The q-quantile (0..1) of `samples`, nearest rank."""
     ordered = sorted(samples)
@@ -160,6 +180,37 @@ def descendants(pid: int) -> list[int]:
             found.append(child)
             todo.append(child)
     return found
+
+
+def pss_kib(pid: int) -> int:
+    """Proportional set size of one process (KiB: its pages, shared ones divided among their sharers), 0 if gone."""
+    try:
+        with open(f"/proc/{pid}/smaps_rollup") as f:
+            for line in f:
+                if line.startswith("Pss:"):
+                    return int(line.split()[1])
+    except OSError:
+        pass
+    return 0
+
+
+def cpu_seconds(pid: int) -> float:
+    """CPU seconds (user + system, every thread) process `pid` used so far; 0.0 if it is gone."""
+    try:
+        with open(f"/proc/{pid}/stat", "rb") as f:
+            stat = f.read().decode(errors="replace")
+    except OSError:
+        return 0.0
+    fields = stat[stat.rfind(")") + 2:].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def cmdline(pid: int) -> str:
+    try:
+        with open(f"/proc/{pid}/cmdline", "rb") as f:
+            return f.read().replace(b"\0", b" ").decode(errors="replace")
+    except OSError:
+        return ""
 
 
 def tree_rss_mib(pids: Sequence[int]) -> float:
@@ -327,8 +378,14 @@ class RawListener:
         self.publish(-float(want))
         marker = f"dump {want} "
         try:
-            line = wait_for(lambda: next((ln for ln in self.proc.output().splitlines() if ln.startswith(marker)),
-                                         None), timeout, what="the raw listener's dump", poll=0.005)
+            line = wait_for(lambda: next((ln for ln in _complete(self.proc.output()).splitlines()
+                                          if ln.startswith(marker)), None), timeout, what="the raw listener's dump",
+                            poll=0.005)
         except TimeoutError:
             return None
         return {float(k): float(v) for k, v in json.loads(line[len(marker):])}
+
+
+def _complete(text: str) -> str:
+    """`text` up to its last newline: a line still being written (a dump of 20,000 samples) is not read yet."""
+    return text[:text.rfind("\n") + 1]

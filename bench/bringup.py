@@ -18,11 +18,21 @@ import threading
 import time
 from typing import Any
 
-from _common import BENCH_DIR, WAIT, Figure, Observer, figure, tree_rss_mib
+from _common import BENCH_DIR, WAIT, Figure, Observer, cmdline, descendants, figure, pss_kib, rss_kib, tree_rss_mib
 
 SECTION = "d bringup"
 SIZES = (1, 5, 20)
 _UP = re.compile(r"launcher: (\d+) component\(s\) up in ([0-9.]+) s")
+
+
+def per_process(pids: list[int]) -> tuple[float, float]:
+    """(mean RSS, mean PSS) in MiB of `pids`."""
+    if not pids:
+        return 0.0, 0.0
+    return (sum(rss_kib(p) for p in pids) / len(pids) / 1024, sum(pss_kib(p) for p in pids) / len(pids) / 1024)
+
+
+_PER_PROCESS: dict[str, tuple[float, float]] = {}  # "raw N" / "sugar N" -> (RSS, PSS) per process, MiB
 
 
 def raw_bringup(supervisor: Any, obs: Observer, names: list[str]) -> tuple[float, float]:
@@ -45,6 +55,7 @@ def raw_bringup(supervisor: Any, obs: Observer, names: list[str]) -> tuple[float
         t.join()
     took = time.monotonic() - began
     rss = tree_rss_mib([p.pid for p in procs])
+    _PER_PROCESS[f"raw {len(names)}"] = per_process([p.pid for p in procs])
     for proc in procs:
         proc.send_signal(signal.SIGINT)
     for proc in procs:
@@ -68,6 +79,8 @@ def sugar_bringup(supervisor: Any, count: int) -> tuple[float, float]:
         if proc.poll() is not None:
             raise RuntimeError(f"the bring-up of {count} exited with {proc.poll()}: {proc.output()[-2000:]}")
         rss = tree_rss_mib([proc.pid])
+        components = [p for p in descendants(proc.pid) if "lib/ros_sugar_monitor/component" in cmdline(p)]
+        _PER_PROCESS[f"sugar {count}"] = per_process(components)
     finally:
         proc.send_signal(signal.SIGINT)
         code = proc.wait(30.0)
@@ -91,4 +104,9 @@ def run() -> list[Figure]:
                                   sugar_s, raw_s, "s", **limit))
             figures.append(figure(SECTION, f"{count} component(s): RSS, launcher + Monitor + components vs raw nodes",
                                   sugar_rss, raw_rss, "MiB", target=""))
+            (s_rss, s_pss), (r_rss, r_pss) = _PER_PROCESS[f"sugar {count}"], _PER_PROCESS[f"raw {count}"]
+            figures.append(figure(SECTION, f"{count} component(s): RSS per component process vs per raw rclpy node",
+                                  s_rss, r_rss, "MiB", target=""))
+            figures.append(figure(SECTION, f"{count} component(s): PSS per component process vs per raw rclpy node",
+                                  s_pss, r_pss, "MiB", target=""))
     return figures

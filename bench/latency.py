@@ -28,7 +28,22 @@ import time
 from pathlib import Path
 from typing import Any
 
-from _common import BENCH_DIR, WAIT, Figure, Observer, RawListener, children_logged, figure, paced, percentile
+from _common import (
+    BENCH_DIR,
+    WAIT,
+    Figure,
+    Observer,
+    RawListener,
+    children_logged,
+    cmdline,
+    cpu_seconds,
+    descendants,
+    figure,
+    median_figures,
+    paced,
+    percentile,
+    runs,
+)
 
 SECTION = "a latency"
 SOAK = "g soak 2 kHz"
@@ -118,6 +133,9 @@ def measure(mode: str) -> dict[str, list[float]]:
             if recipe.poll() is not None:
                 raise RuntimeError(f"the recipe exited with {recipe.poll()}: {recipe.output()[-2000:]}")
             rows["service"] = raw_service_rtt(obs, supervisor)
+            sink_pid = int(obs.call("sink", "pid"))
+            monitor_pid = next((p for p in descendants(recipe.pid) if "lib/ros_sugar_monitor/monitor" in cmdline(p)),
+                               recipe.pid)  # threaded: the recipe's own process
             raw = RawListener(supervisor, obs, "/bench/raw_ping")
             local_pub = obs.publisher(Float64, "/bench/local_ping")
             remote_pub = obs.publisher(Float64, "/bench/remote_ping")
@@ -139,7 +157,9 @@ def measure(mode: str) -> dict[str, list[float]]:
                 rows[f"local {rate}"] = _latencies(sent, _wait_stamps(stamps_file, sent, 5.0))
                 rows[f"local {rate} n"] = [len(sent)]
 
+                cpu = cpu_seconds(sink_pid)
                 sent = _send(remote_pub, Float64, rate, SECONDS, offset)
+                rows[f"remote {rate} cpu"] = [cpu_seconds(sink_pid) - cpu]  # the calls' time in the sink's process
                 called: dict[float, float] = {}
                 deadline = time.monotonic() + 10.0
                 while len(called) < len(sent) and time.monotonic() < deadline:
@@ -153,7 +173,9 @@ def measure(mode: str) -> dict[str, list[float]]:
             offset = 1e5 * SOAK_RATE
             sent = _send(raw.pub, Float64, SOAK_RATE, SOAK_SECONDS, offset)
             rows["soak raw"] = _latencies(sent, raw.collect(timeout=10.0) or {})
+            cpu = cpu_seconds(monitor_pid)
             sent = _send(local_pub, Float64, SOAK_RATE, SOAK_SECONDS, 2 * offset)
+            rows["soak cpu"] = [cpu_seconds(monitor_pid) - cpu]
             got = _wait_stamps(stamps_file, sent, 10.0)
             rows["soak"] = _latencies(sent, got)
             rows["soak n"] = [len(sent)]
@@ -191,8 +213,14 @@ def figures_of(mode: str, rows: dict[str, list[float]]) -> list[Figure]:
                                           **({"met": False} if lost else {})))
                 else:
                     figures.append(figure(SECTION, label, ours_q, base, "ms", target=""))
+        if mode == "multi-process":
+            n = int(rows[f"remote {rate} n"][0])
+            figures.append(figure(SECTION, f"{mode}: CPU of the component's process per call sent at {rate} Hz",
+                                  rows[f"remote {rate} cpu"][0] / n * 1e6, 1e6 / rate, "us", target=""))
     n = int(rows["soak n"][0])
     made = len(rows["soak"])
+    figures.append(figure(SOAK, f"{mode}: CPU of the Monitor's process per message vs the period",
+                          rows["soak cpu"][0] / n * 1e6, 1e6 / SOAK_RATE, "us", target=""))
     figures.append(figure(SOAK, f"{mode}: firings made of {n} (event on every message, {SOAK_SECONDS:g} s)",
                           made, n, "", ratio_at_least=1.0))
     figures.append(figure(SOAK, f"{mode}: publish -> action p99 vs raw p99", percentile(rows["soak"], 0.99) * 1e3,
@@ -206,7 +234,7 @@ def figures_of(mode: str, rows: dict[str, list[float]]) -> list[Figure]:
 def run() -> list[Figure]:
     figures: list[Figure] = []
     for mode in MODES:
-        figures.extend(figures_of(mode, measure(mode)))
+        figures.extend(median_figures([figures_of(mode, measure(mode)) for _ in range(runs())]))
     return figures
 
 

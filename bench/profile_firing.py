@@ -32,7 +32,7 @@ from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from _common import BENCH_DIR, Figure, figure, percentile, ros_environment
+from _common import BENCH_DIR, Figure, figure, percentile, ros_environment, runs
 
 SECTION = "profile"
 TOPIC = "/bench/profile"
@@ -300,7 +300,7 @@ def print_profile(result: dict[str, Any], rate: int) -> None:
 def run() -> list[Figure]:
     """The bench figures: each variant's CPU per firing and p50 against the raw subscriber's."""
     rate = 1000
-    result = profile(rate)
+    result = profile(rate, runs=runs())
     print_profile(result, rate)
     f = result["floor"]
     figures = []

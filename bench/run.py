@@ -4,7 +4,9 @@ One module per section, each with ``run() -> list[dict]`` (bench/_common.py says
 
     conditions  condition evaluation vs a hand-written lambda
     dispatch    (b) per-message cost with 1 / 100 / 1,000 / 10,000 events, 1 of which reads the topic
-    latency     (a) publish -> action called through the Monitor vs raw rclpy across processes
+    profile     where a firing's time goes (bench/profile_firing.py): CPU per firing per stage, and the levers
+    latency     (a) publish -> action / component method, threaded and multi-process, vs raw rclpy across
+                processes (+ a raw service call); (g) an event on every message at 2 kHz for 10 s
     throughput  (c) highest rate the Monitor sustains on one topic with 100 events, nothing dropped
     delivery    (f) messages delivered to the Monitor and to a component's inputs at 1 and 2 kHz
     bringup     (d) bring-up time and resident memory of 1, 5, 20 components, multi-process
@@ -35,10 +37,13 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from _common import BENCH_DIR, Figure, ros_environment
 
-SECTIONS = ["conditions", "dispatch", "latency", "throughput", "delivery", "bringup", "recovery", "crashloop",
-            "persistent_fault"]
+SECTIONS = ["conditions", "dispatch", "profile", "latency", "throughput", "delivery", "bringup", "recovery",
+            "crashloop", "persistent_fault"]
 if (BENCH_DIR / "replay.py").exists():
     SECTIONS.append("replay")
+
+
+_MODULES = {"profile": "profile_firing"}  # a section whose module has another name
 
 
 def machine() -> dict[str, Any]:
@@ -105,7 +110,7 @@ def main(argv: list[str]) -> int:
         t0 = time.monotonic()
         print(f"running {name} ...", flush=True)
         try:
-            rows = importlib.import_module(name).run()
+            rows = importlib.import_module(_MODULES.get(name, name)).run()
         except Exception as exc:
             traceback.print_exc()
             errors.append(f"{name}: {type(exc).__name__}: {exc}")

@@ -14,7 +14,6 @@ from collections.abc import Callable, Sequence
 from typing import Any
 
 import attrs
-import numpy
 
 from ..io.fields import FieldType, Kind
 
@@ -113,6 +112,8 @@ OPERATORS: dict[str, Operator] = _table()
 # --- specialisations for sequence fields -------------------------------------------------------
 def _as_numpy(value: Any) -> Any:
     """A zero-copy numpy view of a ROS numeric sequence (array.array or numpy array)."""
+    import numpy  # here, not at import: 0.18 s of every component process's start-up, for conditions few use
+
     if isinstance(value, array.array):
         return numpy.frombuffer(value, dtype=value.typecode)
     return numpy.asarray(value)

@@ -315,11 +315,15 @@ def replay(pairs: list[tuple[Event, list[Action]]], recording: str | Path, *, ex
     for label, leaf in leaves.items():
         by_topic.setdefault(leaf.topic.name, []).append((label, leaf.path))  # type: ignore[union-attr]
 
-    from rclpy.serialization import deserialize_message
+    from rclpy.impl.implementation_singleton import rclpy_implementation
+    from rclpy.type_support import check_for_type_support
+
+    deserialize_message = rclpy_implementation.rclpy_deserialize  # type support checked once per topic (below)
 
     from ros_sugar.io.fields import safe_reader
 
-    readers_of = {name: [(label, safe_reader(p)) for label, p in items] for name, items in by_topic.items()}
+    readers_of = {name: [(result.series[label], safe_reader(p)) for label, p in items]
+                  for name, items in by_topic.items()}
     from ..recording import segment_paths
 
     if path.is_dir():
@@ -393,6 +397,7 @@ def replay(pairs: list[tuple[Event, list[Action]]], recording: str | Path, *, ex
             if known is None:
                 channel, schema = channels[seg, channel_id]
                 _check_channel(channel, schema, topics[channel.topic], readers, files[seg])
+                check_for_type_support(classes[channel.topic])
                 known = names[seg, channel_id] = (channel.topic, classes[channel.topic])
                 seen_topics.add(channel.topic)
             name, cls = known
@@ -406,10 +411,13 @@ def replay(pairs: list[tuple[Event, list[Action]]], recording: str | Path, *, ex
                 record(fired, at_ns)
             plotted = readers_of.get(name)
             if plotted:
-                for label, read in plotted:
+                for series, read in plotted:
+                    if series.seen % series.stride:  # thinned out: not read at all
+                        series.seen += 1
+                        continue
                     value = _plottable(read(msg))
                     if value is not None:
-                        result.series[label].add(now, value)
+                        series.add(now, value)
         result.messages = dispatcher.messages
         result.missing_topics = sorted(set(topics) - present - seen_topics)
         ends = [s.end_ns for s in result.segments if s.end_ns is not None]
