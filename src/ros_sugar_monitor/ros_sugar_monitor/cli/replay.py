@@ -397,7 +397,7 @@ def replay(pairs: list[tuple[Event, list[Action]]], recording: str | Path, *, ex
             if known is None:
                 channel, schema = channels[seg, channel_id]
                 _check_channel(channel, schema, topics[channel.topic], readers, files[seg])
-                check_for_type_support(classes[channel.topic])
+                check_for_type_support(classes[channel.topic])  # type: ignore[no-untyped-call]
                 known = names[seg, channel_id] = (channel.topic, classes[channel.topic])
                 seen_topics.add(channel.topic)
             name, cls = known
