@@ -63,3 +63,18 @@ def test_two_contexts_of_one_process_still_talk_without_it(processes: ProcessSup
     proc = processes.start([sys.executable, "-c", _TWO_CONTEXTS])
     assert proc.wait(timeout=30.0) == 0, proc.output()
     assert "delivered" in proc.output().splitlines(), proc.output()
+
+
+def test_the_profile_makes_every_participant_announce_itself_20_times_at_start() -> None:
+    """Fast DDS's 5 initial announcements left a component's get_state unanswered for 3 s at bring-up (its reply
+    dropped until the next announcement): every participant of a Sugar process sends 20, 0.1 s apart."""
+    import xml.etree.ElementTree as ET
+
+    ns = {"f": "http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles"}
+    root = ET.fromstring(PROFILE_XML.split("?>", 1)[1])
+    participant = root.find("f:profiles/f:participant", ns)
+    assert participant is not None and participant.get("is_default_profile") == "true"
+    announcements = participant.find("f:rtps/f:builtin/f:discovery_config/f:initialAnnouncements", ns)
+    assert announcements is not None
+    assert announcements.findtext("f:count", namespaces=ns) == "20"
+    assert announcements.findtext("f:period/f:nanosec", namespaces=ns) == "100000000"

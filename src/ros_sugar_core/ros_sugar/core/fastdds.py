@@ -14,6 +14,12 @@ writer's; every other Python thread then waits for the GIL for ever.
 
 With intra-process delivery off, participants of one process talk through the shared-memory transport
 like participants of two processes: no cross-participant call on the writer's thread, so no inversion.
+The same profile makes every participant send 20 discovery announcements 0.1 s apart when it starts
+(Fast DDS's default is 5): measured in `make bench` (docs/benchmarks.md), a component's get_state answered
+about 3 s after the component was up (its reply dropped: "failed to send response", the client's reply
+reader not discovered yet, and the next announcement 3 s later); with 20, a one-component bring-up went from
+3.8 s to 1.4-1.9 s and twenty from 18.9 s to 11.9 s on the same loaded machine.
+
 Fast DDS reads its profile file once, when the process makes its first participant: call
 `disable_intraprocess_delivery` before that (the Launcher does when it is made, the test fixtures at the
 start of the session). A profile file the user set (FASTDDS_/FASTRTPS_DEFAULT_PROFILES_FILE) is left alone.
@@ -31,11 +37,27 @@ _log = logging.getLogger(__name__)
 PROFILE_ENV = ("FASTDDS_DEFAULT_PROFILES_FILE", "FASTRTPS_DEFAULT_PROFILES_FILE")  # Fast DDS 3.x, 2.x names
 
 PROFILE_XML = """<?xml version="1.0" encoding="UTF-8" ?>
-<!-- written by ros_sugar.core.fastdds: no intra-process delivery between participants of one process -->
+<!-- written by ros_sugar.core.fastdds: no intra-process delivery between participants of one process;
+     20 initial discovery announcements 0.1 s apart (Fast DDS: 5), so that a participant that misses the first
+     ones (a process still starting, a loaded machine) is found within 2 s, not at the next announcement 3 s on -->
 <dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <library_settings>
     <intraprocess_delivery>OFF</intraprocess_delivery>
   </library_settings>
+  <profiles>
+    <participant profile_name="sugar_participant" is_default_profile="true">
+      <rtps>
+        <builtin>
+          <discovery_config>
+            <initialAnnouncements>
+              <count>20</count>
+              <period><nanosec>100000000</nanosec></period>
+            </initialAnnouncements>
+          </discovery_config>
+        </builtin>
+      </rtps>
+    </participant>
+  </profiles>
 </dds>
 """
 
