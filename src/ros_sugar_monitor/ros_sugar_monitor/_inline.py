@@ -7,8 +7,14 @@ firing's CPU, and the wake-up's latency). So a short action runs on the executor
 - **A component method in another process** (``execute_method``) always runs inline: sending the
   request returns at once (a `Pending`); its answer is awaited by no thread, and the runner's watchdog
   still times it out at the action's deadline.
-- **Anything else** (a plain function, a built-in, a local component's method) runs on a worker
-  until `TRIALS` runs in a row there returned within `budget` seconds; from then on it runs inline.
+- **A built-in that waits for an answer** (the lifecycle ones, ``update_parameter``,
+  ``send_srv_request``, ...: `ros_sugar.actions.call_service` waits for the Monitor's own executor to
+  deliver the answer) never runs inline: on the executor thread it would wait for itself. Only
+  ``log`` and ``publish_message`` (`INLINE_BUILTINS`) may.
+- **Anything else** (a plain function, a local component's method, those two built-ins) runs on a worker
+  until `TRIALS` runs in a row there returned within `budget` seconds *without waiting*: its thread's
+  CPU time within `WAITED` of its wall time (a function that waits for a service's answer, a lock, a
+  sleep, does not qualify, however short); from then on it runs inline.
   An inline run that takes longer than `budget` sends it back to the workers, where it must earn its
   `TRIALS` fast runs again (the first time, one line says so), so the next firings are read at once
   again. Times are wall times: a run that waited for the GIL (another thread busy) can overrun too,
@@ -24,9 +30,11 @@ from __future__ import annotations
 
 import threading
 
-__all__ = ["TRIALS", "InlinePolicy"]
+__all__ = ["INLINE_BUILTINS", "TRIALS", "WAITED", "InlinePolicy"]
 
 TRIALS = 3  # worker runs within the budget before an action runs inline
+WAITED = 50e-6  # seconds a trial run may spend not on its CPU (waiting) and still count as fast
+INLINE_BUILTINS = frozenset({"log", "publish_message"})  # built-ins that never wait for an answer
 
 
 class InlinePolicy:
@@ -37,23 +45,29 @@ class InlinePolicy:
         self._fast: dict[object, int] = {}  # key -> fast worker runs in a row (TRIALS: it runs inline)
         self._moved: set[object] = set()  # moved back at least once (said so)
         self._always: set[object] = set()
+        self._never: set[object] = set()
         self._lock = threading.Lock()
 
     def always(self, key: object) -> None:
         """`key` returns at once by construction (it sends a request): inline whenever the budget is not 0."""
         self._always.add(key)
 
+    def never(self, key: object) -> None:
+        """`key` waits for an answer the executor thread delivers: always on a worker."""
+        self._never.add(key)
+
     def inline(self, key: object) -> bool:
-        if self.budget <= 0:
+        if self.budget <= 0 or key in self._never:
             return False
         return key in self._always or self._fast.get(key, 0) >= TRIALS
 
-    def ran(self, key: object, seconds: float | None, inline: bool) -> bool:
-        """Record one run of `key` (`seconds` in its function; None: it did not return in time). True the first
-        time an inline run over the budget moves it back to the workers (the caller says so, once)."""
-        if key in self._always:
+    def ran(self, key: object, seconds: float | None, inline: bool, waited: float = 0.0) -> bool:
+        """Record one run of `key` (`seconds` in its function, `waited` of them off its CPU; None: it did not
+        return in time). True the first time an inline run over the budget moves it back to the workers (the
+        caller says so, once)."""
+        if key in self._always or key in self._never:
             return False
-        fast = seconds is not None and seconds <= self.budget
+        fast = seconds is not None and seconds <= self.budget and (inline or waited <= WAITED)
         with self._lock:
             if fast:
                 if not inline:

@@ -83,7 +83,7 @@ from ros_sugar.io.msg_json import to_json_value
 from ros_sugar.io.msg_types import is_message_class, type_name
 
 from ._backpressure import DropTally, FiringLog
-from ._inline import InlinePolicy
+from ._inline import INLINE_BUILTINS, InlinePolicy
 from ._log import HotLogger
 from ._monitor_params import PARAMETERS, monitor_arguments
 from ._parameter_reader import parameter_reader
@@ -220,6 +220,8 @@ class Monitor(Node):
             for i, r in enumerate(routes):
                 if r.remote is not None:  # a request sent: returns at once
                     self._inline.always((event_id, i))
+                elif r.action.builtin is not None and r.action.name not in INLINE_BUILTINS:  # waits for an answer
+                    self._inline.never((event_id, i))
         self.record = None if record is None else record_path(record, f"monitor '{node_name}'")
         self.record_chunk_seconds = check_chunk_seconds(record_chunk_seconds, f"monitor '{node_name}'")
         self._recorder: Recorder | None = None
@@ -411,7 +413,9 @@ class Monitor(Node):
                      stamp: Any, job: Job, inline: bool = False) -> None:
         if job.status is Status.CANCELLED:
             return  # shutting down
-        if self._inline.ran((firing.event.id, i), None if job.status is Status.TIMEOUT else job.ran_for, inline):
+        waited = (job.ran_for or 0.0) - (job.cpu_for or 0.0)
+        if self._inline.ran((firing.event.id, i), None if job.status is Status.TIMEOUT else job.ran_for, inline,
+                            waited):
             self._hot_log.warning(f"event '{firing.event.name}': action '{routes[i].label}' took "
                                   f"{(job.ran_for or 0.0) * 1e3:.1f} ms on the executor thread (budget "
                                   f"{self._inline.budget * 1e3:g} ms): back to a worker thread until it is seen fast "

@@ -18,7 +18,8 @@ from ros_sugar.io import Topic
 from ros_sugar.io.qos import QoSConfig
 from ros_sugar.testing import Recorder, Spinning, wait_for
 from ros_sugar_monitor import Monitor
-from ros_sugar_monitor._inline import TRIALS, InlinePolicy
+from ros_sugar import actions
+from ros_sugar_monitor._inline import TRIALS, WAITED, InlinePolicy
 from ros_sugar_msgs.msg import EventTrace
 
 WAIT = 15.0
@@ -64,6 +65,30 @@ def test_a_slow_action_never_runs_inline_nor_anything_with_a_zero_budget() -> No
     assert not off.inline("fast") and not off.inline("remote")
     policy.always("remote")  # a request sent returns at once: inline from the first firing
     assert policy.inline("remote") and policy.ran("remote", 1.0, inline=True) is False and policy.inline("remote")
+
+
+def test_a_run_that_waited_is_not_fast_however_short() -> None:
+    """A function that waits for a service's answer (delivered by the executor thread it would then block)
+    returns within the budget on a worker, but most of that time off its CPU: it never runs inline."""
+    policy = InlinePolicy(budget=0.001)
+    for _ in range(10):
+        policy.ran("waits", 0.0005, inline=False, waited=0.0004)
+    assert not policy.inline("waits")
+    for _ in range(TRIALS):
+        policy.ran("computes", 0.0005, inline=False, waited=WAITED / 2)
+    assert policy.inline("computes")
+
+
+def test_builtins_that_wait_for_an_answer_never_run_inline() -> None:
+    level = Topic(name="/inline_builtins", msg_type="std_msgs/msg/Float32")
+    event = Event(level.msg.data >= 0.0, name="every")
+    monitor = Monitor(events_actions={event: [actions.restart(component="far"), actions.log(msg="x"),
+                                              actions.update_parameter(component="far", param_name="p",
+                                                                       new_value=1)]})
+    for i in range(3):
+        for _ in range(TRIALS):
+            monitor._inline.ran((event.id, i), 0.0, inline=False)
+    assert [monitor._inline.inline((event.id, i)) for i in range(3)] == [False, True, False]
 
 
 def test_a_bad_inline_budget_is_refused_naming_the_field() -> None:

@@ -105,8 +105,8 @@ _FINAL = frozenset({Status.SUCCEEDED, Status.FAILED, Status.RAISED, Status.TIMEO
 class Job:
     """One submitted call: its label, status, value or error, and a way to wait for it."""
 
-    __slots__ = ("_callbacks", "_done", "_fn", "deadline", "error", "label", "pending", "queued_at", "ran_for",
-                 "started", "status", "timeout", "value")
+    __slots__ = ("_callbacks", "_done", "_fn", "cpu_for", "deadline", "error", "label", "pending", "queued_at",
+                 "ran_for", "started", "status", "timeout", "value")
 
     def __init__(self, fn: Callable[[], Any], label: str, timeout: float) -> None:
         self._fn = fn
@@ -118,6 +118,7 @@ class Job:
         self.queued_at = time.monotonic()
         self.started: float | None = None
         self.ran_for: float | None = None  # seconds in its function (None: not returned); a Pending's wait not in it
+        self.cpu_for: float | None = None  # CPU seconds of its thread in its function (ran_for - cpu_for: it waited)
         self.deadline = float("inf")
         self.pending: Pending | None = None  # its function returned a Pending: no thread waits for it
         self._done = threading.Event()
@@ -240,7 +241,8 @@ class ActionRunner:
     def run_inline(self, fn: Callable[[], Any], *, label: str, timeout: float) -> Job:
         """Run `fn()` on this thread now, as a job with `timeout` seconds: its `Job` has its outcome on return,
         unless `fn` returned a `Pending` (then the watchdog times it out at its deadline, as for `submit`).
-        ``job.started`` and ``job.ran_for`` (seconds in `fn`) tell the caller how long it took."""
+        ``job.started``, ``job.ran_for`` (seconds in `fn`) and ``job.cpu_for`` (this thread's CPU seconds in it)
+        tell the caller how long it took, and how long of that it waited."""
         job = Job(fn, label, float(timeout))
         with self._lock:
             if self._closed:
@@ -249,13 +251,14 @@ class ActionRunner:
         job.deadline = job.started + job.timeout
         job.status = Status.RUNNING
         error: Exception | None = None
+        cpu = time.thread_time()
         try:
             value = fn()
         except Exception as exc:
             status, value, error = Status.RAISED, None, exc
         else:
             status = Status.FAILED if value is False else Status.SUCCEEDED
-        job.ran_for = self._clock() - job.started
+        job.ran_for, job.cpu_for = self._clock() - job.started, time.thread_time() - cpu
         if isinstance(value, Pending):
             with self._lock:
                 job.pending = value
@@ -300,13 +303,14 @@ class ActionRunner:
                 heapq.heappush(self._running, (job.deadline, next(self._seq), job))
                 self._lock.notify_all()  # the watchdog has a new deadline
             error: Exception | None = None
+            cpu = time.thread_time()
             try:
                 value = job._fn()
             except Exception as exc:
                 status, value, error = Status.RAISED, None, exc
-                job.ran_for = self._clock() - job.started
+                job.ran_for, job.cpu_for = self._clock() - job.started, time.thread_time() - cpu
             else:
-                job.ran_for = self._clock() - job.started
+                job.ran_for, job.cpu_for = self._clock() - job.started, time.thread_time() - cpu
                 if isinstance(value, Pending):
                     with self._lock:
                         if job in self._hung:  # it timed out before it even returned its Pending
