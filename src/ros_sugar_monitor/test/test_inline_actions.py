@@ -12,13 +12,13 @@ from rclpy.context import Context
 from rclpy.node import Node
 from std_msgs.msg import Float32
 
+from ros_sugar import actions
 from ros_sugar.core import Action, Event
 from ros_sugar.errors import InvalidConfig
 from ros_sugar.io import Topic
 from ros_sugar.io.qos import QoSConfig
 from ros_sugar.testing import Recorder, Spinning, wait_for
 from ros_sugar_monitor import Monitor
-from ros_sugar import actions
 from ros_sugar_monitor._inline import TRIALS, WAITED, InlinePolicy
 from ros_sugar_msgs.msg import EventTrace
 
