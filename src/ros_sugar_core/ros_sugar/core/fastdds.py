@@ -27,6 +27,7 @@ start of the session). A profile file the user set (FASTDDS_/FASTRTPS_DEFAULT_PR
 
 from __future__ import annotations
 
+import hashlib
 import logging
 import os
 import tempfile
@@ -67,10 +68,12 @@ def disable_intraprocess_delivery() -> Path | None:
     the file used (None: the user's own is kept). Child processes inherit it through the environment."""
     for name in PROFILE_ENV:
         current = os.environ.get(name)
-        if current and Path(current).name != "sugar_fastdds.xml":
+        if current and not Path(current).name.startswith("sugar_fastdds"):
             _log.info("Fast DDS profile %s=%s kept: intra-process delivery is as it says", name, current)
             return None
-    path = Path(tempfile.gettempdir()) / f"sugar-{os.getuid()}" / "sugar_fastdds.xml"
+    # named by its content: two Sugar versions on one machine (two checkouts) never rewrite each other's file
+    digest = hashlib.sha256(PROFILE_XML.encode()).hexdigest()[:12]
+    path = Path(tempfile.gettempdir()) / f"sugar-{os.getuid()}" / f"sugar_fastdds-{digest}.xml"
     if not path.exists() or path.read_text() != PROFILE_XML:
         path.parent.mkdir(parents=True, exist_ok=True)
         partial = path.with_suffix(f".{os.getpid()}.tmp")
