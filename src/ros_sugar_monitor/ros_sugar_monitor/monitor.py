@@ -90,6 +90,7 @@ from ros_sugar.io.msg_json import to_json_value
 from ros_sugar.io.msg_types import is_message_class, type_name
 
 from ._backpressure import DropTally, FiringLog
+from ._inline import INLINE_BUDGET, INLINE_BUILTINS, InlinePolicy
 from ._log import HotLogger
 from ._monitor_params import PARAMETERS, monitor_arguments
 from ._parameter_reader import misspelled_parameters, parameter_reader
@@ -184,6 +185,8 @@ class Monitor(Node):
     ``record``: the path of an MCAP file to write the messages of the events' topics and the
     ``/sugar/events`` traces to (`ros_sugar_monitor.recording`), for ``sugar replay`` and Foxglove;
     ``record_chunk_seconds``: a chunk of it is written at most that long after its first message.
+    ``inline_budget``: seconds; an action seen to return within it runs on the executor thread, not handed
+    to a worker (`ros_sugar_monitor._inline`); 0: every action on a worker.
     """
 
     def __init__(
@@ -199,6 +202,7 @@ class Monitor(Node):
         record: str | None = None,
         recipe_id: str | None = None,
         record_chunk_seconds: float = CHUNK_SECONDS,
+        inline_budget: float = INLINE_BUDGET,
         options: MonitorOptions | None = None,
     ) -> None:
         if not isinstance(node_name, str) or not node_name:
@@ -206,11 +210,13 @@ class Monitor(Node):
         if options is None:
             options = MonitorOptions.checked(f"monitor '{node_name}'", health_policy=health_policy,
                                              action_timeout=action_timeout, record=record,
-                                             record_chunk_seconds=record_chunk_seconds)
-        elif not isinstance(options, MonitorOptions) or (health_policy, action_timeout, record,
-                                                         record_chunk_seconds) != (None, 5.0, None, CHUNK_SECONDS):
+                                             record_chunk_seconds=record_chunk_seconds, inline_budget=inline_budget)
+        elif not isinstance(options, MonitorOptions) or (health_policy, action_timeout, record, record_chunk_seconds,
+                                                         inline_budget) != (None, 5.0, None, CHUNK_SECONDS,
+                                                                            INLINE_BUDGET):
             raise InvalidConfig(f"monitor '{node_name}': options must be a MonitorOptions, given instead of "
-                                f"health_policy, action_timeout, record and record_chunk_seconds; got {options!r:.80}")
+                                "health_policy, action_timeout, record, record_chunk_seconds and inline_budget; got "
+                                f"{options!r:.80}")
         self.options = options
         self.monitor_name = node_name
         events_actions = dict(events_actions or {})
@@ -231,6 +237,13 @@ class Monitor(Node):
         self.action_timeout = options.action_timeout
         self.record = None if options.record is None else Path(options.record)
         self.record_chunk_seconds = options.record_chunk_seconds
+        self._inline = InlinePolicy(options.inline_budget)
+        for event_id, routes in self._routes.items():
+            for i, r in enumerate(routes):
+                if r.remote is not None:  # a request sent: returns at once
+                    self._inline.always((event_id, i))
+                elif r.action.builtin is not None and r.action.name not in INLINE_BUILTINS:  # waits for an answer
+                    self._inline.never((event_id, i))
         self._recorder: Recorder | None = None
         self._node_started = False
         self._parameter_values: dict[str, str] = {}
@@ -418,23 +431,31 @@ class Monitor(Node):
         """Run action `i` of the firing, then (when it is done) the next: in order, each with its own deadline."""
         r = routes[i]
         refused = self._partitions.refuse(r.action.component, f"event '{firing.event.name}' -> {r.label}")
+        inline = self._inline.inline((firing.event.id, i))
         try:
             if refused is not None:  # its component is unreachable: fails at once, nothing sent or queued
                 raise RunnerFull(refused)
-            job = self._runner.submit(lambda: r.run(context), label=r.label,
-                                      timeout=self.action_timeout)
+            run = self._runner.run_inline if inline else self._runner.submit
+            job = run(lambda: r.run(context), label=r.label, timeout=self.action_timeout)
         except RunnerFull as exc:
             self._outcome(firing, r, stamp, None, str(exc))
         else:
-            job.add_done_callback(lambda done: self._action_done(firing, routes, i, context, stamp, done))
+            job.add_done_callback(lambda done: self._action_done(firing, routes, i, context, stamp, done, inline))
             return
         if i + 1 < len(routes):
             self._run_from(firing, routes, i + 1, context, stamp)
 
     def _action_done(self, firing: Firing, routes: tuple[Route, ...], i: int, context: ActionContext,
-                     stamp: Any, job: Job) -> None:
+                     stamp: Any, job: Job, inline: bool = False) -> None:
         if job.status is Status.CANCELLED:
             return  # shutting down
+        waited = (job.ran_for or 0.0) - (job.cpu_for or 0.0)
+        if self._inline.ran((firing.event.id, i), None if job.status is Status.TIMEOUT else job.ran_for, inline,
+                            waited):
+            self._hot_log.warning(f"event '{firing.event.name}': action '{routes[i].label}' took "
+                                  f"{(job.ran_for or 0.0) * 1e3:.1f} ms on the executor thread (budget "
+                                  f"{self._inline.budget * 1e3:g} ms): back to a worker thread until it is seen fast "
+                                  "again (said once)")
         self._outcome(firing, routes[i], stamp, job, _one_line(job.describe()))
         if i + 1 < len(routes):
             self._run_from(firing, routes, i + 1, context, stamp)
@@ -476,10 +497,11 @@ class Monitor(Node):
         stamp = getattr(header, "stamp", None)
         if stamp is not None and (stamp.sec or stamp.nanosec):
             return stamp
-        from rclpy.duration import Duration
+        from builtin_interfaces.msg import Time
 
         ago = max(0.0, self._recipe_clock.now() - firing.now)
-        return (self.get_clock().now() - Duration(nanoseconds=int(ago * _NS))).to_msg()
+        ns = self.get_clock().now().nanoseconds - int(ago * _NS)  # plain ints: a Duration and a Time cost 2x
+        return Time(sec=ns // _NS, nanosec=ns % _NS)
 
     # --- health ---------------------------------------------------------------------------------------------
     def _ran(self) -> float:

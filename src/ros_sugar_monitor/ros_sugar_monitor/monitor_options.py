@@ -23,6 +23,7 @@ from ros_sugar.core.config import Backoff
 from ros_sugar.errors import InvalidConfig, SerializationError, SugarError
 from ros_sugar.limits import MAX_SECONDS
 
+from ._inline import INLINE_BUDGET
 from .health import RestartPolicy
 from .recording import CHUNK_SECONDS, check_chunk_seconds, record_path
 
@@ -65,6 +66,12 @@ def _seconds(value: Any) -> float:
     return float(value)
 
 
+def _budget(value: Any) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not (math.isfinite(value) and value >= 0):
+        raise InvalidConfig(f"inline_budget must be seconds >= 0, got {value!r:.60}")
+    return float(value)
+
+
 def _record(value: Any) -> str | None:
     return None if value is None else str(record_path(value, ""))
 
@@ -87,7 +94,7 @@ def _hosts(value: Any) -> tuple[tuple[str, str], ...]:
 @attrs.frozen(kw_only=True)
 class MonitorOptions:
     """``MonitorOptions(health_policy=None, action_timeout=5.0, record=None, record_chunk_seconds=1.0,
-    log_level=None)``.
+    log_level=None, hosts=(), inline_budget=0.001)``.
 
     `health_policy`: the `RestartPolicy` for silent or failed components (None: its default).
     `action_timeout`: seconds each action has. `record`: the path of an MCAP file to write the events'
@@ -96,7 +103,9 @@ class MonitorOptions:
     `log_level`: the Monitor's ROS log level (``"warn"``: no line per firing at all).
     `hosts`: component -> host for the components of another host (set by the Launcher from
     ``add_pkg(host=...)``): a silence of theirs is ``UNREACHABLE``, not a reason to restart them
-    (docs/multihost.md).
+    (docs/multihost.md). `inline_budget`: an action seen to return within it (3 times in a row, without
+    waiting) runs on the Monitor's executor thread instead of a worker's; one over it goes back to the
+    workers (`ros_sugar_monitor._inline`; 0: never inline).
     """
 
     health_policy: RestartPolicy | None = attrs.field(default=None, validator=_policy)
@@ -105,6 +114,12 @@ class MonitorOptions:
     record_chunk_seconds: float = attrs.field(default=CHUNK_SECONDS, converter=_chunk_seconds)
     log_level: str | None = attrs.field(default=None, converter=log_level)
     hosts: tuple[tuple[str, str], ...] = attrs.field(default=(), converter=_hosts)
+    inline_budget: float = attrs.field(default=INLINE_BUDGET, converter=_budget)
+
+    def __attrs_post_init__(self) -> None:
+        if self.inline_budget >= self.action_timeout:
+            raise InvalidConfig(f"inline_budget must be below action_timeout ({self.action_timeout:g} s), "
+                                f"got {self.inline_budget:g}")
 
     @classmethod
     def checked(cls, where: str, error: type[SugarError] = InvalidConfig, **values: Any) -> MonitorOptions:

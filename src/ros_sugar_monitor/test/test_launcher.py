@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+import rclpy.logging
 from lifecycle_msgs.srv import GetState
 from rcl_interfaces.srv import GetParameters
 from rclpy.context import Context
@@ -28,7 +29,7 @@ from ros_sugar.io import Topic
 from ros_sugar.testing import Recorder, Spinning, call_service, wait_for
 from ros_sugar_monitor import Launcher
 from ros_sugar_monitor.processes import ProcessSupervisor, group_members
-from ros_sugar_monitor.recipe_params import InvalidRecipe
+from ros_sugar_monitor.recipe_params import MONITOR_NODE, InvalidRecipe
 from ros_sugar_monitor.run_threaded import ThreadedRun
 from ros_sugar_monitor.testing import group_alive, interrupt_and_expect_a_clean_exit
 from ros_sugar_msgs.msg import EventTrace
@@ -267,6 +268,8 @@ def test_the_monitors_log_level_is_the_recipes_to_set_in_both_modes() -> None:
         assert worker.get_logger().get_effective_level() != LoggingSeverity.WARN
     finally:
         launcher.stop()
+        # the level is the process's "monitor" logger's: put back, or the next test's Monitor inherits WARN
+        rclpy.logging.set_logger_level(MONITOR_NODE, LoggingSeverity.UNSET)
     multi = Launcher(monitor_log_level="warn")
     multi.add_pkg(components=[BaseComponent("quiet_proc")], multiprocessing=True)
     try:

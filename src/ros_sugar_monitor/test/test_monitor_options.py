@@ -22,7 +22,7 @@ def test_every_option_goes_through_the_params_file_and_back(tmp_path: Path) -> N
     defaults write nothing (the params file holds what the recipe chose)."""
     options = MonitorOptions(health_policy=RestartPolicy(max_retries=1), action_timeout=2.5,
                              record=str(tmp_path / "r.mcap"), record_chunk_seconds=0.5, log_level="WARN",
-                             hosts={"arm": "arm_pc"})
+                             hosts={"arm": "arm_pc"}, inline_budget=0.002)
     params = options.to_params()
     assert sorted(params) == sorted(PARAMETERS) == sorted(f.name for f in attrs.fields(MonitorOptions))
     assert MonitorOptions.from_params(params) == options
@@ -35,6 +35,8 @@ def test_every_option_goes_through_the_params_file_and_back(tmp_path: Path) -> N
     ({"action_timeout": 1e300}, "action_timeout must be seconds > 0, got 1e"),
     ({"action_timeout": True}, "action_timeout must be seconds > 0, got True"),
     ({"log_level": "loud"}, "log_level 'loud' is not one of debug, info, warn, error, fatal"),
+    ({"inline_budget": -0.1}, "inline_budget must be seconds >= 0, got -0.1"),
+    ({"inline_budget": 6.0}, r"inline_budget must be below action_timeout \(5 s\), got 6"),
     ({"health_policy": {"max_retries": 1}}, "health_policy must be a RestartPolicy"),
 ])
 def test_a_bad_option_is_refused_the_same_way_wherever_it_is_given(values: dict[str, object], fragment: str) -> None:
