@@ -49,7 +49,8 @@ LAYER_RULES = [
     ("ros_sugar_monitor", "ros_sugar_examples", 4),
     *((f"ros_sugar_monitor.{low}", f"ros_sugar_monitor.{high}", 5)
       for low in ("monitor", "_routing", "health", "health_episodes", "event_polling", "recording",
-                  "monitor_options", "_monitor_params", "partition", "event_states")
+                  "monitor_options", "_monitor_params", "partition", "event_states", "_monitor_health",
+                  "monitor_topics", "_inline", "_wake_timer", "_trace_values")
       for high in ("launcher", "recipe", "recipe_params", "recipe_hosts", "run_common", "run_threaded",
                    "run_processes", "run_remote", "processes", "host_agent", "host_requests")),
 ]

@@ -31,7 +31,7 @@ from rclpy.utilities import try_shutdown
 from ros_sugar.core.recovery_record import RECOVERIES_TOPIC
 from ros_sugar.core.service_call import call_once
 from ros_sugar.core.spin_thread import SpinThread
-from ros_sugar_monitor.monitor import EVENTS_TOPIC
+from ros_sugar_monitor.monitor_topics import EVENTS_TOPIC
 from ros_sugar_msgs.msg import ComponentStatus, EventTrace, RecoveryEpisode
 from ros_sugar_msgs.srv import ExecuteMethod
 

@@ -70,7 +70,7 @@ from .host_requests import (
     request_service,
     status_topic,
 )
-from .monitor import STARTED_QOS, STARTED_TOPIC
+from .monitor_topics import STARTED_QOS, STARTED_TOPIC
 from .processes import (
     ExecutableNotFound,
     ManagedProcess,

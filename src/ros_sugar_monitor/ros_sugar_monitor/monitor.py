@@ -62,7 +62,6 @@ Parameters (`from_parameters`, docs/parameters.md): ``events``, ``actions``,
 from __future__ import annotations
 
 import functools
-import json
 import threading
 import time
 from collections.abc import Callable, Mapping, Sequence
@@ -72,7 +71,6 @@ from typing import Any
 import rclpy.logging
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from ros_sugar import actions as builtins
 from ros_sugar.actions import RESPAWN_TOPIC
@@ -80,85 +78,45 @@ from ros_sugar.core import Action, ActionContext, Event, EventDispatcher, Firing
 from ros_sugar.core.action import allowlist
 from ros_sugar.core.action_runner import ActionRunner, Job, RunnerFull, Status
 from ros_sugar.core.base_component import RECOVERIES_QOS
-from ros_sugar.core.recipe_id import env_recipe_id, of_recipe
-from ros_sugar.core.recovery_record import RECOVERIES_TOPIC, EpisodeRecord
+from ros_sugar.core.recipe_id import env_recipe_id
+from ros_sugar.core.recovery_record import RECOVERIES_TOPIC
 from ros_sugar.core.ros_clock import RecipeClock, steady_clock
 from ros_sugar.core.spin_thread import is_spun
 from ros_sugar.core.status import new_instance_id
 from ros_sugar.errors import InvalidAction, InvalidConfig, InvalidState
-from ros_sugar.io.msg_json import to_json_value
-from ros_sugar.io.msg_types import is_message_class, type_name
 
 from ._backpressure import DropTally, FiringLog
 from ._inline import INLINE_BUDGET, INLINE_BUILTINS, InlinePolicy
 from ._log import HotLogger
+from ._monitor_health import MonitorHealth, diagnostics_label
 from ._monitor_params import PARAMETERS, monitor_arguments
 from ._parameter_reader import misspelled_parameters, parameter_reader
 from ._routing import Route, route
+from ._trace_values import json_text, values_json
+from ._wake_timer import WakeTimer
 from .event_polling import EventPolling
 from .event_states import EventStates
-from .health import Health, HealthWatch, Restart, RestartKind, RestartPolicy, Verdict
+from .health import HealthWatch, RestartPolicy
 from .health_episodes import HealthEpisodes
 from .monitor_options import SEVERITIES, MonitorOptions
-from .partition import PARTITION_EVENT, UNREACHABLE, Change, Partitions
+from .monitor_topics import (
+    ACTION_QUEUE,
+    DIAGNOSTICS_PERIOD,
+    DIAGNOSTICS_TOPIC,
+    EVENTS_QOS,
+    EVENTS_TOPIC,
+    HEARTBEAT_RATE,
+    STARTED_QOS,
+    STARTED_TOPIC,
+)
+from .partition import UNREACHABLE, Partitions
 from .recording import CHUNK_SECONDS, Recorder
 from .recovery_tally import RecoveryTally
 
 __all__ = ["EVENTS_QOS", "EVENTS_TOPIC", "HEARTBEAT_RATE", "RECOVERIES_TOPIC", "RESPAWN_TOPIC", "STARTED_QOS",
            "STARTED_TOPIC", "Monitor"]
 
-EVENTS_TOPIC = "sugar/events"  # relative: /sugar/events, /<namespace>/sugar/events in a namespace
-EVENTS_DEPTH = 100
-# /sugar/events is durable, as rcl's /rosout is: a tool that joins late (sugar events, ros2 topic echo, a web page)
-# still gets the last EVENTS_DEPTH firings
-EVENTS_QOS = QoSProfile(depth=EVENTS_DEPTH, durability=DurabilityPolicy.TRANSIENT_LOCAL,
-                        reliability=ReliabilityPolicy.RELIABLE)
-STARTED_TOPIC = "sugar/started"  # relative, like the requests to the Launcher: /<namespace>/sugar/started
-# durable: a Monitor respawned while a component is respawned still gets the announcement of the new process
-# (its subscription may match after it was sent); the announcements come in order, so the latest one counts
-STARTED_QOS = QoSProfile(depth=100, durability=DurabilityPolicy.TRANSIENT_LOCAL,
-                         reliability=ReliabilityPolicy.RELIABLE)
-DIAGNOSTICS_TOPIC = "/diagnostics"
-DIAGNOSTICS_PERIOD = 1.0  # seconds
-ACTION_QUEUE = 256  # fired actions waiting for a worker; past it they are dropped (counted, traced, told)
-LAG_WARN = 1.0  # seconds the oldest queued action may wait before /diagnostics says the Monitor lags
-HEARTBEAT_RATE = 5.0  # Hz: the Monitor's own ComponentStatus on <monitor name>/status
 _NS = 1_000_000_000
-_MAX_WAKE = 3600.0  # seconds: the farthest the wake timer is set ahead
-
-
-class _WakeTimer:
-    """A one-shot timer at a time of `now` (on `clock`: None, the node's ROS clock): `at(t)` moves it, `at(None)`
-    cancels it."""
-
-    def __init__(self, node: Node, callback: Callable[[], None], now: Callable[[], float] = time.monotonic,
-                 clock: Any = None) -> None:
-        self._callback = callback
-        self._now = now
-        self._when: float | None = None
-        self._timer = node.create_timer(1.0, self._fire, autostart=False, clock=clock)
-
-    def rearm(self) -> None:
-        """Set again from now (its clock jumped back)."""
-        when, self._when = self._when, None
-        self.at(when)
-
-    def at(self, when: float | None) -> None:
-        if when == self._when:
-            return
-        self._when = when
-        if when is None:
-            self._timer.cancel()
-            return
-        # at most an hour ahead: rclpy takes an int64 of nanoseconds (hold_for=1e10 overflowed it, an exception
-        # that ended the executor); waking early is harmless, the tick re-arms the timer
-        self._timer.timer_period_ns = max(1000, int(min(when - self._now(), _MAX_WAKE) * _NS))
-        self._timer.reset()
-
-    def _fire(self) -> None:
-        self._timer.cancel()
-        self._when = None
-        self._callback()
 
 
 def _actions_of(event: Any, value: Any) -> list[Action]:
@@ -176,7 +134,7 @@ def _one_line(text: str) -> str:
     return " ".join(text.split())
 
 
-class Monitor(Node):
+class Monitor(MonitorHealth):
     """``Monitor("monitor", events_actions={event: action | [actions]}, components={name: heartbeat_timeout})``.
 
     ``component_instances`` (threaded mode): components in this process, by name; their
@@ -320,7 +278,7 @@ class Monitor(Node):
         self._trace_pub = self.create_publisher(EventTrace, EVENTS_TOPIC, EVENTS_QOS)
         self._events_topic = self._trace_pub.topic_name  # resolved, in the namespace
         namespace = self.get_namespace().strip("/")
-        self._label = functools.partial(_label, namespace)  # a name as diagnostics give it: <namespace>/<name>
+        self._label = functools.partial(diagnostics_label, namespace)  # as diagnostics give it: <namespace>/<name>
         if self._components and self._policy.respawn:
             builtins.request_publisher(self.action_context, RESPAWN_TOPIC)
         self._diagnostics_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, 10)
@@ -344,9 +302,9 @@ class Monitor(Node):
         # health, heartbeat and /diagnostics on the steady clock
         self._recipe_clock = RecipeClock(self, report=True)
         self._dispatcher.set_clock(self._recipe_clock.now)
-        self._event_wake = _WakeTimer(self, self._on_event_wake, self._recipe_clock.now)
+        self._event_wake = WakeTimer(self, self._on_event_wake, self._recipe_clock.now)
         self._recipe_clock.on_jump_back(self._event_wake.rearm)
-        self._health_wake = _WakeTimer(self, self._check_health, clock=steady_clock())
+        self._health_wake = WakeTimer(self, self._check_health, clock=steady_clock())
         for topic in self._topics.values():
             self.create_subscription(topic.msg_type, topic.name, self._on_message_of(topic.name),
                                      topic.qos_profile.to_profile())
@@ -366,7 +324,7 @@ class Monitor(Node):
         self.create_timer(DIAGNOSTICS_PERIOD, self._on_diagnostics_tick, clock=steady_clock())
         self.create_timer(1.0 / HEARTBEAT_RATE, self._on_heartbeat_tick, clock=steady_clock())
         self._polling.attach(self, on_firing=self._fired, timeout=self.action_timeout,
-                             make_wake=lambda tick: _WakeTimer(self, tick, self._recipe_clock.now),
+                             make_wake=lambda tick: WakeTimer(self, tick, self._recipe_clock.now),
                              resources=self.action_context.resources, clock=self._recipe_clock.now)
         self._polling.start()
         self._event_states = EventStates(self, self._dispatcher, self._polling.events, self._publish_lock,  # sugar web
@@ -417,7 +375,7 @@ class Monitor(Node):
         event = firing.event
         unlogged = self._firing_log.due(event.name, firing.now)  # at most one line a second per event
         if unlogged is not None:
-            values = ", ".join(f"{k}={_json_text(v)}" for k, v in firing.values.items())
+            values = ", ".join(f"{k}={json_text(v)}" for k, v in firing.values.items())
             self._hot_log.info(f"event '{event.name}' fired" + (f": {values}" if values else "")
                                + (f" ({unlogged} more firing(s) since its last line)" if unlogged else ""))
         routes = self._routes[event.id]
@@ -480,7 +438,7 @@ class Monitor(Node):
             self._hot_log.debug(f"event '{event.name}': action {outcome} ({latency * 1e3:.1f} ms after the trigger)")
         else:
             self._hot_log.error(f"event '{event.name}': action {outcome}")
-        trace = EventTrace(event_name=event.name, event_id=event.id, values_json=_values_json(firing.values),
+        trace = EventTrace(event_name=event.name, event_id=event.id, values_json=values_json(firing.values),
                            action_name=r.label, success=success, outcome=outcome, latency_s=latency)
         trace.trigger_stamp = stamp
         with self._publish_lock:
@@ -503,269 +461,6 @@ class Monitor(Node):
         ns = self.get_clock().now().nanoseconds - int(ago * _NS)  # plain ints: a Duration and a Time cost 2x
         return Time(sec=ns // _NS, nanosec=ns % _NS)
 
-    # --- health ---------------------------------------------------------------------------------------------
-    def _ran(self) -> float:
-        """Now, for a health callback (under the health lock): a callback later than the last by more than
-        the smallest heartbeat_timeout means the Monitor was not running; what the watch saw is stale."""
-        now = time.monotonic()
-        gap, self._last_ran = now - self._last_ran, now
-        if gap > self._freeze_after:
-            self._health.resumed(now)
-            self.frozen_for.append(gap)
-            self.get_logger().warning(f"monitor was not running for {gap:.1f} s (frozen?): verdicts discarded, "
-                                      "every component gets its start grace again")
-        return now
-
-    def _of_this_recipe(self, name: str, instance: str, what: str) -> bool:
-        """Whether process `instance` of component `name` is this recipe's (a local component: that very
-        instance; else one a Launcher of this recipe started); if not, one ERROR line per instance."""
-        if not instance:
-            return True  # a publisher that does not say: counts (HealthWatch)
-        local = self._instances.get(name)
-        own = (instance == getattr(local, "instance_id", instance) if local is not None
-               else of_recipe(instance, self.sugar_recipe_id))
-        if not own and (name, instance) not in self._strangers:
-            self._strangers.add((name, instance))
-            where = self.get_namespace()
-            self.get_logger().error(
-                f"component '{name}': {what} of process instance '{instance}', which is not of this recipe: another "
-                f"recipe with the same names runs in namespace '{where}' on this domain; ignored here, but service "
-                f"calls to '{where.rstrip('/')}/{name}' reach both recipes' nodes: give each recipe a namespace of "
-                "its own")
-        return own
-
-    def _on_status_of(self, name: str) -> Callable[[Any], None]:
-        def on_status(msg: Any) -> None:
-            instance = str(msg.instance_id)
-            if not self._of_this_recipe(name, instance, "a status"):
-                return
-            with self._health_lock:
-                now = self._ran()
-                counted = self._health.heard(name, msg.status, msg.msg, now, instance, str(msg.lifecycle_state))
-                expected = self._health.expected_instance(name)
-                if counted and msg.status:
-                    self._levels[name] = int(msg.status)
-            if not counted and (name, instance) not in self._ignored:
-                self._ignored.add((name, instance))
-                self.get_logger().warning(f"component '{name}': status of instance '{instance}' ignored: "
-                                          f"the instance expected is '{expected}'")
-            self._check_health()
-
-        return on_status
-
-    def _on_started(self, msg: Any) -> None:
-        name, _, instance = str(msg.data).strip().partition(" ")
-        instance = instance.strip()
-        if name not in self._components or name in self._instances:
-            return  # a local component is announced by no one
-        if not self._of_this_recipe(name, instance, "a sugar/started announcement"):
-            return
-        with self._health_lock:
-            self._health.started(name, self._ran(), instance)
-        self.get_logger().info(f"component '{name}': a new process, started by the Launcher"
-                               + (f" (instance '{instance}')" if instance else ""))
-        self._check_health()
-
-    def _check_health(self) -> None:
-        records: list[EpisodeRecord] = []
-        with self._health_lock:
-            now = self._ran()
-            due = self._health.due_restarts(now)
-            wake = self._health.wake_at(now)
-            wall = time.time()
-            for restart in due:
-                records.append(self._episodes.restarted(
-                    restart, level=self._levels.get(restart.component, 0),
-                    instance=self._health.expected_instance(restart.component), now=now, wall=wall))
-            verdicts = self._health.verdicts(now)
-            for verdict in verdicts:
-                ended = self._episodes.observe(verdict, now)
-                if ended is not None:
-                    records.append(ended)
-            changes = self._partitions.observe(verdicts, now, wall)
-        self._partition_changed(changes)
-        for record in records:
-            self._publish_record(record)
-        for restart in due:
-            self._restart(restart)
-        self._health_wake.at(wake)
-
-    def _partition_changed(self, changes: list[Change]) -> None:
-        """A component of another host unreachable, or heard again: a log line, its episode record, a trace."""
-        from ros_sugar_msgs.msg import EventTrace
-
-        for change in changes:
-            if change.reachable:  # (rclpy: one call site, one severity)
-                self.get_logger().info(change.line)
-            else:
-                self.get_logger().error(change.line)
-            self._publish_record(change.record)
-            trace = EventTrace(event_name=PARTITION_EVENT, event_id=PARTITION_EVENT, action_name=change.component,
-                               success=change.reachable, outcome=change.line, values_json=_values_json(
-                                   {"host": change.host, "reachable": change.reachable}))
-            with self._publish_lock:
-                if self._alive and self.context.ok():
-                    trace.header.stamp = trace.trigger_stamp = self.get_clock().now().to_msg()
-                    self._trace_pub.publish(trace)
-
-    def _publish_record(self, record: EpisodeRecord) -> None:
-        msg = record.to_msg()
-        with self._publish_lock:
-            if self._alive and self.context.ok():
-                msg.header.stamp = self.get_clock().now().to_msg()
-                self._recoveries_pub.publish(msg)
-
-    def _on_recovery(self, msg: Any) -> None:
-        now = time.monotonic()
-        with self._health_lock:
-            self._tally.heard(msg, now)
-        if self._recorder is not None:
-            self._recorder.message(self._recoveries_pub.topic_name, msg, now)
-
-    def _on_heartbeat_tick(self) -> None:
-        from ros_sugar_msgs.msg import ComponentStatus
-
-        with self._health_lock:
-            self._ran()
-        hung = self._runner.hung + self._restart_runner.hung
-        msg = ComponentStatus(status=ComponentStatus.STATUS_FAILURE_COMPONENT_LEVEL if hung else
-                              ComponentStatus.STATUS_HEALTHY, msg=f"{hung} action(s) hung" if hung else "",
-                              instance_id=self.instance_id)
-        with self._publish_lock:
-            if self._alive and self.context.ok():
-                msg.header.stamp = self.get_clock().now().to_msg()
-                self._status_pub.publish(msg)
-
-    def _restart(self, restart: Restart) -> None:
-        name = restart.component
-        self.get_logger().warning(f"component '{name}': {restart.kind.value} restart {restart.attempt} "
-                                  f"({restart.reason})")
-        if restart.kind is RestartKind.RESPAWN:
-            try:
-                heard = builtins.request_launcher(self.action_context, RESPAWN_TOPIC, name)
-            except InvalidState as exc:
-                self.get_logger().error(f"component '{name}': respawn not asked: {exc}")
-                heard = False
-            self._restart_done(restart, heard)
-            return
-        local = self._instances.get(name)
-        run: Callable[[], Any] = ((lambda: local.drive_lifecycle("restart")) if local is not None else
-                                  (lambda: builtins.restart(component=name).execute(self._restart_context)))
-        try:
-            job = self._restart_runner.submit(run, label=f"restart {name}", timeout=self._policy.lifecycle_deadline)
-        except RunnerFull as exc:
-            self.get_logger().error(f"component '{name}': lifecycle restart not run: {exc}")
-            self._restart_done(restart, False)
-            return
-        job.add_done_callback(lambda done: self._lifecycle_restart_done(restart, done))
-
-    def _lifecycle_restart_done(self, restart: Restart, job: Job) -> None:
-        if job.status is Status.CANCELLED:
-            return
-        ok = job.status is Status.SUCCEEDED and job.value is True
-        log = self.get_logger().info if ok else self.get_logger().error
-        outcome = _one_line(job.describe())
-        log(f"component '{restart.component}': lifecycle restart {outcome}")
-        self._restart_done(restart, ok, "" if ok else outcome)
-
-    def _restart_done(self, restart: Restart, success: bool, detail: str = "") -> None:
-        with self._health_lock:
-            now = time.monotonic()
-            self._health.restart_done(restart, success, now)
-            record = self._episodes.done(restart, success, now, detail)
-        if record is not None:
-            self._publish_record(record)
-
-    def verdicts(self) -> list[Verdict]:
-        """The health of every watched component now."""
-        with self._health_lock:
-            return self._health.verdicts(time.monotonic())
-
-    # --- diagnostics -----------------------------------------------------------------------------------------
-    def _on_diagnostics_tick(self) -> None:
-        self._check_health()
-        from diagnostic_msgs.msg import DiagnosticArray
-
-        now = time.monotonic()
-        with self._health_lock:
-            verdicts = self._health.verdicts(now)
-            for v in verdicts:
-                if v.health is Health.ALIVE and v.age is not None:
-                    self._tally.healthy(v.component, now - v.age)
-            tallies = {v.component: self._tally.of(v.component) for v in verdicts}
-        array = DiagnosticArray(status=[*(_component_status(v, tallies[v.component], self._label(v.component))
-                                          for v in verdicts),
-                                        self._own_status()])
-        if self._recorder is not None:
-            array.status.append(self._recorder.diagnostic_status(self.monitor_name))
-        array.status.append(self._recipe_clock.diagnostic_status(self._label(self.monitor_name)))
-        with self._publish_lock:
-            if self._alive and self.context.ok():
-                array.header.stamp = self.get_clock().now().to_msg()
-                self._diagnostics_pub.publish(array)
-
-    def _own_status(self) -> Any:
-        from diagnostic_msgs.msg import DiagnosticStatus
-
-        d = self._dispatcher
-        now = time.monotonic()
-        with self._counts_lock:
-            run, failed = self.actions_run, self.action_failures
-            dropped, owed = self._drops.total, self._drops.pending(now)
-        for line in owed:
-            self._hot_log.error(line)
-        hung, lag = self._runner.hung, self._runner.oldest_wait(now)
-        newly_dropped = dropped > self._dropped_told
-        self._dropped_told = dropped
-        level = DiagnosticStatus.WARN if hung or newly_dropped or lag >= LAG_WARN else DiagnosticStatus.OK
-        message = f"{len(d.events)} events, {d.firings} firings, {failed} of {run} actions failed"
-        if dropped:
-            message += f", {dropped} dropped (action queue full)"
-        if lag >= LAG_WARN:
-            message += f"; lagging: the oldest queued action has waited {lag:.1f} s"
-        cost = f"{self._evaluation_s / d.messages * 1e6:.1f}" if d.messages else ""
-        label = self._label(self.monitor_name)
-        return DiagnosticStatus(level=level, name=f"sugar/{label}", hardware_id=label,
-                                message=message, values=_key_values(
-                                    events=len(d.events), topics=len(d.topics), messages=d.messages,
-                                    evaluations=d.evaluations, evaluation_us_per_message=cost,
-                                    firings=d.firings, actions_run=run,
-                                    action_failures=failed, actions_hung=hung, actions_queued=self._runner.queued,
-                                    actions_dropped=dropped, oldest_queued_s=f"{lag:.3f}",
-                                    actions_unreachable=self._partitions.refused_total))
-
-
-_LEVELS = {Health.ALIVE: "OK", Health.STARTING: "OK", Health.STOPPED: "OK", Health.FAILED: "WARN",
-           Health.INACTIVE: "WARN", Health.SILENT: "STALE", Health.NEVER_HEARD: "STALE", Health.UNREACHABLE: "STALE"}
-
-
-def _label(namespace: str, name: str) -> str:
-    """`name` of a node in `namespace` (no slashes at the ends) as diagnostics name it: ``robot1/worker``."""
-    return f"{namespace}/{name}" if namespace else name
-
-
-def _component_status(verdict: Verdict, tally: Any, label: str) -> Any:
-    """A component's DiagnosticStatus: ERROR when the watch gave up, or its latest recovery record is a
-    give-up (any source); else the level of its verdict."""
-    from diagnostic_msgs.msg import DiagnosticStatus
-
-    given_up = verdict.gave_up or tally.given_up
-    level = DiagnosticStatus.ERROR if given_up else getattr(DiagnosticStatus, _LEVELS[verdict.health])
-    age = "" if verdict.age is None else f"{verdict.age:.3f}"
-    message = f"{verdict.health.name}: {verdict.detail}"
-    if tally.given_up:
-        message += f"; {tally.given_up_detail}"
-    elif verdict.gave_up:
-        message += "; given up by the monitor"
-    return DiagnosticStatus(level=level, name=f"sugar/{label}", hardware_id=label,
-                            message=message, values=_key_values(
-                                health=verdict.health.name, status_level=verdict.level.name,
-                                lifecycle=verdict.lifecycle,
-                                heartbeat_age_s=age, restarts=verdict.restarts, attempts=verdict.attempts,
-                                gave_up=verdict.gave_up, recoveries=tally.recoveries,
-                                recoveries_gave_up=tally.gave_up, last_recovery=tally.last,
-                                last_recovery_source=tally.last_source))
-
 
 def _merged_topics(*groups: Mapping[str, Any]) -> dict[str, Any]:
     """Every topic some event or check reads, once; one name read as two types is refused."""
@@ -779,36 +474,3 @@ def _merged_topics(*groups: Mapping[str, Any]) -> dict[str, Any]:
     return merged
 
 
-def _key_values(**values: Any) -> list[Any]:
-    from diagnostic_msgs.msg import KeyValue
-
-    return [KeyValue(key=k, value=str(v)) for k, v in values.items()]
-
-
-TRACE_MESSAGE_BYTES = 2048  # a whole message read (OnAny) goes into a trace up to this serialized size
-
-
-def _trace_value(value: Any) -> Any:
-    """`value` for a trace or a log line: JSON-friendly; a whole message only when it is small (its
-    serialized size, a C-level copy, decides), else its type and size."""
-    if is_message_class(type(value)):
-        from rclpy.serialization import serialize_message
-
-        size = len(serialize_message(value))
-        if size > TRACE_MESSAGE_BYTES:
-            return {"$msg": type_name(type(value)), "bytes": size}
-    return to_json_value(value)
-
-
-def _json_text(value: Any) -> str:
-    try:
-        return json.dumps(_trace_value(value), allow_nan=False)
-    except (TypeError, ValueError):
-        return repr(value)
-
-
-def _values_json(values: Mapping[str, Any]) -> str:
-    try:
-        return json.dumps({k: _trace_value(v) for k, v in values.items()})
-    except (TypeError, ValueError):
-        return json.dumps({k: repr(v) for k, v in values.items()})

@@ -33,7 +33,7 @@ from ros_sugar.errors import SugarError
 from ros_sugar_msgs.msg import RecoveryEpisode
 
 from ._process_episodes import ProcessEpisodes
-from .monitor import STARTED_QOS, STARTED_TOPIC
+from .monitor_topics import STARTED_QOS, STARTED_TOPIC
 from .recipe import Recipe
 
 __all__ = ["LaunchError", "Run", "Shutdown", "all_up"]

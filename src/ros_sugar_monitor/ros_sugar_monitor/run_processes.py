@@ -40,7 +40,7 @@ from ros_sugar.core.status import INSTANCE_ENV
 from ros_sugar_msgs.msg import ComponentStatus
 
 from ._monitor_watch import MonitorWatch
-from .monitor import STARTED_TOPIC
+from .monitor_topics import STARTED_TOPIC
 from .processes import ManagedProcess, ProcessSupervisor, Respawn, RespawnPolicy, RespawnState, resolve_executable
 from .recipe import DEFAULT_PACKAGE, Package
 from .recipe_params import CHILD_ENV, MONITOR_NODE, ProcessParams, RecipeParams, node_key, write_params_file

@@ -12,6 +12,7 @@ from rclpy.context import Context
 from rclpy.node import Node
 from std_msgs.msg import Float32
 
+import ros_sugar_monitor._monitor_health as health_module
 import ros_sugar_monitor.monitor as monitor_module
 from ros_sugar.core import Action, Event
 from ros_sugar.core.action_runner import ActionRunner
@@ -60,7 +61,7 @@ def test_a_flood_drops_what_does_not_fit_counts_it_and_says_so(ros_context: Cont
     below capacity: all 8 run once released); the next 12 are dropped: 12 'not run' traces, a count of 12, one
     log line naming the event (not 12), and /diagnostics WARN with actions_dropped=12 and the lag."""
     monkeypatch.setattr(monitor_module, "ACTION_QUEUE", 4)
-    monkeypatch.setattr(monitor_module, "LAG_WARN", 0.2)
+    monkeypatch.setattr(health_module, "LAG_WARN", 0.2)
     gate = threading.Event()
     ran: list[float] = []
 

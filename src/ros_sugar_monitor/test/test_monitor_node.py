@@ -175,7 +175,7 @@ def test_hold_for_fires_from_the_wake_timer_without_another_message(ros_context:
 
 def test_the_wake_timer_takes_a_time_however_far_ahead(ros_context: Context) -> None:
     """A wake-up centuries ahead (rclpy's timer takes an int64 of nanoseconds) sets the timer, no error."""
-    from ros_sugar_monitor.monitor import _WakeTimer
+    from ros_sugar_monitor._wake_timer import WakeTimer as _WakeTimer
 
     node = Node("waker", context=ros_context)
     fired: list[bool] = []
@@ -194,7 +194,7 @@ def test_an_on_any_trace_carries_the_message_or_for_a_large_one_its_type_and_siz
     TRACE_MESSAGE_BYTES is named by type and size only."""
     from std_msgs.msg import Float32MultiArray
 
-    from ros_sugar_monitor.monitor import TRACE_MESSAGE_BYTES
+    from ros_sugar_monitor._trace_values import TRACE_MESSAGE_BYTES
 
     small = Topic(name="/any_small", msg_type="std_msgs/msg/Float32")
     large = Topic(name="/any_large", msg_type="std_msgs/msg/Float32MultiArray")

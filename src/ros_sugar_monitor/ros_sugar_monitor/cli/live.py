@@ -36,7 +36,7 @@ from rclpy.node import Node
 from ros_sugar.core.recovery_record import RECOVERIES_TOPIC
 from ros_sugar.core.status import StatusLevel
 
-from ..monitor import DIAGNOSTICS_TOPIC, EVENTS_QOS, EVENTS_TOPIC
+from ..monitor_topics import DIAGNOSTICS_TOPIC, EVENTS_QOS, EVENTS_TOPIC
 from ..recovery_tally import episode_text
 
 __all__ = ["EventsView", "StatusView", "recovery_line", "trace_line"]

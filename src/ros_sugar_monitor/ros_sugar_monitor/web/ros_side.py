@@ -27,7 +27,7 @@ from ros_sugar.core.action import ActionContext
 
 from ..cli.live import StatusView, recovery_line, trace_line
 from ..event_states import EVENT_STATES_QOS, EVENT_STATES_TOPIC, to_wall_times
-from ..monitor import EVENTS_QOS, EVENTS_TOPIC
+from ..monitor_topics import EVENTS_QOS, EVENTS_TOPIC
 from ..recovery_tally import episode_text
 from .state import WebState
 
