@@ -13,6 +13,7 @@ import time
 from pathlib import Path
 
 import pytest
+from diagnostic_msgs.msg import DiagnosticArray
 from lifecycle_msgs.srv import GetState
 from rclpy.node import Node
 from std_msgs.msg import String
@@ -167,6 +168,7 @@ def test_a_frozen_component_is_killed_and_reaped_before_its_replacement_starts(
     up ACTIVE; a SIGCONT to the old pid finds nothing; one process of that component runs."""
     caplog.set_level(logging.INFO, logger=LOGGER)
     started = Recorder(probe, String, "/sugar/started")
+    diagnostics = Recorder(probe, DiagnosticArray, "/diagnostics")
     policy = RestartPolicy(start_grace=10.0, failure_timeout=1.0, lifecycle_deadline=1.0, respawn_deadline=20.0,
                            max_retries=3, backoff=Backoff(initial=0.2, factor=1.0, max_delay=0.2), stable_after=30.0)
     launcher = Launcher(activation_timeout=20.0, health_policy=policy)
@@ -178,6 +180,9 @@ def test_a_frozen_component_is_killed_and_reaped_before_its_replacement_starts(
         assert old is not None and _state(probe, "icy") == "active"
         first_id = _instance_id(old.pid)
         assert first_id.startswith("icy-1-")
+        # the Monitor has heard it (up is not heard: a component never heard has its start grace, 10 s here)
+        wait_for(lambda: any(s.name == "sugar/icy" and s.message.startswith("ALIVE") for m in diagnostics.snapshot()
+                             for s in m.status), 10.0, what="the Monitor to hear icy")
         frozen_at = time.monotonic()
         os.kill(old.pid, signal.SIGSTOP)
         new = wait_for(lambda: (p := launcher.process("icy")) is not old and p, 20.0, what="the replacement")
