@@ -1,62 +1,28 @@
 """`Monitor`: the node that evaluates every event and runs what fired; it also watches the components.
 
 Built in two steps, like `BaseComponent`: ``Monitor(...)`` needs no rclpy (it validates the
-recipe and decides where each action runs), ``monitor.init_node(context=...)`` makes the
-rclpy node. Spin it on a single-threaded executor (`ros_sugar_monitor._spin.spin_node`):
-its callbacks are a few lines each and hand over to the engines.
+recipe, its `MonitorOptions`, and decides where each action runs: `_routing`),
+``monitor.init_node(context=...)`` makes the rclpy node. Spin it on a single-threaded executor (or
+the Events executor, as the ``monitor`` executable does: `_spin.spin_node`): its callbacks are short
+and hand over to the engines.
 
-- **Events.** One subscription per topic some event reads, with the topic's QoS; each message
-  goes to the `EventDispatcher` with its reception time, which evaluates the events of that
-  topic only. A one-shot wake timer follows `EventDispatcher.wake_at` (``hold_for``,
-  ``keep_event_delay``, staleness).
-- **Actions.** A firing's actions run in order on an `ActionRunner` (never on the executor
-  thread), each with a deadline (``action_timeout``), with an `ActionContext` whose ``topics``
-  is the firing's snapshot. Where each action runs: `ros_sugar_monitor._routing`.
-  Every outcome is logged with the event's name and published as one
-  ``ros_sugar_msgs/EventTrace`` on ``sugar/events`` (relative: ``/sugar/events``, or
-  ``/<namespace>/sugar/events`` for a Monitor in a namespace).
-- **Health.** The Monitor subscribes to ``<name>/status`` of every watched component and feeds
-  a `HealthWatch`; its restarts run on a runner of their own: a ``LIFECYCLE`` restart is the
-  ``restart`` built-in (``lifecycle_msgs`` services, or the local instance's lifecycle in
-  threaded mode); a ``RESPAWN`` is asked of the Launcher like the ``respawn`` built-in: a
-  ``std_msgs/String`` holding the component's name on ``sugar/respawn`` (reliable, depth 10). It
-  counts as done when something subscribes there; the watch then judges it by the heartbeat.
-  The Launcher says on ``sugar/started`` (``std_msgs/String``: ``"<name>"`` or ``"<name>
-  <instance_id>"``) when it has started a component's process (a crash respawned): the watch
-  gives it the start grace again, so a new process the Monitor has not discovered yet is not
-  "silent", and from then counts only the heartbeats of that instance (none said: the first
-  heard); a status of another instance is ignored, logged once per instance.
-- **Names.** Every name the Monitor uses is relative, so it resolves in the Monitor's namespace, the
-  recipe's: the components' ``<name>/status``, ``<name>/execute_method`` and lifecycle services,
-  ``sugar/started``, ``sugar/respawn``, ``sugar/recoveries``, ``sugar/events``. ``/diagnostics`` is
-  global (the ROS convention); its statuses are named ``sugar/<namespace>/<name>`` there.
-- **Recipe.** A Monitor started by a Launcher knows the recipe's id (``recipe_id``, else
-  ``SUGAR_RECIPE_ID``; `ros_sugar.core.recipe_id`): a status or a ``sugar/started`` announcement of a
-  process instance that is not of its recipe (another recipe with the same names in this namespace)
-  is ignored, with one ERROR line per instance saying so; in threaded mode the instances it counts are
-  the local components' own. Its requests to the Launcher carry the id (``sugar_recipe_id``).
-- **Its own heartbeat.** ``ComponentStatus`` on ``<monitor name>/status`` at `HEARTBEAT_RATE`,
-  with its own ``instance_id`` (`new_instance_id`), for the Launcher to watch. That steady timer
-  also tells the Monitor whether it ran: a health callback more than the smallest
-  ``heartbeat_timeout`` watched later than the last one (SIGSTOP, a starved process) means what
-  it saw meanwhile is stale; the watch is told (`HealthWatch.resumed`: every component gets its
-  start grace again, no restart on the stale view) and one line is logged.
-- **Recoveries.** Its health-policy episodes are ``RecoveryEpisode`` records (source
-  ``"monitor"``, `HealthEpisodes`) on ``sugar/recoveries``. It reads that topic too, every
-  source's, and counts episodes per component in ``/diagnostics`` (`RecoveryTally`): a
-  component whose latest record is a closed ``gave_up`` is ERROR, "given up", until a newer
-  episode or it is judged ALIVE again. With ``record``, those messages are recorded too.
-- **Time** (docs/time.md). Events (staleness, ``hold_for``, ``keep_event_delay``, checks) are timed on
-  the node's ROS clock (`ros_sugar.core.ros_clock.RecipeClock`: ``/clock`` with ``use_sim_time``);
-  health, its own heartbeat and ``/diagnostics`` on the steady clock. A ``/clock`` that stops or
-  jumps back: one line per episode and a WARN ``sugar/<monitor name>/clock`` status.
-- **Diagnostics.** ``/diagnostics`` (``diagnostic_msgs/DiagnosticArray``) at 1 Hz: one status
-  per component (``sugar/<name>``: level from its verdict, heartbeat age, restarts) and one
-  for the Monitor itself (``sugar/<monitor name>``: events, messages, firings, actions, failures,
-  and the evaluation cost: mean microseconds in the dispatcher per message).
+- **Events.** One subscription per topic some event reads, with the topic's QoS; each message goes to
+  the `EventDispatcher` with its time on the recipe clock (`RecipeClock`: the ROS clock, docs/time.md),
+  which evaluates the events of that topic only. A one-shot wake timer follows `EventDispatcher.wake_at`
+  (``hold_for``, ``keep_event_delay``, staleness). Twice a second at most, when it changed, the state of
+  every event (why it is not firing) goes out on ``sugar/event_states`` (`event_states`).
+- **Actions.** A firing's actions run in order, each with a deadline (``action_timeout``) and an
+  `ActionContext` whose ``topics`` is the firing's snapshot: on a worker of the `ActionRunner` (its queue
+  bounded: `ACTION_QUEUE`, drops counted), or inline on the executor thread when it has been seen to be
+  short (`_inline.InlinePolicy`, ``inline_budget``). An action aimed at an unreachable component of
+  another host fails at once (`partition`). Every outcome is published as one ``EventTrace`` on
+  ``sugar/events`` (durable) and logged at most once a second per event (`FiringLog`).
+- **Health, its own heartbeat, /diagnostics**: `MonitorHealth` (`_monitor_health`).
 
-Parameters (`from_parameters`, docs/parameters.md): ``events``, ``actions``,
-``allowed_functions``, ``components``, ``health_policy``, ``record``, read once and declared read-only.
+Every name it uses is relative (it resolves in the recipe's namespace) but ``/diagnostics``; a status or
+request of another recipe (its id: `ros_sugar.core.recipe_id`) is ignored with one ERROR line
+(docs/design.md). Parameters (`from_parameters`, docs/parameters.md): ``events``, ``actions``,
+``allowed_functions``, ``components`` and every `MonitorOptions` field, read once and declared read-only.
 """
 
 from __future__ import annotations
