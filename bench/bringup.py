@@ -37,7 +37,7 @@ _PER_PROCESS: dict[str, tuple[float, float]] = {}  # "raw N" / "sugar N" -> (RSS
 
 def raw_bringup(supervisor: Any, obs: Observer, names: list[str]) -> tuple[float, float]:
     """Start one `_raw_node.py` per name; (seconds until every one answered, their RSS in MiB). Stops them."""
-    from ros_sugar_monitor._lifecycle_client import LifecycleClient
+    from ros_sugar.core.lifecycle_client import LifecycleClient
 
     clients = [LifecycleClient(obs.node, f"/{name}") for name in names]
     began = time.monotonic()

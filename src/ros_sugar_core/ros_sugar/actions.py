@@ -165,13 +165,17 @@ def _remote(context: ActionContext, name: str, verb: str) -> bool:
         context.resources[key] = LifecycleClient(context.node, name)
     client: LifecycleClient = context.resources[key]
     deadline = time.monotonic() + context.timeout
-    if client.state(deadline) is None:
+    if not client.wait_ready(deadline):  # a query, sent again until answered: a fresh client's first may be lost
         raise ServiceTimeout(client.silence(context.timeout))
     if verb == "start":
-        return client.bring_to("active", deadline)
-    if verb == "stop":
-        return client.deactivate(deadline)
-    return client.restart(deadline) if verb == "restart" else client.shut_down(deadline)
+        done = client.bring_to("active", deadline)
+    elif verb == "stop":
+        done = client.deactivate(deadline)
+    else:
+        done = client.restart(deadline) if verb == "restart" else client.shut_down(deadline, deactivate_first=False)
+    if not done and time.monotonic() >= deadline:  # a refusal is answered at once: this is silence
+        raise ServiceTimeout(f"lifecycle {verb} of '{name}': no answer within {context.timeout:g}s")
+    return done
 
 
 def _lifecycle(verb: str) -> Callable[..., bool]:

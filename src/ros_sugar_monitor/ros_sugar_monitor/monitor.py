@@ -228,9 +228,9 @@ class Monitor(MonitorHealth):
         self._restart_runner = ActionRunner(f"{self.monitor_name}-restarts", workers=1,
                                             queue_size=max(8, len(self._components)), logger=logger)
         self.action_context = ActionContext(node=self, topics=self._dispatcher.cache, timeout=self.action_timeout)
-        # each lifecycle service call gets a third of the restart's deadline: a dead component's
-        # missing service is a clean failure before the deadline, not a hung restart
-        self._restart_context = ActionContext(node=self, timeout=self._policy.lifecycle_deadline / 3,
+        # the whole restart (its get_state probes and four transitions) within 90% of the restart's deadline:
+        # a dead component's missing service is a clean ServiceTimeout before it, not a hung restart
+        self._restart_context = ActionContext(node=self, timeout=self._policy.lifecycle_deadline * 0.9,
                                               resources=self.action_context.resources)
         for name in self._parameter_values:
             self.declare_parameter(name, self._parameter_values[name], ParameterDescriptor(read_only=True))

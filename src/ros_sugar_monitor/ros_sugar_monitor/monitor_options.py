@@ -117,6 +117,8 @@ class MonitorOptions:
     inline_budget: float = attrs.field(default=INLINE_BUDGET, converter=_budget)
 
     def __attrs_post_init__(self) -> None:
+        if self.inline_budget == INLINE_BUDGET and self.inline_budget >= self.action_timeout / 2:
+            object.__setattr__(self, "inline_budget", self.action_timeout / 2)  # the default fits any timeout
         if self.inline_budget >= self.action_timeout:
             raise InvalidConfig(f"inline_budget must be below action_timeout ({self.action_timeout:g} s), "
                                 f"got {self.inline_budget:g}")

@@ -432,9 +432,9 @@ class ProcessRun(Run):
         """Every process: SIGINT (a frozen one SIGKILL), SIGTERM after `SIGINT_TIMEOUT`, then SIGKILL; reaped."""
         if self._supervisor is not None:
             self._supervisor.stop_all(signal.SIGINT, SIGINT_TIMEOUT, term_timeout=SIGINT_TIMEOUT)
-        for fd in (self._wake_r, self._wake_w):
+        fds, (self._wake_r, self._wake_w) = (self._wake_r, self._wake_w), (-1, -1)  # -1 first: no write after
+        for fd in fds:
             if fd >= 0:
                 os.close(fd)
-        self._wake_r = self._wake_w = -1
         if self._tmp is not None:
             shutil.rmtree(self._tmp, ignore_errors=True)

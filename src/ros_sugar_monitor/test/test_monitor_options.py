@@ -50,6 +50,15 @@ def test_a_bad_option_is_refused_the_same_way_wherever_it_is_given(values: dict[
             MonitorOptions.from_params({k: json.dumps(v) for k, v in values.items()})
 
 
+def test_the_default_inline_budget_fits_any_action_timeout() -> None:
+    """A short action_timeout alone is not refused for an inline_budget the user never gave: the default shrinks
+    to half the timeout; one given is checked as given."""
+    assert MonitorOptions(action_timeout=0.001).inline_budget == 0.0005
+    assert MonitorOptions(action_timeout=1.0).inline_budget == 0.001
+    with pytest.raises(InvalidConfig, match="inline_budget must be below action_timeout"):
+        MonitorOptions(action_timeout=0.01, inline_budget=0.02)
+
+
 def test_options_and_their_separate_keywords_are_not_mixed() -> None:
     with pytest.raises(InvalidRecipe, match="give them there, not beside it"):
         Launcher(monitor=MonitorOptions(), monitor_log_level="warn")

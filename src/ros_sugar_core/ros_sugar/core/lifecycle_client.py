@@ -120,12 +120,12 @@ class LifecycleClient:
         return (self.deactivate(deadline) and bool(self.change("cleanup", deadline))
                 and self.bring_to("active", deadline))
 
-    def shut_down(self, deadline: float) -> bool:
-        """The shutdown transition from whichever primary state the node is in; True once FINALIZED."""
+    def shut_down(self, deadline: float, *, deactivate_first: bool = True) -> bool:
+        """The shutdown transition from whichever primary state the node is in (an active one deactivated first,
+        unless not `deactivate_first`: the lifecycle allows shutdown from ACTIVE); True once FINALIZED."""
         state = self.state(deadline)
         if state == "finalized":
             return True
-        if state == "active" and not self.change("deactivate", deadline):
+        if state is None or (state == "active" and deactivate_first and not self.change("deactivate", deadline)):
             return False
-        return state is not None and bool(self.change("shutdown", deadline))
-
+        return bool(self.change("shutdown", deadline))  # success: FINALIZED (a finalized process may exit at once)
