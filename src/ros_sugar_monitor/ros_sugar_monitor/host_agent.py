@@ -32,7 +32,6 @@ import functools
 import json
 import logging
 import os
-import select
 import shutil
 import signal
 import sys
@@ -78,6 +77,7 @@ from .processes import (
     Respawn,
     RespawnState,
     resolve_executable,
+    wait_exit_or_wake,
 )
 from .recipe_params import node_key, write_params_file
 
@@ -322,21 +322,11 @@ class HostAgent(Node):
     def _watch_loop(self) -> None:
         """Wait for a child to exit, a respawn to be due, or stop; act on it."""
         while not self._stopping.is_set():
-            fds: list[int] = []
-            try:
-                with self._lock:
-                    children = list(self._children.values())
-                for child in children:
-                    if child.proc is not None and child.proc.poll() is None and not child.replacing:
-                        fds.append(os.pidfd_open(child.proc.pid))
-                times = [t for c in children for t in (c.respawn.respawn_at, c.respawn.stable_at) if t is not None]
-                timeout = max(0.0, min(times) - time.monotonic()) if times else None
-                ready, _, _ = select.select([self._wake_r, *fds], [], [], timeout)
-            finally:
-                for fd in fds:
-                    os.close(fd)
-            if self._wake_r in ready:
-                os.read(self._wake_r, 4096)
+            with self._lock:
+                children = list(self._children.values())
+            times = [t for c in children for t in (c.respawn.respawn_at, c.respawn.stable_at) if t is not None]
+            wait_exit_or_wake([c.proc for c in children if c.proc is not None and not c.replacing], self._wake_r,
+                              min(times, default=None))
             if self._stopping.is_set():
                 return
             self._handle_exits(children)

@@ -34,7 +34,7 @@ import sys
 import tempfile
 import threading
 import time
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from pathlib import Path
 from types import TracebackType
 from typing import TextIO
@@ -486,3 +486,20 @@ class Respawn:
     @property
     def gave_up(self) -> bool:
         return self.state is RespawnState.GAVE_UP
+
+
+def wait_exit_or_wake(procs: Iterable[ManagedProcess], wake_fd: int, at: float | None) -> None:
+    """Block until one of `procs` exits, `wake_fd` is readable (drained), or the monotonic time `at` (None:
+    no deadline): a supervisor's watch loop waits on this one call."""
+    fds: list[int] = []
+    try:
+        for proc in procs:
+            if proc.poll() is None:
+                fds.append(os.pidfd_open(proc.pid))
+        timeout = max(0.0, at - time.monotonic()) if at is not None else None
+        ready, _, _ = select.select([wake_fd, *fds], [], [], timeout)
+    finally:
+        for fd in fds:
+            os.close(fd)
+    if wake_fd in ready:
+        os.read(wake_fd, 4096)

@@ -18,7 +18,6 @@ from __future__ import annotations
 import functools
 import logging
 import os
-import select
 import shutil
 import signal
 import site
@@ -41,7 +40,15 @@ from ros_sugar_msgs.msg import ComponentStatus
 
 from ._monitor_watch import MonitorWatch
 from .monitor_topics import STARTED_TOPIC
-from .processes import ManagedProcess, ProcessSupervisor, Respawn, RespawnPolicy, RespawnState, resolve_executable
+from .processes import (
+    ManagedProcess,
+    ProcessSupervisor,
+    Respawn,
+    RespawnPolicy,
+    RespawnState,
+    resolve_executable,
+    wait_exit_or_wake,
+)
 from .recipe import DEFAULT_PACKAGE, Package
 from .recipe_params import CHILD_ENV, MONITOR_NODE, ProcessParams, RecipeParams, node_key, write_params_file
 from .run_common import Run, all_up
@@ -277,19 +284,8 @@ class ProcessRun(Run):
     def _watch_loop(self) -> None:
         """Wait for a process to exit, a respawn to be due, a respawn request, or stop; act on it."""
         while not self.stopping.is_set():
-            fds: list[int] = []
-            try:
-                for entry in self.processes.values():
-                    if entry.proc is not None and entry.proc.poll() is None and not entry.replacing:
-                        fds.append(os.pidfd_open(entry.proc.pid))
-                at = self._wake_at()
-                timeout = max(0.0, at - time.monotonic()) if at is not None else None
-                ready, _, _ = select.select([self._wake_r, *fds], [], [], timeout)
-            finally:
-                for fd in fds:
-                    os.close(fd)
-            if self._wake_r in ready:
-                os.read(self._wake_r, 4096)
+            wait_exit_or_wake([e.proc for e in self.processes.values() if e.proc is not None and not e.replacing],
+                              self._wake_r, self._wake_at())
             if self.stopping.is_set():
                 return
             self._handle_requests()
