@@ -85,7 +85,8 @@ def test_a_time_out_frees_the_caller_and_the_next_job_runs_on_a_live_worker(gate
     hangs = [runner.submit(lambda: gate.wait(30.0), label=f"hang{i}", timeout=0.2) for i in (1, 2)]
     reload = runner.submit(lambda: True, label="reload", timeout=0.2)
     assert reload.wait(5.0) and reload.status is Status.SUCCEEDED
-    assert all(h.status is Status.TIMEOUT for h in hangs)
+    # the second time-out may be told just after the reload ran on the first one's fresh worker
+    assert all(h.wait(5.0) and h.status is Status.TIMEOUT for h in hangs)
     assert runner.hung == 2
     assert hangs[0].describe() == "'hang1' timed out after 0.2s"
     runner.shutdown()
