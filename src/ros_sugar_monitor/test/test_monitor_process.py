@@ -175,13 +175,14 @@ def test_a_killed_component_is_reported_silent_restarted_then_respawned(
         component.send_signal(signal.SIGKILL)
         wait_for(lambda: [m.data for m in respawns.snapshot()] == ["victim"], WAIT, what="a respawn request")
 
-        def silent() -> DiagnosticStatus | None:
+        def silent() -> DiagnosticStatus | None:  # the 1 Hz status after the respawn was counted (2 restarts)
             status = _status(diagnostics, "sugar/victim")
-            return status if status is not None and status.message.startswith("SILENT") else None
+            restarts = {kv.key: kv.value for kv in status.values}.get("restarts") if status is not None else None
+            return status if status is not None and status.message.startswith("SILENT") and restarts in ("2", "3") \
+                else None
 
-        status = wait_for(silent, WAIT, what="the victim SILENT in /diagnostics")
+        status = wait_for(silent, WAIT, what="the victim SILENT in /diagnostics, its respawn counted")
         assert status.level == DiagnosticStatus.STALE
-        assert {kv.key: kv.value for kv in status.values}["restarts"] in ("2", "3")
     node.destroy_node()
     assert monitor.stop(signal.SIGINT, timeout=10.0) == 0, monitor.output()
     output = monitor.output()
