@@ -43,7 +43,6 @@ from .processes import ManagedProcess, Respawn
 from .recipe import DEFAULT_MONITOR_HEARTBEAT_TIMEOUT, Recipe
 from .recipe_hosts import DEFAULT_HOST_TIMEOUT
 from .recipe_params import InvalidRecipe, RecipeParams, guard_against_child_bringup
-from .recording import CHUNK_SECONDS
 from .run_common import LaunchError, Run, Shutdown
 from .run_processes import ProcessRun
 from .run_remote import MultiHostRun
@@ -79,15 +78,16 @@ class Launcher:
 
     def __init__(self, namespace: str = "", config_file: str | None = None,
                  activation_timeout: float | None = None, *, health_policy: RestartPolicy | None = None,
-                 record: str | os.PathLike[str] | None = None, record_chunk_seconds: float = CHUNK_SECONDS,
+                 record: str | os.PathLike[str] | None = None, record_chunk_seconds: float | None = None,
                  monitor_heartbeat_timeout: float = DEFAULT_MONITOR_HEARTBEAT_TIMEOUT,
                  on_monitor_fail: str = "respawn", monitor_log_level: str | None = None,
                  monitor: MonitorOptions | None = None, host_timeout: float = DEFAULT_HOST_TIMEOUT) -> None:
+        given = {k: v for k, v in (("health_policy", health_policy), ("record", record),
+                                   ("record_chunk_seconds", record_chunk_seconds)) if v is not None}
         if monitor is None:
             level = MonitorOptions.checked("Launcher: monitor_", InvalidRecipe, log_level=monitor_log_level).log_level
-            monitor = MonitorOptions.checked("Launcher", InvalidRecipe, health_policy=health_policy, record=record,
-                                             record_chunk_seconds=record_chunk_seconds, log_level=level)
-        elif (health_policy, record, record_chunk_seconds, monitor_log_level) != (None, None, CHUNK_SECONDS, None):
+            monitor = MonitorOptions.checked("Launcher", InvalidRecipe, log_level=level, **given)
+        elif given or monitor_log_level is not None:
             raise InvalidRecipe("Launcher: monitor=MonitorOptions(...) holds health_policy, record, "
                                 "record_chunk_seconds and log_level: give them there, not beside it")
         self.recipe = Recipe(namespace, config_file, activation_timeout, monitor=monitor,

@@ -52,7 +52,7 @@ from ros_sugar.core.status import new_instance_id
 from ros_sugar.errors import InvalidAction, InvalidConfig, InvalidState
 
 from ._backpressure import DropTally, FiringLog
-from ._inline import INLINE_BUDGET, INLINE_BUILTINS, InlinePolicy
+from ._inline import INLINE_BUILTINS, InlinePolicy
 from ._log import HotLogger
 from ._monitor_health import MonitorHealth, diagnostics_label
 from ._monitor_params import PARAMETERS, monitor_arguments
@@ -76,7 +76,7 @@ from .monitor_topics import (
     STARTED_TOPIC,
 )
 from .partition import UNREACHABLE, Partitions
-from .recording import CHUNK_SECONDS, Recorder
+from .recording import Recorder
 from .recovery_tally import RecoveryTally
 
 __all__ = ["EVENTS_QOS", "EVENTS_TOPIC", "HEARTBEAT_RATE", "RECOVERIES_TOPIC", "RESPAWN_TOPIC", "STARTED_QOS",
@@ -122,25 +122,24 @@ class Monitor(MonitorHealth):
         allowed_functions: Sequence[str] = (),
         health_policy: RestartPolicy | None = None,
         component_instances: Mapping[str, Any] | None = None,
-        action_timeout: float = 5.0,
+        action_timeout: float | None = None,
         record: str | None = None,
         recipe_id: str | None = None,
-        record_chunk_seconds: float = CHUNK_SECONDS,
-        inline_budget: float = INLINE_BUDGET,
+        record_chunk_seconds: float | None = None,
+        inline_budget: float | None = None,
         options: MonitorOptions | None = None,
     ) -> None:
         if not isinstance(node_name, str) or not node_name:
             raise InvalidConfig(f"monitor name must be a non-empty string, got {node_name!r}")
+        given: dict[str, Any] = {k: v for k, v in (("health_policy", health_policy), ("action_timeout", action_timeout),
+                                   ("record", record), ("record_chunk_seconds", record_chunk_seconds),
+                                   ("inline_budget", inline_budget)) if v is not None}
         if options is None:
-            options = MonitorOptions.checked(f"monitor '{node_name}'", health_policy=health_policy,
-                                             action_timeout=action_timeout, record=record,
-                                             record_chunk_seconds=record_chunk_seconds, inline_budget=inline_budget)
-        elif not isinstance(options, MonitorOptions) or (health_policy, action_timeout, record, record_chunk_seconds,
-                                                         inline_budget) != (None, 5.0, None, CHUNK_SECONDS,
-                                                                            INLINE_BUDGET):
+            options = MonitorOptions.checked(f"monitor '{node_name}'", InvalidConfig, **given)
+        elif not isinstance(options, MonitorOptions) or given:
             raise InvalidConfig(f"monitor '{node_name}': options must be a MonitorOptions, given instead of "
                                 "health_policy, action_timeout, record, record_chunk_seconds and inline_budget; got "
-                                f"{options!r:.80}")
+                                f"{options!r:.80}" + (f" beside {', '.join(sorted(given))}" if given else ""))
         self.options = options
         self.monitor_name = node_name
         events_actions = dict(events_actions or {})

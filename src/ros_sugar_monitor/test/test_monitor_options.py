@@ -62,6 +62,10 @@ def test_the_default_inline_budget_fits_any_action_timeout() -> None:
 def test_options_and_their_separate_keywords_are_not_mixed() -> None:
     with pytest.raises(InvalidRecipe, match="give them there, not beside it"):
         Launcher(monitor=MonitorOptions(), monitor_log_level="warn")
+    with pytest.raises(InvalidRecipe, match="give them there, not beside it"):  # a default value given is given
+        Launcher(monitor=MonitorOptions(record_chunk_seconds=5.0), record_chunk_seconds=1.0)
+    with pytest.raises(InvalidConfig, match="beside action_timeout"):
+        Monitor("m", options=MonitorOptions(action_timeout=2.0), action_timeout=5.0)
     with pytest.raises(InvalidConfig, match="options must be a MonitorOptions"):
         Monitor("m", options=MonitorOptions(), action_timeout=1.0)
     with pytest.raises(InvalidRecipe, match="monitor must be a MonitorOptions"):
