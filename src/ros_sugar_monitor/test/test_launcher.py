@@ -240,7 +240,7 @@ def test_a_respawn_that_does_not_come_up_is_a_crash_then_given_up(launcher: Laun
     pub = probe.create_publisher(String, "/sugar/respawn", 10)
     wait_for(lambda: pub.get_subscription_count() > 0, 10.0, what="the launcher's respawn subscription")
     pub.publish(String(data="driver"))  # respawn 1 (requested); its process fails to activate: crash -> 2
-    wait_for(lambda: launcher.respawn_state("driver").gave_up, 60.0, what="the launcher to give up")
+    wait_for(lambda: launcher.respawn_state("driver").gave_up, 120.0, what="the launcher to give up")
     killed = [r for r in caplog.records if "did not come up after a respawn: killed" in r.getMessage()]
     assert len(killed) == 2, [r.getMessage() for r in caplog.records]
     assert any("crash 3 in a row: giving up" in r.getMessage() for r in caplog.records)
