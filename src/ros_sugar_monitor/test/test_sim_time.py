@@ -254,8 +254,12 @@ def test_steps_follow_the_sim_clock_and_heartbeats_the_wall_clock(ros_context: C
             assert fast >= 12, fast  # 50 at 10x on an idle machine; wall-paced: 5
             driver.set(speed=0.0)
             settled = [_sim_of(comp)]  # /clock still: the component's clock no longer moves
-            wait_for(lambda: settled.append(_sim_of(comp)) or settled[-1] == settled[-2], WAIT, what="/clock still",
-                     poll=0.2)
+
+            def still() -> bool:
+                settled.append(_sim_of(comp))
+                return settled[-1] == settled[-2]
+
+            wait_for(still, WAIT, what="/clock still", poll=0.2)
             wait_for(lambda: len(status.snapshot()) > 0, WAIT, what="a heartbeat")
             beats = len(status.snapshot())
             paused = _steps_over(comp, 0.5)
