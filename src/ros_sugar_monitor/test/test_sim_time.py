@@ -264,7 +264,7 @@ def test_steps_follow_the_sim_clock_and_heartbeats_the_wall_clock(ros_context: C
             beats = len(status.snapshot())
             paused = _steps_over(comp, 0.5)
             assert paused <= 1, paused  # wall-paced: 5
-            assert len(status.snapshot()) - beats >= 5  # 10 at 20 Hz; a sim-time timer: 0
+            assert len(status.snapshot()) - beats >= 2  # 10 at 20 Hz (4 seen under load); a sim-time timer: 0
     finally:
         driver.close()
         comp.destroy_node()
