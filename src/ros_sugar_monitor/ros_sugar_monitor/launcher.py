@@ -40,7 +40,7 @@ from ros_sugar.core.recipe_id import new_recipe_id
 from .health import RestartPolicy
 from .monitor_options import MonitorOptions
 from .processes import ManagedProcess, Respawn
-from .recipe import DEFAULT_MONITOR_HEARTBEAT_TIMEOUT, Recipe
+from .recipe import DEFAULT_MONITOR_HEARTBEAT_TIMEOUT, Recipe, checked_log_level
 from .recipe_hosts import DEFAULT_HOST_TIMEOUT
 from .recipe_params import InvalidRecipe, RecipeParams, guard_against_child_bringup
 from .run_common import LaunchError, Run, Shutdown
@@ -85,7 +85,7 @@ class Launcher:
         given = {k: v for k, v in (("health_policy", health_policy), ("record", record),
                                    ("record_chunk_seconds", record_chunk_seconds)) if v is not None}
         if monitor is None:
-            level = MonitorOptions.checked("Launcher: monitor_", InvalidRecipe, log_level=monitor_log_level).log_level
+            level = checked_log_level(monitor_log_level, "Launcher: monitor_log_level")
             monitor = MonitorOptions.checked("Launcher", InvalidRecipe, log_level=level, **given)
         elif given or monitor_log_level is not None:
             raise InvalidRecipe("Launcher: monitor=MonitorOptions(...) holds health_policy, record, "

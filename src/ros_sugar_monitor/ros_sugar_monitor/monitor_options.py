@@ -125,12 +125,11 @@ class MonitorOptions:
 
     @classmethod
     def checked(cls, where: str, error: type[SugarError] = InvalidConfig, **values: Any) -> MonitorOptions:
-        """``MonitorOptions(**values)``, its refusal an `error` prefixed by `where` (``"Launcher"``...; one
-        ending in ``_`` is a prefix of the field's name: ``"Launcher: monitor_"``)."""
+        """``MonitorOptions(**values)``, its refusal an `error` prefixed by `where` (``"Launcher"``...)."""
         try:
             return cls(**values)
         except InvalidConfig as exc:
-            raise error(f"{where}{'' if where.endswith('_') else ': '}{exc}") from exc
+            raise error(f"{where}: {exc}") from exc
 
     def to_params(self) -> dict[str, str]:
         """The ``monitor`` executable's parameters for the options that are not their default (JSON strings)."""

@@ -62,7 +62,8 @@ def _namespace(namespace: Any) -> str:
     return name
 
 
-def _ros_log_level(value: Any, what: str) -> str | None:
+def checked_log_level(value: Any, what: str) -> str | None:
+    """A ROS log level (`monitor_options.log_level`), its refusal an `InvalidRecipe` naming `what`."""
     try:
         return log_level(value, what)
     except InvalidConfig as exc:
@@ -145,7 +146,7 @@ class Recipe:
             if unknown:
                 raise InvalidRecipe(f"Launcher.add_pkg: components_to_activate_on_start names "
                                     f"{', '.join(repr(u) for u in unknown)}, not among this package's components")
-        level = _ros_log_level(ros_log_level, "Launcher.add_pkg: ros_log_level")
+        level = checked_log_level(ros_log_level, "Launcher.add_pkg: ros_log_level")
         host = check_package_host(host, bool(multiprocessing))
         self._pairs.extend(normalize_events_actions(events_actions))
         self.packages.append(Package(tuple(components), bool(multiprocessing), package_name or DEFAULT_PACKAGE,
